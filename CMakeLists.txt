@@ -1,0 +1,60 @@
+cmake_minimum_required(VERSION 3.22)
+project(mimic VERSION 0.1.0 DESCRIPTION "A robot arm learns to imitate a human hand" LANGUAGES CXX)
+
+option(MIMIC_BUILD_TESTS "Build the test suite (CTest + GoogleTest)" ON)
+option(MIMIC_BUILD_BENCH "Build the benchmarks in bench/ (Google Benchmark)" ON)
+option(MIMIC_SANITIZE "Build with AddressSanitizer + UndefinedBehaviorSanitizer" OFF)
+
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+
+include(GNUInstallDirs)
+
+# One layout in the build tree and in an install prefix: bin/mimic, lib/libmimic_sdk.so,
+# lib/mimic/plugins/*.so. The host finds its plugins relative to its own executable.
+set(MIMIC_PLUGIN_INSTALL_DIR "${CMAKE_INSTALL_LIBDIR}/mimic/plugins")
+set(CMAKE_RUNTIME_OUTPUT_DIRECTORY "${PROJECT_BINARY_DIR}/${CMAKE_INSTALL_BINDIR}")
+set(CMAKE_LIBRARY_OUTPUT_DIRECTORY "${PROJECT_BINARY_DIR}/${CMAKE_INSTALL_LIBDIR}")
+set(MIMIC_PLUGIN_OUTPUT_DIR "${PROJECT_BINARY_DIR}/${MIMIC_PLUGIN_INSTALL_DIR}")
+file(RELATIVE_PATH MIMIC_PLUGIN_DIR_FROM_BIN "/${CMAKE_INSTALL_BINDIR}" "/${MIMIC_PLUGIN_INSTALL_DIR}")
+file(RELATIVE_PATH MIMIC_LIB_FROM_PLUGINS "/${MIMIC_PLUGIN_INSTALL_DIR}" "/${CMAKE_INSTALL_LIBDIR}")
+file(RELATIVE_PATH MIMIC_LIB_FROM_BIN "/${CMAKE_INSTALL_BINDIR}" "/${CMAKE_INSTALL_LIBDIR}")
+
+add_compile_options(-Wall -Wextra -Wno-unused-parameter)
+if(MIMIC_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
+# Dependencies: the design card's packages and Debian's well-kept helpers (docs/DEPENDENCIES.md).
+find_package(Boost 1.74 REQUIRED)
+find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs)
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(yaml-cpp REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(spdlog REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
+
+list(APPEND CMAKE_MODULE_PATH "${PROJECT_SOURCE_DIR}/sdk/cmake")
+include(MimicPlugin)
+
+add_subdirectory(sdk)
+add_subdirectory(core)
+add_subdirectory(plugins)
+
+if(MIMIC_BUILD_TESTS)
+  enable_testing()
+  find_package(GTest REQUIRED)
+  add_subdirectory(tests)
+endif()
+if(MIMIC_BUILD_BENCH)
+  find_package(benchmark REQUIRED)
+  add_subdirectory(bench)
+endif()

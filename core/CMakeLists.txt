@@ -1,0 +1,28 @@
+# The host: plugin loading, pipeline validation, stages, run folders, and the `mimic` CLI.
+add_library(mimic_core STATIC
+  src/component_set.cc
+  src/describe.cc
+  src/files.cc
+  src/loader.cc
+  src/overlay.cc
+  src/pipeline.cc
+  src/registry.cc
+  src/run_folder.cc
+  src/runner.cc
+  src/stages/preview.cc
+  src/stages/stages.cc
+  src/text.cc
+  src/validate.cc
+)
+target_include_directories(mimic_core PUBLIC "${CMAKE_CURRENT_SOURCE_DIR}/src")
+target_compile_definitions(mimic_core PRIVATE
+  MIMIC_PLUGIN_DIR_FROM_BIN="${MIMIC_PLUGIN_DIR_FROM_BIN}")
+target_link_libraries(mimic_core
+  PUBLIC mimic::sdk yaml-cpp spdlog::spdlog nlohmann_json::nlohmann_json opencv_core
+         opencv_imgproc opencv_imgcodecs
+  PRIVATE ${CMAKE_DL_LIBS})
+
+add_executable(mimic src/main.cc)
+target_link_libraries(mimic PRIVATE mimic_core CLI11::CLI11)
+set_target_properties(mimic PROPERTIES INSTALL_RPATH "$ORIGIN/${MIMIC_LIB_FROM_BIN}")
+install(TARGETS mimic RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

@@ -1,0 +1,45 @@
+#include "component_set.h"
+
+#include <mimic/robot.h>
+#include <spdlog/spdlog.h>
+
+namespace mimic {
+
+ComponentSet::~ComponentSet() {
+  StopRobots();
+  while (!entries_.empty()) entries_.pop_back();
+}
+
+void ComponentSet::Add(std::string name, std::string plugin, std::shared_ptr<Component> c) {
+  entries_.push_back({std::move(name), std::move(plugin), std::move(c)});
+}
+
+Component* ComponentSet::Find(const std::string& name) const {
+  for (const Entry& e : entries_) {
+    if (e.name == name) return e.component.get();
+  }
+  return nullptr;
+}
+
+std::string ComponentSet::PluginOf(const std::string& name) const {
+  for (const Entry& e : entries_) {
+    if (e.name == name) return e.plugin;
+  }
+  return {};
+}
+
+void ComponentSet::StopRobots() noexcept {
+  for (const Entry& e : entries_) {
+    auto* robot = dynamic_cast<Robot*>(e.component.get());
+    if (robot == nullptr) continue;
+    try {
+      robot->Stop();
+    } catch (const std::exception& ex) {
+      spdlog::error("robot '{}' ({}): Stop() threw: {}", e.name, e.plugin, ex.what());
+    } catch (...) {
+      spdlog::error("robot '{}' ({}): Stop() threw a non-standard exception", e.name, e.plugin);
+    }
+  }
+}
+
+}  // namespace mimic

@@ -1,0 +1,56 @@
+// ComponentSet: the components of a running pipeline, by instance name.
+#pragma once
+
+#include <memory>
+#include <string>
+#include <typeinfo>
+#include <vector>
+
+#include <mimic/component.h>
+#include <mimic/error.h>
+
+namespace mimic {
+
+class ComponentSet {
+ public:
+  ComponentSet() = default;
+  ComponentSet(const ComponentSet&) = delete;
+  ComponentSet& operator=(const ComponentSet&) = delete;
+  // Stops every robot, then destroys components in reverse build order (dependents first).
+  ~ComponentSet();
+
+  void Add(std::string name, std::string plugin, std::shared_ptr<Component> component);
+
+  Component* Find(const std::string& name) const;
+  // The plugin kind a component was made by ("bullet_arm"), for messages.
+  std::string PluginOf(const std::string& name) const;
+
+  // The component `name` as T; throws mimic::Error naming it if absent or of another interface.
+  template <class T>
+  T& Get(const std::string& name) const {
+    Component* c = Find(name);
+    if (c == nullptr) throw Error("no component named '" + name + "'");
+    T* t = dynamic_cast<T*>(c);
+    if (t == nullptr) throw Error("component '" + name + "' is not a " + InterfaceName<T>());
+    return *t;
+  }
+
+  // Robot::Stop() on every robot; never throws (used on Ctrl-C and on errors).
+  void StopRobots() noexcept;
+
+  size_t size() const { return entries_.size(); }
+
+ private:
+  template <class T>
+  static std::string InterfaceName() {
+    return ToString(T::kInterface);
+  }
+  struct Entry {
+    std::string name;
+    std::string plugin;
+    std::shared_ptr<Component> component;
+  };
+  std::vector<Entry> entries_;
+};
+
+}  // namespace mimic

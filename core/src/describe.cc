@@ -1,0 +1,184 @@
+#include "describe.h"
+
+#include <algorithm>
+#include <sstream>
+
+#include <mimic/plugin.h>
+
+#include "text.h"
+
+namespace mimic {
+
+namespace {
+
+std::string RangeText(const ParamSpec& s) {
+  if (!s.min && !s.max) return "";
+  std::ostringstream out;
+  out.precision(10);
+  out << "[";
+  if (s.min) out << *s.min; else out << "-inf";
+  out << ", ";
+  if (s.max) out << *s.max; else out << "inf";
+  out << "]";
+  return out.str();
+}
+
+std::string TypeText(const ParamSpec& s) {
+  if (s.type == ParamType::kComponent) {
+    return std::string("component(") + ToString(s.component_interface) + ")";
+  }
+  return ToString(s.type);
+}
+
+}  // namespace
+
+std::string DescribeSchema(const ParamSchema& schema) {
+  if (schema.specs().empty()) return "  (no parameters)\n";
+  size_t name_w = 4, type_w = 4, def_w = 7;
+  for (const ParamSpec& s : schema.specs()) {
+    name_w = std::max(name_w, s.name.size());
+    type_w = std::max(type_w, TypeText(s).size());
+    def_w = std::max(def_w, s.required() ? 8 : FormatValue(*s.default_value).size());
+  }
+  std::ostringstream out;
+  auto pad = [](const std::string& t, size_t w) { return t + std::string(w - std::min(w, t.size()) + 2, ' '); };
+  out << "  " << pad("name", name_w) << pad("type", type_w) << pad("default", def_w) << "details\n";
+  for (const ParamSpec& s : schema.specs()) {
+    std::string details = s.doc;
+    std::string extra;
+    if (!s.unit.empty()) extra += "unit " + s.unit;
+    if (const std::string r = RangeText(s); !r.empty()) extra += (extra.empty() ? "" : ", ") + std::string("range ") + r;
+    if (!s.choices.empty()) extra += (extra.empty() ? "" : ", ") + std::string("one of ") + JoinNames(s.choices);
+    if (s.size) extra += (extra.empty() ? "" : ", ") + std::to_string(*s.size) + " elements";
+    if (!extra.empty()) details += " (" + extra + ")";
+    out << "  " << pad(s.name, name_w) << pad(TypeText(s), type_w)
+        << pad(s.required() ? "required" : FormatValue(*s.default_value), def_w) << details << "\n";
+  }
+  return out.str();
+}
+
+nlohmann::json SchemaJson(const ParamSchema& schema) {
+  nlohmann::json out = nlohmann::json::array();
+  for (const ParamSpec& s : schema.specs()) {
+    nlohmann::json p = {{"name", s.name}, {"type", ToString(s.type)}, {"doc", s.doc},
+                        {"required", s.required()}};
+    if (!s.required()) p["default"] = FormatValue(*s.default_value);
+    if (s.min) p["min"] = *s.min;
+    if (s.max) p["max"] = *s.max;
+    if (!s.unit.empty()) p["unit"] = s.unit;
+    if (!s.choices.empty()) p["choices"] = s.choices;
+    if (s.size) p["size"] = *s.size;
+    if (s.type == ParamType::kComponent) p["interface"] = ToString(s.component_interface);
+    out.push_back(std::move(p));
+  }
+  return out;
+}
+
+std::string DescribePlugins(const Registry& registry) {
+  std::ostringstream out;
+  out << "Search path, in order:\n";
+  for (const SearchDir& d : registry.search_path()) {
+    std::error_code ec;
+    out << "  " << d.dir.string() << "  (" << d.origin
+        << (std::filesystem::is_directory(d.dir, ec) ? "" : ", missing") << ")\n";
+  }
+  out << "\n";
+  for (const auto& p : registry.plugins()) {
+    out << p->name << " " << p->version << "  (ABI " << kAbiVersion << ", SDK " << p->sdk_version
+        << ")  " << p->path.string() << "\n";
+    for (Interface i : {Interface::kCamera, Interface::kEstimator, Interface::kPolicy,
+                        Interface::kExplorer, Interface::kRobot}) {
+      for (const ComponentInfo& c : p->components) {
+        if (c.interface != i) continue;
+        const RegisteredComponent* r = registry.Find(c.name);
+        const bool shadowed = r == nullptr || r->info != &c;
+        out << "  " << ToString(i) << std::string(11 - std::string(ToString(i)).size(), ' ')
+            << c.name << std::string(c.name.size() < 18 ? 18 - c.name.size() : 1, ' ')
+            << c.summary << (shadowed ? "  [shadowed by an earlier plugin]" : "") << "\n";
+      }
+    }
+    out << "\n";
+  }
+  if (registry.plugins().empty()) out << "No plugins found.\n\n";
+  for (const BrokenPlugin& b : registry.broken()) {
+    out << "not loaded: " << b.path.string() << "\n    " << b.reason << "\n";
+  }
+  out << "Stages (built in):\n";
+  for (const StageInfo& s : BuiltInStages()) {
+    out << "  " << s.name << std::string(s.name.size() < 18 ? 18 - s.name.size() : 1, ' ')
+        << s.summary << "\n";
+  }
+  return out.str();
+}
+
+nlohmann::json PluginsJson(const Registry& registry) {
+  nlohmann::json out;
+  out["search_path"] = nlohmann::json::array();
+  for (const SearchDir& d : registry.search_path()) {
+    out["search_path"].push_back({{"dir", d.dir.string()}, {"origin", d.origin}});
+  }
+  out["plugins"] = nlohmann::json::array();
+  for (const auto& p : registry.plugins()) {
+    nlohmann::json plugin = {{"name", p->name},       {"version", p->version},
+                             {"abi", kAbiVersion},    {"sdk_version", p->sdk_version},
+                             {"path", p->path.string()}, {"components", nlohmann::json::array()}};
+    for (const ComponentInfo& c : p->components) {
+      const RegisteredComponent* r = registry.Find(c.name);
+      plugin["components"].push_back({{"name", c.name},
+                                      {"interface", ToString(c.interface)},
+                                      {"summary", c.summary},
+                                      {"shadowed", r == nullptr || r->info != &c}});
+    }
+    out["plugins"].push_back(std::move(plugin));
+  }
+  out["broken"] = nlohmann::json::array();
+  for (const BrokenPlugin& b : registry.broken()) {
+    out["broken"].push_back({{"path", b.path.string()}, {"reason", b.reason}});
+  }
+  out["stages"] = StageNames();
+  return out;
+}
+
+bool DescribeComponentOrStage(const Registry& registry, const std::string& name, bool json,
+                              std::string& out) {
+  if (const RegisteredComponent* r = registry.Find(name)) {
+    const ComponentInfo& c = *r->info;
+    if (json) {
+      out = nlohmann::json({{"name", c.name},
+                            {"kind", "component"},
+                            {"interface", ToString(c.interface)},
+                            {"summary", c.summary},
+                            {"plugin", r->plugin->name},
+                            {"plugin_version", r->plugin->version},
+                            {"path", r->plugin->path.string()},
+                            {"params", SchemaJson(c.schema)}})
+                .dump(2) + "\n";
+      return true;
+    }
+    std::ostringstream s;
+    s << c.name << "  (" << ToString(c.interface) << ")\n  " << c.summary << "\n\n"
+      << "Plugin: " << r->plugin->name << " " << r->plugin->version << "\n"
+      << "Library: " << r->plugin->path.string() << "\n"
+      << "Built with: mimic SDK " << r->plugin->sdk_version << ", " << r->plugin->compiler
+      << "\n\nParameters:\n"
+      << DescribeSchema(c.schema);
+    out = s.str();
+    return true;
+  }
+  if (const StageInfo* st = FindStage(name)) {
+    if (json) {
+      out = nlohmann::json({{"name", st->name},
+                            {"kind", "stage"},
+                            {"summary", st->summary},
+                            {"params", SchemaJson(st->schema)}})
+                .dump(2) + "\n";
+      return true;
+    }
+    out = st->name + "  (stage, built in)\n  " + st->summary + "\n\nParameters:\n" +
+          DescribeSchema(st->schema);
+    return true;
+  }
+  return false;
+}
+
+}  // namespace mimic

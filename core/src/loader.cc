@@ -1,0 +1,169 @@
+#include "loader.h"
+
+#include <sys/stat.h>
+
+#include <fstream>
+#include <mutex>
+
+#include <boost/dll/shared_library.hpp>
+
+namespace mimic {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+// Libraries stay loaded until the process exits: unloading code that a static destructor, a
+// logger sink or a thread may still reach is the classic plugin-host crash at exit.
+void Pin(std::shared_ptr<boost::dll::shared_library> library) {
+  static std::mutex mutex;
+  static auto* pinned = new std::vector<std::shared_ptr<boost::dll::shared_library>>();
+  std::lock_guard<std::mutex> lock(mutex);
+  pinned->push_back(std::move(library));
+}
+
+class CollectingRegistrar : public PluginRegistrar {
+ public:
+  void Add(ComponentInfo info) override { infos.push_back(std::move(info)); }
+  std::vector<ComponentInfo> infos;
+};
+
+[[noreturn]] void Fail(const fs::path& path, const std::string& why) {
+  throw Error(path.string() + ": " + why);
+}
+
+void CheckPermissions(const fs::path& path) {
+  struct stat file_stat {};
+  if (::stat(path.c_str(), &file_stat) != 0) Fail(path, "cannot be read (stat failed)");
+  if (!S_ISREG(file_stat.st_mode)) Fail(path, "is not a regular file");
+  if (file_stat.st_mode & S_IWOTH) {
+    Fail(path, "is world-writable, so anyone could replace the code it runs; refused (chmod o-w)");
+  }
+  struct stat dir_stat {};
+  const fs::path dir = path.parent_path().empty() ? fs::path(".") : path.parent_path();
+  if (::stat(dir.c_str(), &dir_stat) == 0 && (dir_stat.st_mode & S_IWOTH) &&
+      !(dir_stat.st_mode & S_ISVTX)) {
+    Fail(path, "lies in the world-writable folder " + dir.string() +
+                   ", where anyone could replace it; refused (chmod o-w the folder)");
+  }
+}
+
+void CheckElf(const fs::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  char magic[4] = {0, 0, 0, 0};
+  in.read(magic, 4);
+  if (in.gcount() < 4 || magic[0] != 0x7f || magic[1] != 'E' || magic[2] != 'L' ||
+      magic[3] != 'F') {
+    Fail(path, "is not an ELF shared object (no ELF header); is it a plugin built for Linux?");
+  }
+}
+
+}  // namespace
+
+std::shared_ptr<const LoadedPlugin> LoadPlugin(const fs::path& path) {
+  CheckPermissions(path);
+  CheckElf(path);
+
+  auto library = std::make_shared<boost::dll::shared_library>();
+  try {
+    library->load(path, boost::dll::load_mode::rtld_now | boost::dll::load_mode::rtld_local);
+  } catch (const std::exception& e) {
+    // Boost.DLL's message carries dlerror()'s text, e.g. "undefined symbol: ...".
+    Fail(path, std::string("the dynamic loader refused it: ") + e.what());
+  }
+  Pin(library);
+
+  if (!library->has(kDescriptorSymbol)) {
+    Fail(path, std::string("exports no '") + kDescriptorSymbol +
+                   "' symbol: not a mimic plugin (a plugin defines MIMIC_PLUGIN(...) once)");
+  }
+  const PluginDescriptor* descriptor = nullptr;
+  try {
+    descriptor = library->get_alias<DescriptorFunction>(kDescriptorSymbol)();
+  } catch (const std::exception& e) {
+    Fail(path, std::string("its descriptor could not be read: ") + e.what());
+  }
+  if (descriptor == nullptr) Fail(path, "its descriptor function returned null");
+  if (descriptor->abi_version != kAbiVersion) {
+    Fail(path, "was built for mimic plugin ABI " + std::to_string(descriptor->abi_version) +
+                   ", this host speaks ABI " + std::to_string(kAbiVersion) +
+                   "; rebuild the plugin against this SDK");
+  }
+  if (descriptor->descriptor_size != sizeof(PluginDescriptor) ||
+      descriptor->descriptor_align != alignof(PluginDescriptor)) {
+    Fail(path, "has a descriptor of size " + std::to_string(descriptor->descriptor_size) +
+                   " and alignment " + std::to_string(descriptor->descriptor_align) +
+                   ", this host expects size " + std::to_string(sizeof(PluginDescriptor)) +
+                   " and alignment " + std::to_string(alignof(PluginDescriptor)) +
+                   "; it was built with a different SDK or compiler settings");
+  }
+  if (descriptor->register_components == nullptr || descriptor->name == nullptr) {
+    Fail(path, "has an incomplete descriptor (no name or no registration function)");
+  }
+
+  auto plugin = std::make_shared<LoadedPlugin>();
+  plugin->library = library;
+  plugin->path = path;
+  plugin->name = descriptor->name;
+  plugin->version = descriptor->version ? descriptor->version : "";
+  plugin->sdk_version = descriptor->sdk_version ? descriptor->sdk_version : "";
+  plugin->compiler = descriptor->compiler ? descriptor->compiler : "";
+
+  CollectingRegistrar registrar;
+  try {
+    descriptor->register_components(registrar);
+  } catch (const std::exception& e) {
+    Fail(path, "plugin '" + plugin->name + "' threw while registering its components: " + e.what());
+  } catch (...) {
+    Fail(path, "plugin '" + plugin->name + "' threw a non-standard exception while registering");
+  }
+  for (size_t i = 0; i < registrar.infos.size(); ++i) {
+    const ComponentInfo& info = registrar.infos[i];
+    if (info.name.empty()) Fail(path, "registers a component with an empty name");
+    if (!info.factory) Fail(path, "registers component '" + info.name + "' without a factory");
+    for (size_t j = 0; j < i; ++j) {
+      if (registrar.infos[j].name == info.name) {
+        Fail(path, "registers component '" + info.name + "' twice");
+      }
+    }
+  }
+  plugin->components = std::move(registrar.infos);
+  return plugin;
+}
+
+bool Implements(const Component& c, Interface interface) {
+  switch (interface) {
+    case Interface::kCamera: return dynamic_cast<const Camera*>(&c) != nullptr;
+    case Interface::kEstimator: return dynamic_cast<const PositionEstimator*>(&c) != nullptr;
+    case Interface::kPolicy: return dynamic_cast<const Policy*>(&c) != nullptr;
+    case Interface::kExplorer: return dynamic_cast<const Explorer*>(&c) != nullptr;
+    case Interface::kRobot: return dynamic_cast<const Robot*>(&c) != nullptr;
+  }
+  return false;
+}
+
+namespace {
+// Owns a plugin-made object and the library its code lives in; members destroy in reverse order,
+// so the object's destructor runs while the library is still loaded.
+struct Holder {
+  std::shared_ptr<const LoadedPlugin> plugin;
+  std::unique_ptr<Component> object;
+};
+}  // namespace
+
+std::shared_ptr<Component> CreateComponent(const std::shared_ptr<const LoadedPlugin>& plugin,
+                                           const ComponentInfo& info,
+                                           const ComponentContext& context) {
+  auto holder = std::make_shared<Holder>();
+  holder->plugin = plugin;
+  holder->object = info.factory(context);
+  if (!holder->object) throw Error("the factory returned no object");
+  if (!Implements(*holder->object, info.interface)) {
+    throw Error(std::string("the factory returned an object that is not a ") +
+                ToString(info.interface));
+  }
+  Component* raw = holder->object.get();
+  return std::shared_ptr<Component>(std::move(holder), raw);
+}
+
+}  // namespace mimic

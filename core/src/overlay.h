@@ -1,0 +1,31 @@
+// Pictures for people: the grid, estimates and ground truth drawn on frames, and contact sheets.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include <mimic/types.h>
+#include <opencv2/core.hpp>
+
+namespace mimic {
+
+// `frame` scaled by an integer factor so that its longer side is at least `min_side` px
+// (nearest-neighbour, so pixels stay visible).
+cv::Mat Enlarge(const cv::Mat& frame, int min_side);
+
+// Draws the grid's lines on `image`.
+void DrawGrid(cv::Mat& image, int grid);
+// Shades the estimate's cell probabilities, marks its arg-max cell and its soft-argmax point.
+void DrawEstimate(cv::Mat& image, const Estimate& estimate);
+// A ring where a label says the thing is (green for the hand, orange for the robot).
+void DrawLabel(cv::Mat& image, const Label& label);
+// A line of text at the top-left corner.
+void DrawCaption(cv::Mat& image, const std::string& text);
+
+// Tiles images (all the same size) into a sheet `columns` wide.
+cv::Mat ContactSheet(const std::vector<cv::Mat>& images, int columns);
+
+// Writes an image as PNG; throws mimic::Error naming the path on failure.
+void WritePng(const std::string& path, const cv::Mat& image);
+
+}  // namespace mimic

@@ -1,0 +1,130 @@
+#include "runner.h"
+
+#include <chrono>
+
+#include <mimic/stop.h>
+#include <spdlog/sinks/basic_file_sink.h>
+#include <spdlog/spdlog.h>
+
+#include "files.h"
+#include "run_folder.h"
+
+#ifndef MIMIC_VERSION_STRING
+#include <mimic/version.h>
+#endif
+
+namespace mimic {
+
+namespace fs = std::filesystem;
+
+void BuildComponents(const ValidatedPipeline& pipeline, ComponentSet& out) {
+  for (const ResolvedComponent& c : pipeline.components) {
+    const std::string where = "component '" + c.name + "' (plugin " + c.kind.info->name + " from " +
+                              c.kind.plugin->path.string() + ")";
+    ComponentContext context(c.name, c.kind.info->name, c.params, c.seed, pipeline.spec.base_dir,
+                             [&out](const std::string& name) { return out.Find(name); });
+    try {
+      out.Add(c.name, c.kind.info->name, CreateComponent(c.kind.plugin, *c.kind.info, context));
+    } catch (const std::exception& e) {
+      throw Error(where + " failed to start: " + e.what());
+    } catch (...) {
+      throw Error(where + " failed to start: a non-standard exception");
+    }
+  }
+}
+
+namespace {
+
+// Adds the run folder's log.txt to the default logger for the lifetime of the run.
+class RunLog {
+ public:
+  explicit RunLog(const fs::path& file) {
+    sink_ = std::make_shared<spdlog::sinks::basic_file_sink_mt>(file.string());
+    sink_->set_pattern("[%Y-%m-%d %H:%M:%S.%e] [%l] %v");
+    spdlog::default_logger()->sinks().push_back(sink_);
+  }
+  ~RunLog() {
+    auto& sinks = spdlog::default_logger()->sinks();
+    sinks.erase(std::remove(sinks.begin(), sinks.end(), sink_), sinks.end());
+    sink_->flush();
+  }
+
+ private:
+  std::shared_ptr<spdlog::sinks::basic_file_sink_mt> sink_;
+};
+
+}  // namespace
+
+int RunPipeline(const ValidatedPipeline& pipeline, const RunOptions& options) {
+  RunFolder run(options.runs_root, pipeline.spec.name, options.run_dir);
+  WriteFileAtomic(run.dir() / "pipeline.yaml", pipeline.spec.text);
+  WriteFileAtomic(run.dir() / "resolved.yaml", ResolvedYaml(pipeline));
+  RunLog log(run.dir() / "log.txt");
+  spdlog::info("run folder: {}", run.dir().string());
+
+  nlohmann::json& summary = run.summary();
+  summary["mimic_version"] = MIMIC_VERSION_STRING;
+  summary["pipeline"] = pipeline.spec.name;
+  summary["pipeline_file"] = fs::absolute(pipeline.spec.file).string();
+  summary["seed"] = pipeline.spec.seed;
+  summary["started"] = LocalTimestamp();
+  summary["status"] = "running";
+  summary["stages"] = nlohmann::json::array();
+  for (const ResolvedStage& s : pipeline.stages) {
+    summary["stages"].push_back({{"name", s.name}, {"stage", s.info->name}, {"status", "pending"}});
+  }
+  run.WriteSummary();
+
+  int status = kExitOk;
+  std::string error;
+  ComponentSet components;
+  try {
+    BuildComponents(pipeline, components);
+    spdlog::info("{} components built", components.size());
+    for (size_t i = 0; i < pipeline.stages.size(); ++i) {
+      if (StopRequested()) {
+        status = kExitStopped;
+        break;
+      }
+      const ResolvedStage& s = pipeline.stages[i];
+      nlohmann::json& entry = summary["stages"][i];
+      StageResult result;
+      StageContext context{s.name,  s.params, s.seed, run.StageDir(i, s.name), components,
+                           result};
+      entry["status"] = "running";
+      entry["folder"] = context.out_dir.filename().string();
+      run.WriteSummary();
+      spdlog::info("stage {}/{}: {} ({})", i + 1, pipeline.stages.size(), s.name, s.info->name);
+      const auto start = std::chrono::steady_clock::now();
+      try {
+        s.info->factory()->Run(context);
+      } catch (const std::exception& e) {
+        entry["status"] = "failed";
+        throw Error("stage '" + s.name + "' (" + s.info->name + "): " + e.what());
+      }
+      entry["seconds"] = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+      entry["metrics"] = result.metrics;
+      entry["outputs"] = result.outputs;
+      entry["status"] = result.stopped || StopRequested() ? "stopped" : "ok";
+      run.WriteSummary();
+      if (result.stopped || StopRequested()) {
+        status = kExitStopped;
+        break;
+      }
+    }
+  } catch (const std::exception& e) {
+    components.StopRobots();
+    error = e.what();
+    spdlog::error("{}", error);
+    status = kExitFailed;
+  }
+  summary["finished"] = LocalTimestamp();
+  summary["status"] = status == kExitOk ? "ok" : status == kExitStopped ? "stopped" : "failed";
+  if (!error.empty()) summary["error"] = error;
+  run.WriteSummary();
+  if (status == kExitStopped) spdlog::warn("stopped on request; everything written so far is kept");
+  spdlog::info("report: {}", (run.dir() / "summary.json").string());
+  return status;
+}
+
+}  // namespace mimic

@@ -1,0 +1,32 @@
+// Running a validated pipeline: build its components in dependency order, run its stages, and
+// keep the run folder true at every moment.
+#pragma once
+
+#include <filesystem>
+#include <string>
+
+#include "component_set.h"
+#include "registry.h"
+#include "validate.h"
+
+namespace mimic {
+
+// Exit statuses of `mimic run` (documented in docs/cli.md).
+inline constexpr int kExitOk = 0;
+inline constexpr int kExitFailed = 1;    // a component or stage failed at run time
+inline constexpr int kExitInvalid = 2;   // the pipeline or the command line is wrong
+inline constexpr int kExitStopped = 130;  // stopped by SIGINT/SIGTERM; outputs so far are kept
+
+struct RunOptions {
+  std::filesystem::path runs_root = "runs";
+  std::filesystem::path run_dir;  // exact folder; empty: a new one under runs_root
+};
+
+// Builds every component of `pipeline` into `out`, in order. Throws mimic::Error naming the
+// component, its plugin kind and library on the first failure.
+void BuildComponents(const ValidatedPipeline& pipeline, ComponentSet& out);
+
+// Runs `pipeline`; returns an exit status above. Prints the run folder's path at the end.
+int RunPipeline(const ValidatedPipeline& pipeline, const RunOptions& options);
+
+}  // namespace mimic

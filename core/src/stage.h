@@ -1,0 +1,53 @@
+// Stages: the steps of a pipeline (collect, train_estimator, demonstrate, train_policy, evaluate,
+// preview, ...). They are built into the host; each declares a parameter schema like a component.
+#pragma once
+
+#include <cstdint>
+#include <filesystem>
+#include <functional>
+#include <map>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <mimic/params.h>
+
+#include "component_set.h"
+
+namespace mimic {
+
+// What a stage reports; it lands in the run folder's summary.json.
+struct StageResult {
+  std::map<std::string, double> metrics;  // e.g. {"cell_accuracy": 0.98}
+  std::vector<std::string> outputs;       // files written, relative to the stage's folder
+  bool stopped = false;                   // ended early by a stop request (Ctrl-C)
+};
+
+struct StageContext {
+  std::string name;
+  const Params& params;
+  uint64_t seed;
+  std::filesystem::path out_dir;  // the stage's own folder inside the run folder (exists)
+  ComponentSet& components;
+  StageResult& result;
+};
+
+class Stage {
+ public:
+  virtual ~Stage();
+  virtual void Run(StageContext& context) = 0;
+};
+
+struct StageInfo {
+  std::string name;
+  std::string summary;
+  ParamSchema schema;
+  std::function<std::unique_ptr<Stage>()> factory;
+};
+
+// Every built-in stage, in a fixed order.
+const std::vector<StageInfo>& BuiltInStages();
+const StageInfo* FindStage(const std::string& name);
+std::vector<std::string> StageNames();
+
+}  // namespace mimic

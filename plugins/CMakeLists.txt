@@ -1,0 +1,3 @@
+# The default plugins. Each folder: CMakeLists.txt, README.md (YAML example, parameters), sources.
+add_subdirectory(camera)
+add_subdirectory(vision)

@@ -1,0 +1,42 @@
+# libmimic_sdk: the interfaces, shared types, parameters and registration every plugin uses.
+configure_file(version.h.in "${CMAKE_CURRENT_BINARY_DIR}/include/mimic/version.h" @ONLY)
+
+add_library(mimic_sdk SHARED
+  src/interfaces.cc
+  src/params.cc
+  src/progress.cc
+  src/types.cc
+)
+add_library(mimic::sdk ALIAS mimic_sdk)
+set_target_properties(mimic_sdk PROPERTIES
+  OUTPUT_NAME mimic_sdk
+  EXPORT_NAME sdk
+  VERSION ${PROJECT_VERSION}
+  SOVERSION ${PROJECT_VERSION_MAJOR}.${PROJECT_VERSION_MINOR})
+target_include_directories(mimic_sdk PUBLIC
+  "$<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>"
+  "$<BUILD_INTERFACE:${CMAKE_CURRENT_BINARY_DIR}/include>"
+  "$<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>")
+target_compile_features(mimic_sdk PUBLIC cxx_std_17)
+target_compile_definitions(mimic_sdk PUBLIC BOOST_DLL_USE_STD_FS)
+target_link_libraries(mimic_sdk PUBLIC Boost::headers opencv_core)
+
+include(CMakePackageConfigHelpers)
+install(TARGETS mimic_sdk EXPORT mimicTargets
+  LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
+  INCLUDES DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+install(DIRECTORY include/mimic "${CMAKE_CURRENT_BINARY_DIR}/include/mimic"
+  DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+set(MIMIC_CMAKE_DIR "${CMAKE_INSTALL_LIBDIR}/cmake/mimic")
+install(EXPORT mimicTargets NAMESPACE mimic:: DESTINATION ${MIMIC_CMAKE_DIR})
+configure_package_config_file(cmake/mimicConfig.cmake.in
+  "${CMAKE_CURRENT_BINARY_DIR}/mimicConfig.cmake"
+  INSTALL_DESTINATION ${MIMIC_CMAKE_DIR}
+  PATH_VARS MIMIC_PLUGIN_INSTALL_DIR CMAKE_INSTALL_BINDIR)
+write_basic_package_version_file("${CMAKE_CURRENT_BINARY_DIR}/mimicConfigVersion.cmake"
+  COMPATIBILITY SameMinorVersion)
+install(FILES
+  "${CMAKE_CURRENT_BINARY_DIR}/mimicConfig.cmake"
+  "${CMAKE_CURRENT_BINARY_DIR}/mimicConfigVersion.cmake"
+  cmake/MimicPlugin.cmake
+  DESTINATION ${MIMIC_CMAKE_DIR})

@@ -1,0 +1,126 @@
+// Typed parameters and their schema.
+//
+// Every component and stage declares a ParamSchema: name, type, default (absent = required),
+// range, unit, allowed words and a doc line per parameter. The host validates a pipeline's YAML
+// against it before anything is built (unknown keys, wrong types, out-of-range values and missing
+// required keys are all reported with file:line:column), fills in defaults, resolves relative
+// paths against the pipeline file's folder, and hands the component a Params holding exactly the
+// schema's keys. `mimic inspect NAME` prints the schema.
+//
+//   mimic::ParamSchema Schema() {
+//     mimic::ParamSchema s;
+//     s.Int("width", 64, "image width").Range(8, 4096).Unit("px");
+//     s.Double("fov", 60.0, "vertical field of view").Range(1, 179).Unit("deg");
+//     s.String("mode", "scripted", "how the hand moves").Choices({"scripted", "random"});
+//     s.Path("urdf", "robot model").Required();
+//     s.Component("scene", Interface::kRobot, "the arm whose world is rendered");
+//     return s;
+//   }
+#pragma once
+
+#include <cstdint>
+#include <filesystem>
+#include <map>
+#include <optional>
+#include <string>
+#include <variant>
+#include <vector>
+
+#include "mimic/interface.h"
+
+namespace mimic {
+
+enum class ParamType {
+  kBool,
+  kInt,         // 64-bit integer
+  kDouble,      // an integer literal is accepted too
+  kString,
+  kPath,        // a string; relative paths are resolved against the pipeline file's folder
+  kDoubleList,  // [1.0, 2.0]; Range applies to every element
+  kStringList,
+  kComponent,   // the name of another component of the pipeline, of a given interface
+};
+
+const char* ToString(ParamType type);
+
+using ParamValue = std::variant<bool, int64_t, double, std::string, std::vector<double>,
+                                std::vector<std::string>>;
+
+// Human-readable form of a value, as YAML would spell it ("0.5", "[1, 2]", "\"abc\"").
+std::string FormatValue(const ParamValue& value);
+
+struct ParamSpec {
+  std::string name;
+  ParamType type = ParamType::kDouble;
+  std::string doc;
+  std::optional<ParamValue> default_value;  // nullopt: the key is required
+  std::optional<double> min;                // inclusive; numbers and number lists
+  std::optional<double> max;                // inclusive
+  std::string unit;                         // "px", "rad/s", "1" ...; shown by inspect
+  std::vector<std::string> choices;         // allowed words of a kString (empty: any)
+  std::optional<size_t> size;               // exact length of a list, if fixed
+  Interface component_interface = Interface::kCamera;  // for kComponent
+
+  bool required() const { return !default_value.has_value(); }
+
+  // Chainable refinements, used right after ParamSchema's adders.
+  ParamSpec& Range(double lo, double hi);
+  ParamSpec& Min(double lo);
+  ParamSpec& Max(double hi);
+  ParamSpec& Unit(std::string unit);
+  ParamSpec& Choices(std::vector<std::string> words);
+  ParamSpec& Size(size_t n);
+  ParamSpec& Required();  // drop the default
+  ParamSpec& Optional();  // a kComponent or kPath that may be left out (default: empty string)
+};
+
+class ParamSchema {
+ public:
+  // Each adder appends a spec and returns it for chaining; the reference is valid until the next
+  // adder call.
+  ParamSpec& Bool(const std::string& name, bool default_value, const std::string& doc);
+  ParamSpec& Int(const std::string& name, int64_t default_value, const std::string& doc);
+  ParamSpec& Double(const std::string& name, double default_value, const std::string& doc);
+  ParamSpec& String(const std::string& name, const std::string& default_value,
+                    const std::string& doc);
+  ParamSpec& Path(const std::string& name, const std::string& doc);  // required by default
+  ParamSpec& DoubleList(const std::string& name, std::vector<double> default_value,
+                        const std::string& doc);
+  ParamSpec& StringList(const std::string& name, std::vector<std::string> default_value,
+                        const std::string& doc);
+  ParamSpec& Component(const std::string& name, Interface interface, const std::string& doc);
+
+  const std::vector<ParamSpec>& specs() const { return specs_; }
+  const ParamSpec* Find(const std::string& name) const;
+
+ private:
+  ParamSpec& Add(ParamSpec spec);
+  std::vector<ParamSpec> specs_;
+};
+
+// Why a value does not fit a spec ("must be >= 0, got -1"); empty when it fits.
+std::string CheckValue(const ParamSpec& spec, const ParamValue& value);
+
+// The validated values a component is built from: every key of its schema is present (defaults
+// filled in), each with the schema's type. Getters throw mimic::Error naming the key on misuse.
+class Params {
+ public:
+  void Set(const std::string& name, ParamValue value);
+  bool Has(const std::string& name) const;
+
+  bool GetBool(const std::string& name) const;
+  int64_t GetInt(const std::string& name) const;
+  double GetDouble(const std::string& name) const;
+  const std::string& GetString(const std::string& name) const;
+  std::filesystem::path GetPath(const std::string& name) const;
+  const std::vector<double>& GetDoubles(const std::string& name) const;
+  const std::vector<std::string>& GetStrings(const std::string& name) const;
+
+  const std::map<std::string, ParamValue>& values() const { return values_; }
+
+ private:
+  const ParamValue& At(const std::string& name, const char* wanted) const;
+  std::map<std::string, ParamValue> values_;
+};
+
+}  // namespace mimic

@@ -1,0 +1,113 @@
+// Plugin registration: what a plugin library exports, and the MIMIC_PLUGIN macro that writes it.
+//
+//   #include <mimic/plugin.h>
+//   MIMIC_PLUGIN("my_plugin", "1.0.0") {
+//     registrar.Add<MyCamera>("my_camera", "frames from my device", MyCamera::Schema());
+//   }
+//
+// where MyCamera derives from mimic::Camera and has a constructor MyCamera(const ComponentContext&).
+//
+// The library exports one symbol, `mimic_plugin_descriptor` (a Boost.DLL alias), a function
+// returning a PluginDescriptor. The host reads abi_version, descriptor_size and descriptor_align
+// first and refuses the library, naming the file and both values, before it calls anything else
+// if they differ from its own.
+#pragma once
+
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <string>
+#include <type_traits>
+#include <utility>
+
+#include <boost/dll/alias.hpp>
+
+#include "mimic/camera.h"
+#include "mimic/component.h"
+#include "mimic/explorer.h"
+#include "mimic/params.h"
+#include "mimic/policy.h"
+#include "mimic/position_estimator.h"
+#include "mimic/robot.h"
+#include "mimic/version.h"
+
+namespace mimic {
+
+// Bumped whenever an interface, a shared type or the descriptor changes layout or meaning.
+inline constexpr uint32_t kAbiVersion = 1;
+
+using Factory = std::function<std::unique_ptr<Component>(const ComponentContext&)>;
+
+// One kind of component a plugin offers.
+struct ComponentInfo {
+  Interface interface = Interface::kCamera;
+  std::string name;     // unique across plugins, e.g. "bullet_arm"; used as `plugin:` in YAML
+  std::string summary;  // one line for `mimic plugins`
+  ParamSchema schema;
+  Factory factory;
+};
+
+// Collects a plugin's components when the host loads it.
+class PluginRegistrar {
+ public:
+  virtual ~PluginRegistrar();
+  virtual void Add(ComponentInfo info) = 0;
+
+  // Registers T (derived from one of the five interfaces, constructible from a
+  // const ComponentContext&) under `name`.
+  template <class T>
+  void Add(std::string name, std::string summary, ParamSchema schema) {
+    static_assert(std::is_base_of_v<Component, T>, "T must derive from a mimic interface");
+    static_assert(std::is_constructible_v<T, const ComponentContext&>,
+                  "T needs a constructor T(const mimic::ComponentContext&)");
+    ComponentInfo info;
+    info.interface = T::kInterface;
+    info.name = std::move(name);
+    info.summary = std::move(summary);
+    info.schema = std::move(schema);
+    info.factory = [](const ComponentContext& ctx) -> std::unique_ptr<Component> {
+      return std::make_unique<T>(ctx);
+    };
+    Add(std::move(info));
+  }
+};
+
+// The layout of the first three fields never changes, whatever the ABI version.
+struct PluginDescriptor {
+  uint32_t abi_version;
+  uint32_t descriptor_size;
+  uint32_t descriptor_align;
+  uint32_t reserved;
+  const char* name;         // the plugin's name, e.g. "mimic_sim"
+  const char* version;      // the plugin's own version
+  const char* sdk_version;  // MIMIC_VERSION_STRING of the SDK it was built against
+  const char* compiler;     // __VERSION__ of the compiler that built it
+  void (*register_components)(PluginRegistrar& registrar);
+};
+
+using DescriptorFunction = const PluginDescriptor*();
+inline constexpr const char* kDescriptorSymbol = "mimic_plugin_descriptor";
+
+}  // namespace mimic
+
+// Defines the plugin's descriptor and opens the body of its registration function, in which
+// `registrar` is a mimic::PluginRegistrar&. Use once per library, at namespace scope.
+#define MIMIC_PLUGIN(NAME, VERSION)                                                    \
+  static void MimicRegisterComponents(::mimic::PluginRegistrar& registrar);            \
+  namespace {                                                                          \
+  const ::mimic::PluginDescriptor* MimicPluginDescriptor() {                           \
+    static const ::mimic::PluginDescriptor descriptor = {                              \
+        ::mimic::kAbiVersion,                                                          \
+        static_cast<uint32_t>(sizeof(::mimic::PluginDescriptor)),                      \
+        static_cast<uint32_t>(alignof(::mimic::PluginDescriptor)),                     \
+        0u,                                                                            \
+        NAME,                                                                          \
+        VERSION,                                                                       \
+        MIMIC_VERSION_STRING,                                                          \
+        __VERSION__,                                                                   \
+        &MimicRegisterComponents};                                                     \
+    return &descriptor;                                                                \
+  }                                                                                    \
+  }                                                                                    \
+  BOOST_DLL_ALIAS(MimicPluginDescriptor, mimic_plugin_descriptor)                      \
+  static void MimicRegisterComponents(::mimic::PluginRegistrar& registrar)

@@ -29,7 +29,9 @@ file(RELATIVE_PATH MIMIC_LIB_FROM_BIN "/${CMAKE_INSTALL_BINDIR}" "/${CMAKE_INSTA
 
 add_compile_options(-Wall -Wextra -Wno-unused-parameter)
 if(MIMIC_SANITIZE)
-  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  # -Wmaybe-uninitialized gives false positives on std::variant under ASan (GCC 12).
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer
+                      -fno-sanitize-recover=undefined -Wno-maybe-uninitialized)
   add_link_options(-fsanitize=address,undefined)
 endif()
 

@@ -1,0 +1,65 @@
+# Tests: GoogleTest under CTest. Plugins are tested as real shared libraries, including
+# deliberately broken ones; their paths reach the tests through generator expressions.
+include(GoogleTest)
+
+set(good_dir "${CMAKE_CURRENT_BINARY_DIR}/plugins/good")
+set(shadow_dir "${CMAKE_CURRENT_BINARY_DIR}/plugins/shadow")
+set(broken_dir "${CMAKE_CURRENT_BINARY_DIR}/plugins/broken")
+
+mimic_add_plugin(mimic_test_good SOURCES plugins/good_plugin.cc LINK opencv_imgproc
+                 OUTPUT_DIRECTORY "${good_dir}" NO_INSTALL)
+mimic_add_plugin(mimic_test_shadow SOURCES plugins/shadow_plugin.cc
+                 OUTPUT_DIRECTORY "${shadow_dir}" NO_INSTALL)
+foreach(bad bad_abi_old bad_size registration_throws)
+  mimic_add_plugin(${bad} SOURCES plugins/${bad}.cc OUTPUT_DIRECTORY "${broken_dir}" NO_INSTALL)
+endforeach()
+mimic_add_plugin(undefined_symbol SOURCES plugins/undefined_symbol.cc
+                 OUTPUT_DIRECTORY "${broken_dir}" NO_INSTALL ALLOW_UNDEFINED)
+add_library(no_descriptor MODULE plugins/no_descriptor.cc)
+set_target_properties(no_descriptor PROPERTIES PREFIX "" LIBRARY_OUTPUT_DIRECTORY "${broken_dir}")
+file(WRITE "${broken_dir}/not_elf.so" "this is a text file, not a shared object\n")
+add_custom_target(mimic_test_plugins DEPENDS mimic_test_good mimic_test_shadow bad_abi_old bad_size
+                  registration_throws undefined_symbol no_descriptor)
+
+add_executable(mimic_tests
+  loader_test.cc
+  params_test.cc
+  pipeline_test.cc
+  preview_test.cc
+  types_test.cc
+)
+target_link_libraries(mimic_tests PRIVATE mimic_core GTest::gtest_main)
+add_dependencies(mimic_tests mimic_test_plugins mimic)
+target_compile_definitions(mimic_tests PRIVATE
+  MIMIC_TEST_GOOD_PLUGIN="$<TARGET_FILE:mimic_test_good>"
+  MIMIC_TEST_SHADOW_PLUGIN="$<TARGET_FILE:mimic_test_shadow>"
+  MIMIC_TEST_GOOD_DIR="${good_dir}"
+  MIMIC_TEST_SHADOW_DIR="${shadow_dir}"
+  MIMIC_TEST_BROKEN_DIR="${broken_dir}"
+  MIMIC_TEST_BAD_ABI="$<TARGET_FILE:bad_abi_old>"
+  MIMIC_TEST_BAD_SIZE="$<TARGET_FILE:bad_size>"
+  MIMIC_TEST_UNDEFINED="$<TARGET_FILE:undefined_symbol>"
+  MIMIC_TEST_NO_DESCRIPTOR="$<TARGET_FILE:no_descriptor>"
+  MIMIC_TEST_THROWS="$<TARGET_FILE:registration_throws>"
+  MIMIC_TEST_NOT_ELF="${broken_dir}/not_elf.so"
+  MIMIC_EXE="$<TARGET_FILE:mimic>"
+  MIMIC_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+  MIMIC_BUILTIN_PLUGIN_DIR="${MIMIC_PLUGIN_OUTPUT_DIR}")
+gtest_discover_tests(mimic_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 120)
+
+add_executable(mimic_cli_tests cli_test.cc)
+target_link_libraries(mimic_cli_tests PRIVATE GTest::gtest_main nlohmann_json::nlohmann_json)
+add_dependencies(mimic_cli_tests mimic_test_plugins mimic mimic_camera mimic_vision)
+target_compile_definitions(mimic_cli_tests PRIVATE
+  MIMIC_EXE="$<TARGET_FILE:mimic>"
+  MIMIC_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+  MIMIC_TEST_GOOD_DIR="${good_dir}"
+  MIMIC_TEST_BROKEN_DIR="${broken_dir}")
+gtest_discover_tests(mimic_cli_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 120)
+
+# The SDK as users get it: installed into a prefix, then an out-of-tree plugin built with
+# find_package(mimic) and loaded by the installed host.
+add_test(NAME sdk_install_and_out_of_tree_plugin
+  COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/install_test.sh" "${PROJECT_BINARY_DIR}"
+          "${PROJECT_SOURCE_DIR}" "${CMAKE_CURRENT_BINARY_DIR}/install_test")
+set_tests_properties(sdk_install_and_out_of_tree_plugin PROPERTIES TIMEOUT 600)

@@ -70,10 +70,13 @@ int main(int argc, char** argv) {
                "Compose a pipeline in YAML, then `mimic check` and `mimic run` it."};
   app.set_version_flag("--version", std::string("mimic ") + MIMIC_VERSION_STRING);
   app.require_subcommand(1);
+  app.fallthrough();  // global options may follow the verb: `mimic plugins --plugin-path D`
   Globals g;
   app.add_option("--plugin-path", g.plugin_paths,
                  "a folder of plugins searched before all others (repeatable)")
-      ->type_name("DIR");
+      ->type_name("DIR")
+      ->expected(1)
+      ->multi_option_policy(CLI::MultiOptionPolicy::TakeAll);
   app.add_flag("-v,--verbose", g.verbose, "debug messages");
   app.add_flag("-q,--quiet", g.quiet, "warnings and errors only");
 

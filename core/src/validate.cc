@@ -46,6 +46,12 @@ std::string Show(const YAML::Node& node) {
   return "nothing";
 }
 
+// "a camera", "an estimator".
+std::string Article(Interface i) {
+  const std::string word = ToString(i);
+  return (word[0] == 'e' ? "an " : "a ") + word;
+}
+
 }  // namespace
 
 std::optional<ParamValue> ConvertParam(const ParamSpec& spec, const YAML::Node& node,
@@ -238,9 +244,9 @@ class Validator {
     }
     const std::optional<Interface> i = InterfaceOf(*d);
     if (i && *i != spec.component_interface) {
-      Error(mark, owner + ": parameter '" + spec.name + "' needs a " +
-                      ToString(spec.component_interface) + ", but '" + target + "' is a " +
-                      ToString(*i));
+      Error(mark, owner + ": parameter '" + spec.name + "' needs " +
+                      Article(spec.component_interface) + ", but '" + target + "' is " +
+                      Article(*i));
       return false;
     }
     return true;
@@ -270,9 +276,9 @@ class Validator {
         continue;
       }
       if (declared && *declared != kind->info->interface) {
-        Error(d.plugin_mark, owner + ": plugin '" + d.plugin + "' is a " +
-                                 ToString(kind->info->interface) + ", but the component is declared "
-                                 "as a " + ToString(*declared));
+        Error(d.plugin_mark, owner + ": plugin '" + d.plugin + "' is " +
+                               Article(kind->info->interface) + ", but the component is declared "
+                               "as " + Article(*declared));
       }
       ResolvedComponent rc;
       rc.name = d.name;

@@ -144,13 +144,14 @@ const ParamSpec* ParamSchema::Find(const std::string& name) const {
 
 namespace {
 
+// `what` names a list element ("element 2 ") or is empty for a single number.
 std::string CheckNumber(const ParamSpec& spec, double x, const std::string& what) {
-  if (!std::isfinite(x)) return what + " must be finite, got " + FormatNumber(x);
+  if (!std::isfinite(x)) return what + "must be finite, got " + FormatNumber(x);
   if (spec.min && x < *spec.min) {
-    return what + " must be >= " + FormatNumber(*spec.min) + ", got " + FormatNumber(x);
+    return what + "must be >= " + FormatNumber(*spec.min) + ", got " + FormatNumber(x);
   }
   if (spec.max && x > *spec.max) {
-    return what + " must be <= " + FormatNumber(*spec.max) + ", got " + FormatNumber(x);
+    return what + "must be <= " + FormatNumber(*spec.max) + ", got " + FormatNumber(x);
   }
   return {};
 }
@@ -160,10 +161,10 @@ std::string CheckNumber(const ParamSpec& spec, double x, const std::string& what
 std::string CheckValue(const ParamSpec& spec, const ParamValue& value) {
   switch (spec.type) {
     case ParamType::kInt:
-      if (auto* i = std::get_if<int64_t>(&value)) return CheckNumber(spec, double(*i), "value");
+      if (auto* i = std::get_if<int64_t>(&value)) return CheckNumber(spec, double(*i), "");
       break;
     case ParamType::kDouble:
-      if (auto* d = std::get_if<double>(&value)) return CheckNumber(spec, *d, "value");
+      if (auto* d = std::get_if<double>(&value)) return CheckNumber(spec, *d, "");
       break;
     case ParamType::kDoubleList:
       if (auto* v = std::get_if<std::vector<double>>(&value)) {
@@ -172,7 +173,7 @@ std::string CheckValue(const ParamSpec& spec, const ParamValue& value) {
                  std::to_string(v->size());
         }
         for (size_t i = 0; i < v->size(); ++i) {
-          std::string why = CheckNumber(spec, (*v)[i], "element " + std::to_string(i));
+          std::string why = CheckNumber(spec, (*v)[i], "element " + std::to_string(i) + " ");
           if (!why.empty()) return why;
         }
       }

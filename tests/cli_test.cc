@@ -1,0 +1,216 @@
+// The `mimic` executable as users run it: exit statuses, messages, the run folder, Ctrl-C.
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <thread>
+
+#include <nlohmann/json.hpp>
+
+namespace {
+
+using ::testing::HasSubstr;
+using ::testing::Not;
+namespace fs = std::filesystem;
+
+struct Result {
+  int status = -1;  // exit status, or 128 + signal
+  std::string output;
+};
+
+Result Mimic(const std::string& args) {
+  const std::string cmd = std::string(MIMIC_EXE) + " " + args + " 2>&1";
+  Result r;
+  FILE* pipe = ::popen(cmd.c_str(), "r");
+  char buf[4096];
+  size_t n;
+  while ((n = std::fread(buf, 1, sizeof buf, pipe)) > 0) r.output.append(buf, n);
+  const int raw = ::pclose(pipe);
+  r.status = WIFEXITED(raw) ? WEXITSTATUS(raw) : 128 + WTERMSIG(raw);
+  return r;
+}
+
+const std::string kGood = std::string("--plugin-path ") + MIMIC_TEST_GOOD_DIR;
+const std::string kBroken = std::string("--plugin-path ") + MIMIC_TEST_BROKEN_DIR;
+
+fs::path TempDir(const std::string& name) {
+  const fs::path d = fs::temp_directory_path() / ("mimic_cli_" + name + std::to_string(::getpid()));
+  fs::remove_all(d);
+  fs::create_directories(d);
+  return d;
+}
+
+TEST(Cli, HelpOnEveryVerb) {
+  for (const char* verb : {"run", "check", "plugins", "inspect"}) {
+    const Result r = Mimic(std::string(verb) + " --help");
+    EXPECT_EQ(r.status, 0) << verb;
+    EXPECT_THAT(r.output, HasSubstr("Usage")) << verb;
+  }
+}
+
+TEST(Cli, PluginsListsBuiltInsWithNoVariableSet) {
+  const Result r = Mimic("plugins");
+  EXPECT_EQ(r.status, 0);
+  EXPECT_THAT(r.output, HasSubstr("(built-in)"));
+  EXPECT_THAT(r.output, HasSubstr("pattern_camera"));
+  EXPECT_THAT(r.output, HasSubstr("color_marker"));
+}
+
+TEST(Cli, PluginsListsBrokenLibrariesWithReasonsAndDoesNotCrash) {
+  const Result r = Mimic("plugins " + kBroken + " " + kGood);
+  EXPECT_EQ(r.status, 0) << r.output;
+  EXPECT_THAT(r.output, HasSubstr("mimic_test_good 1.2.3"));
+  EXPECT_THAT(r.output, HasSubstr("not loaded: "));
+  EXPECT_THAT(r.output, HasSubstr("ABI 0"));
+  EXPECT_THAT(r.output, HasSubstr("undefined symbol"));
+  EXPECT_THAT(r.output, HasSubstr("not an ELF"));
+  // --plugin-path comes first in the search order.
+  EXPECT_LT(r.output.find(MIMIC_TEST_BROKEN_DIR), r.output.find("(built-in)"));
+}
+
+TEST(Cli, PluginsJsonParses) {
+  const Result r = Mimic("plugins --json " + kGood);
+  ASSERT_EQ(r.status, 0);
+  const auto j = nlohmann::json::parse(r.output);
+  bool found = false;
+  for (const auto& p : j["plugins"]) found |= p["name"] == "mimic_test_good";
+  EXPECT_TRUE(found);
+}
+
+TEST(Cli, MimicPluginPathIsSearched) {
+  const std::string cmd = std::string("MIMIC_PLUGIN_PATH=") + MIMIC_TEST_GOOD_DIR + " " +
+                          MIMIC_EXE + " plugins 2>&1";
+  FILE* pipe = ::popen(cmd.c_str(), "r");
+  std::string out;
+  char buf[4096];
+  size_t n;
+  while ((n = std::fread(buf, 1, sizeof buf, pipe)) > 0) out.append(buf, n);
+  EXPECT_EQ(::pclose(pipe), 0);
+  EXPECT_THAT(out, HasSubstr("(MIMIC_PLUGIN_PATH)"));
+  EXPECT_THAT(out, HasSubstr("test_camera"));
+}
+
+TEST(Cli, InspectShowsTheWholeSchema) {
+  const Result r = Mimic("inspect pattern_camera");
+  EXPECT_EQ(r.status, 0);
+  EXPECT_THAT(r.output, HasSubstr("pattern_camera  (camera)"));
+  EXPECT_THAT(r.output, HasSubstr("motion"));
+  EXPECT_THAT(r.output, HasSubstr("one of sweep, circle, random"));
+  EXPECT_THAT(r.output, HasSubstr("unit px"));
+  EXPECT_THAT(r.output, HasSubstr("range [8, 4096]"));
+  const Result stage = Mimic("inspect preview");
+  EXPECT_EQ(stage.status, 0);
+  EXPECT_THAT(stage.output, HasSubstr("component(camera)"));
+  EXPECT_THAT(stage.output, HasSubstr("required"));
+}
+
+TEST(Cli, InspectJson) {
+  const Result r = Mimic("inspect color_marker --json");
+  ASSERT_EQ(r.status, 0);
+  const auto j = nlohmann::json::parse(r.output);
+  EXPECT_EQ(j["interface"], "estimator");
+  EXPECT_GE(j["params"].size(), 5u);
+}
+
+TEST(Cli, InspectUnknownSuggests) {
+  const Result r = Mimic("inspect color_markr");
+  EXPECT_EQ(r.status, 2);
+  EXPECT_THAT(r.output, HasSubstr("did you mean 'color_marker'?"));
+}
+
+TEST(Cli, CheckShippedConfigs) {
+  const Result r = Mimic(std::string("check ") + MIMIC_SOURCE_DIR + "/configs/preview.yaml --build");
+  EXPECT_EQ(r.status, 0) << r.output;
+  EXPECT_THAT(r.output, HasSubstr("ok (2 components, 1 stages, built)"));
+}
+
+TEST(Cli, CheckReportsEveryErrorWithPositionsAndFails) {
+  const fs::path d = TempDir("check");
+  std::ofstream(d / "bad.yaml") << "components:\n"
+                                   "  cam:\n"
+                                   "    interface: camera\n"
+                                   "    plugin: pattern_camra\n"
+                                   "  est:\n"
+                                   "    interface: estimator\n"
+                                   "    plugin: color_marker\n"
+                                   "    params: {grid: 0, hue: 3}\n"
+                                   "stages:\n"
+                                   "  - stage: preview\n"
+                                   "    params: {camera: cam, estimator: ets}\n";
+  const Result r = Mimic("check " + (d / "bad.yaml").string());
+  EXPECT_EQ(r.status, 2);
+  const std::string f = (d / "bad.yaml").string();
+  EXPECT_THAT(r.output, HasSubstr(f + ":4:13: error: component 'cam': unknown plugin 'pattern_camra' "
+                                      "(did you mean 'pattern_camera'?)"));
+  EXPECT_THAT(r.output, HasSubstr(f + ":8:20: error: component 'est': parameter 'grid'"));
+  EXPECT_THAT(r.output, HasSubstr(f + ":8:23: error: component 'est': unknown parameter 'hue'"));
+  EXPECT_THAT(r.output, HasSubstr(f + ":11:38: error: stage 'preview': parameter 'estimator' names "
+                                      "component 'ets'"));
+  EXPECT_THAT(r.output, HasSubstr("4 errors"));
+  fs::remove_all(d);
+}
+
+TEST(Cli, CheckOfAMissingFile) {
+  const Result r = Mimic("check /nonexistent/p.yaml");
+  EXPECT_EQ(r.status, 2);
+  EXPECT_THAT(r.output, HasSubstr("/nonexistent/p.yaml: error: cannot open the pipeline file"));
+}
+
+TEST(Cli, RunWritesARunFolderAndEndsWithTheReportPath) {
+  const fs::path d = TempDir("run");
+  const Result r = Mimic(std::string("run ") + MIMIC_SOURCE_DIR + "/configs/preview.yaml --runs " +
+                         d.string());
+  ASSERT_EQ(r.status, 0) << r.output;
+  EXPECT_THAT(r.output, HasSubstr("report: " + d.string()));
+  ASSERT_TRUE(fs::exists(d / "latest/summary.json"));
+  std::ifstream in(d / "latest/summary.json");
+  const auto j = nlohmann::json::parse(in);
+  EXPECT_EQ(j["status"], "ok");
+  EXPECT_GE(j["stages"][0]["metrics"]["cell_accuracy"].get<double>(), 0.95);
+  fs::remove_all(d);
+}
+
+TEST(Cli, CtrlCStopsCleanlyAndKeepsTheRunFolder) {
+  const fs::path d = TempDir("sigint");
+  std::ofstream(d / "long.yaml") << "components:\n"
+                                    "  cam: {interface: camera, plugin: pattern_camera}\n"
+                                    "stages:\n"
+                                    "  - stage: preview\n"
+                                    "    params: {camera: cam, frames: 1000000, save_frames: false}\n";
+  const pid_t pid = ::fork();
+  if (pid == 0) {
+    const std::string runs = (d / "runs").string();
+    const std::string file = (d / "long.yaml").string();
+    ::freopen("/dev/null", "w", stderr);
+    ::execl(MIMIC_EXE, MIMIC_EXE, "run", file.c_str(), "--run-dir", runs.c_str(), nullptr);
+    ::_exit(127);
+  }
+  // Wait until the stage runs, then interrupt.
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(30);
+  while (!fs::exists(d / "runs/01_preview/estimates.csv") &&
+         std::chrono::steady_clock::now() < deadline) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  ::kill(pid, SIGINT);
+  int raw = 0;
+  ::waitpid(pid, &raw, 0);
+  ASSERT_TRUE(WIFEXITED(raw)) << "killed by signal " << WTERMSIG(raw);
+  EXPECT_EQ(WEXITSTATUS(raw), 130);
+  std::ifstream in(d / "runs/summary.json");
+  const auto j = nlohmann::json::parse(in);
+  EXPECT_EQ(j["status"], "stopped");
+  EXPECT_EQ(j["stages"][0]["status"], "stopped");
+  EXPECT_GT(j["stages"][0]["metrics"]["frames"].get<double>(), 0.0);
+  fs::remove_all(d);
+}
+
+}  // namespace

@@ -1,0 +1,27 @@
+#!/usr/bin/env bash
+# Installs mimic from the build tree into a fresh prefix, builds sdk/examples/hello_plugin out of
+# tree against it with find_package(mimic), and loads the result with the installed host.
+# Usage: install_test.sh BUILD_DIR SOURCE_DIR WORK_DIR
+set -euo pipefail
+build=$1 src=$2 work=$3
+rm -rf "$work"
+mkdir -p "$work"
+prefix="$work/prefix"
+cmake --install "$build" --prefix "$prefix" > "$work/install.log"
+test -x "$prefix/bin/mimic"
+
+cmake -S "$src/sdk/examples/hello_plugin" -B "$work/hello" -G Ninja \
+  -DCMAKE_PREFIX_PATH="$prefix" -DCMAKE_BUILD_TYPE=Release > "$work/configure.log"
+cmake --build "$work/hello" > "$work/build.log"
+plugin_dir="$work/hello"
+test -f "$plugin_dir/hello_plugin.so"
+
+# The installed host finds its own plugins relative to itself, with no variable set...
+"$prefix/bin/mimic" plugins | tee "$work/plugins.txt" | grep -q "pattern_camera"
+grep -q "$prefix/lib/mimic/plugins  (built-in)" "$work/plugins.txt"
+# ... and the out-of-tree plugin through --plugin-path.
+"$prefix/bin/mimic" --plugin-path "$plugin_dir" inspect hello_estimator | grep -q "threshold"
+cp "$src/sdk/examples/hello_plugin/hello.yaml" "$work/hello.yaml"
+"$prefix/bin/mimic" --plugin-path "$plugin_dir" run "$work/hello.yaml" --runs "$work/runs"
+grep -q '"status": "ok"' "$work/runs/latest/summary.json"
+echo "install test: ok"

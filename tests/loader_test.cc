@@ -1,0 +1,183 @@
+// Loading real plugin libraries, good and deliberately broken: each broken one gives its own
+// precise message and none crashes the host.
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+
+#include <sys/stat.h>
+
+#include "loader.h"
+#include "registry.h"
+
+namespace mimic {
+namespace {
+
+using ::testing::HasSubstr;
+namespace fs = std::filesystem;
+
+std::string LoadError(const char* path) {
+  try {
+    LoadPlugin(path);
+  } catch (const Error& e) {
+    return e.what();
+  }
+  return "(loaded)";
+}
+
+TEST(Loader, GoodPluginRegistersItsComponents) {
+  auto plugin = LoadPlugin(MIMIC_TEST_GOOD_PLUGIN);
+  EXPECT_EQ(plugin->name, "mimic_test_good");
+  EXPECT_EQ(plugin->version, "1.2.3");
+  std::vector<std::string> names;
+  for (const ComponentInfo& c : plugin->components) names.push_back(c.name);
+  EXPECT_THAT(names, ::testing::Contains("test_camera"));
+  EXPECT_THAT(names, ::testing::Contains("test_robot"));
+  EXPECT_EQ(plugin->components.size(), 9u);
+}
+
+TEST(Loader, OldAbiIsRefusedWithBothVersions) {
+  const std::string e = LoadError(MIMIC_TEST_BAD_ABI);
+  EXPECT_THAT(e, HasSubstr(MIMIC_TEST_BAD_ABI));
+  EXPECT_THAT(e, HasSubstr("built for mimic plugin ABI 0"));
+  EXPECT_THAT(e, HasSubstr("this host speaks ABI " + std::to_string(kAbiVersion)));
+}
+
+TEST(Loader, WrongDescriptorSizeIsRefused) {
+  const std::string e = LoadError(MIMIC_TEST_BAD_SIZE);
+  EXPECT_THAT(e, HasSubstr("descriptor of size " + std::to_string(sizeof(PluginDescriptor) + 8)));
+  EXPECT_THAT(e, HasSubstr("expects size " + std::to_string(sizeof(PluginDescriptor))));
+}
+
+TEST(Loader, UndefinedSymbolIsReportedByTheLoader) {
+  const std::string e = LoadError(MIMIC_TEST_UNDEFINED);
+  EXPECT_THAT(e, HasSubstr("the dynamic loader refused it"));
+  EXPECT_THAT(e, HasSubstr("undefined symbol"));
+  EXPECT_THAT(e, HasSubstr("MimicTestFunctionThatDoesNotExist"));
+}
+
+TEST(Loader, SharedObjectWithoutDescriptorIsNotAPlugin) {
+  const std::string e = LoadError(MIMIC_TEST_NO_DESCRIPTOR);
+  EXPECT_THAT(e, HasSubstr("exports no 'mimic_plugin_descriptor' symbol"));
+}
+
+TEST(Loader, NonElfFileIsRefused) {
+  EXPECT_THAT(LoadError(MIMIC_TEST_NOT_ELF), HasSubstr("is not an ELF shared object"));
+}
+
+TEST(Loader, ThrowingRegistrationIsReportedWithItsMessage) {
+  const std::string e = LoadError(MIMIC_TEST_THROWS);
+  EXPECT_THAT(e, HasSubstr("threw while registering"));
+  EXPECT_THAT(e, HasSubstr("the licence file is missing"));
+}
+
+TEST(Loader, MissingFileIsReported) {
+  EXPECT_THAT(LoadError("/nonexistent/plugin.so"), HasSubstr("cannot be read"));
+}
+
+TEST(Loader, WorldWritablePluginIsRefused) {
+  const fs::path dir = fs::temp_directory_path() / ("mimic_ww_" + std::to_string(::getpid()));
+  fs::create_directories(dir);
+  const fs::path copy = dir / "copy.so";
+  fs::copy_file(MIMIC_TEST_GOOD_PLUGIN, copy, fs::copy_options::overwrite_existing);
+  ::chmod(copy.c_str(), 0666);
+  EXPECT_THAT(LoadError(copy.c_str()), HasSubstr("world-writable"));
+  ::chmod(copy.c_str(), 0644);
+  ::chmod(dir.c_str(), 0777);  // a world-writable folder without the sticky bit
+  EXPECT_THAT(LoadError(copy.c_str()), HasSubstr("world-writable folder"));
+  ::chmod(dir.c_str(), 0755);
+  EXPECT_EQ(LoadError(copy.c_str()), "(loaded)");
+  fs::remove_all(dir);
+}
+
+TEST(Registry, ScanKeepsBrokenPluginsWithReasonsAndLoadsTheRest) {
+  Registry r;
+  r.Scan({{MIMIC_TEST_BROKEN_DIR, "test"}, {MIMIC_TEST_GOOD_DIR, "test"}});
+  EXPECT_EQ(r.plugins().size(), 1u);
+  EXPECT_EQ(r.broken().size(), 6u);  // old ABI, size, throws, undefined, no descriptor, not ELF
+  for (const BrokenPlugin& b : r.broken()) EXPECT_FALSE(b.reason.empty()) << b.path;
+  EXPECT_NE(r.Find("test_camera"), nullptr);
+  EXPECT_EQ(r.Find("no_such_thing"), nullptr);
+}
+
+TEST(Registry, FirstPluginOnThePathWinsAndTheOtherIsShadowed) {
+  Registry r;
+  r.Scan({{MIMIC_TEST_GOOD_DIR, "a"}, {MIMIC_TEST_SHADOW_DIR, "b"}});
+  ASSERT_EQ(r.shadowed().size(), 1u);
+  EXPECT_EQ(r.shadowed()[0].name, "test_camera");
+  EXPECT_EQ(r.Find("test_camera")->plugin->name, "mimic_test_good");
+
+  Registry reversed;
+  reversed.Scan({{MIMIC_TEST_SHADOW_DIR, "b"}, {MIMIC_TEST_GOOD_DIR, "a"}});
+  EXPECT_EQ(reversed.Find("test_camera")->plugin->name, "mimic_test_shadow");
+}
+
+TEST(Registry, TheSameFileReachedTwiceIsLoadedOnce) {
+  Registry r;
+  r.Scan({{MIMIC_TEST_GOOD_DIR, "a"}, {MIMIC_TEST_GOOD_DIR, "again"}});
+  EXPECT_EQ(r.plugins().size(), 1u);
+  EXPECT_TRUE(r.shadowed().empty());
+}
+
+TEST(Registry, MimicPluginPathIsSearchedAfterTheCommandLine) {
+  ::setenv("MIMIC_PLUGIN_PATH", "/env/a:/env/b", 1);
+  const auto path = PluginSearchPath({"/cli"}, {"/pipeline"});
+  ::unsetenv("MIMIC_PLUGIN_PATH");
+  ASSERT_GE(path.size(), 5u);
+  EXPECT_EQ(path[0].dir, "/cli");
+  EXPECT_EQ(path[1].dir, "/pipeline");
+  EXPECT_EQ(path[2].dir, "/env/a");
+  EXPECT_EQ(path[3].dir, "/env/b");
+  EXPECT_EQ(path[4].origin, "built-in");
+}
+
+ComponentContext Context(const std::string& name, Params params = {}) {
+  return ComponentContext(name, "kind", std::move(params), 1, ".",
+                          [](const std::string&) { return nullptr; });
+}
+
+TEST(Components, AnObjectKeepsItsLibraryAlive) {
+  std::shared_ptr<Component> camera;
+  {
+    Registry r;
+    r.AddFile(MIMIC_TEST_GOOD_PLUGIN);
+    const RegisteredComponent* kind = r.Find("test_camera");
+    ASSERT_NE(kind, nullptr);
+    Params p;
+    for (const ParamSpec& s : kind->info->schema.specs()) p.Set(s.name, *s.default_value);
+    camera = CreateComponent(kind->plugin, *kind->info, Context("cam", p));
+  }  // the registry is gone; the camera still works
+  auto& cam = dynamic_cast<Camera&>(*camera);
+  Frame f;
+  cam.Reset(0);
+  ASSERT_TRUE(cam.Grab(f).ok());
+  EXPECT_EQ(f.image.cols, 40);
+}
+
+TEST(Components, FactoryExceptionsCrossTheBoundaryWithTheirMessage) {
+  Registry r;
+  r.AddFile(MIMIC_TEST_GOOD_PLUGIN);
+  const RegisteredComponent* kind = r.Find("throwing_camera");
+  try {
+    CreateComponent(kind->plugin, *kind->info, Context("cam"));
+    FAIL() << "expected a throw";
+  } catch (const Error& e) {  // mimic::Error's typeinfo is shared through libmimic_sdk
+    EXPECT_THAT(e.what(), HasSubstr("/dev/video9"));
+  }
+}
+
+TEST(Components, AFactoryThatLiesAboutItsInterfaceIsCaught) {
+  Registry r;
+  r.AddFile(MIMIC_TEST_GOOD_PLUGIN);
+  const RegisteredComponent* kind = r.Find("lying_robot");
+  try {
+    CreateComponent(kind->plugin, *kind->info, Context("arm"));
+    FAIL() << "expected a throw";
+  } catch (const Error& e) {
+    EXPECT_THAT(e.what(), HasSubstr("not a robot"));
+  }
+}
+
+}  // namespace
+}  // namespace mimic

@@ -1,0 +1,214 @@
+// mimic_test_good: small, predictable components of every interface, for the host's tests.
+#include <algorithm>
+#include <cmath>
+
+#include <mimic/plugin.h>
+#include <opencv2/imgproc.hpp>
+
+namespace mimic::test {
+
+// A dark image with one bright square whose centre visits the grid's cells in order.
+class TestCamera : public Camera {
+ public:
+  explicit TestCamera(const ComponentContext& ctx)
+      : size_(static_cast<int>(ctx.params().GetInt("size"))),
+        frames_(ctx.params().GetInt("frames")),
+        grid_(static_cast<int>(ctx.params().GetInt("grid"))) {}
+  static ParamSchema Schema() {
+    ParamSchema s;
+    s.Int("size", 40, "image side").Range(10, 1000).Unit("px");
+    s.Int("frames", 25, "frames before the end of the stream").Min(1);
+    s.Int("grid", 5, "cells per side").Range(1, 20);
+    s.Double("gain", 1.0, "unused; for range tests").Range(0.0, 2.0).Unit("1");
+    s.String("mode", "cells", "unused; for choice tests").Choices({"cells", "still"});
+    s.DoubleList("offset", {0, 0}, "unused; for list tests").Size(2);
+    s.Bool("flag", false, "unused; for bool tests");
+    return s;
+  }
+  CameraInfo Info() const override { return {size_, size_, 30.0, false}; }
+  void Reset(uint64_t) override { index_ = 0; }
+  Status Grab(Frame& out) override {
+    if (index_ >= frames_) return Status::EndOfStream();
+    const int cell = static_cast<int>(index_ % (grid_ * grid_));
+    const ImagePoint c = CellCenter(cell, grid_);
+    out.image = cv::Mat(size_, size_, CV_8UC3, cv::Scalar::all(10));
+    const int half = std::max(1, size_ / (4 * grid_));
+    const cv::Point p(int(c.u * size_), int(c.v * size_));
+    cv::rectangle(out.image, p - cv::Point(half, half), p + cv::Point(half, half),
+                  cv::Scalar::all(250), cv::FILLED);
+    out.index = index_;
+    out.stamp_s = index_ / 30.0;
+    out.labels.assign(1, Label{LabelKind::kHand, c, true});
+    ++index_;
+    return Status::Ok();
+  }
+
+ private:
+  int size_;
+  int64_t frames_;
+  int grid_;
+  int64_t index_ = 0;
+};
+
+// Brightness per cell, normalised: finds TestCamera's square.
+class BrightestCell : public PositionEstimator {
+ public:
+  explicit BrightestCell(const ComponentContext& ctx)
+      : grid_(static_cast<int>(ctx.params().GetInt("grid"))) {}
+  static ParamSchema Schema() {
+    ParamSchema s;
+    s.Int("grid", 5, "cells per side").Range(1, 20);
+    return s;
+  }
+  int grid() const override { return grid_; }
+  Status Locate(const Frame& frame, Estimate& out) override {
+    out.grid = grid_;
+    out.probs.assign(size_t(grid_) * grid_, 0.0f);
+    cv::cvtColor(frame.image, gray_, cv::COLOR_BGR2GRAY);
+    for (int y = 0; y < gray_.rows; ++y) {
+      for (int x = 0; x < gray_.cols; ++x) {
+        const uchar g = gray_.at<uchar>(y, x);
+        if (g > 128) out.probs[(y * grid_ / gray_.rows) * grid_ + x * grid_ / gray_.cols] += g;
+      }
+    }
+    CompleteEstimate(out);
+    return Status::Ok();
+  }
+
+ private:
+  int grid_;
+  cv::Mat gray_;
+};
+
+// Joints that integrate their velocity commands; no physics.
+class TestRobot : public Robot {
+ public:
+  explicit TestRobot(const ComponentContext& ctx) {
+    const int n = static_cast<int>(ctx.params().GetInt("joints"));
+    for (int i = 0; i < n; ++i) {
+      info_.joints.push_back({"j" + std::to_string(i), JointType::kRevolute, -1.0, 1.0, 1.0, 1.0});
+    }
+    state_.position.assign(n, 0.0);
+    state_.velocity.assign(n, 0.0);
+  }
+  static ParamSchema Schema() {
+    ParamSchema s;
+    s.Int("joints", 2, "number of joints").Range(1, 32);
+    s.Component("camera", Interface::kCamera, "a camera it depends on (optional)").Optional();
+    return s;
+  }
+  RobotInfo Info() const override { return info_; }
+  void Reset(uint64_t) override {
+    std::fill(state_.position.begin(), state_.position.end(), 0.0);
+    state_.stamp_s = 0.0;
+  }
+  Status Apply(const std::vector<double>& command) override {
+    if (command.size() != state_.position.size()) return Status::Failure("wrong command size");
+    for (size_t i = 0; i < command.size(); ++i) {
+      state_.velocity[i] = command[i];
+      state_.position[i] = std::clamp(state_.position[i] + command[i] * info_.control_period_s,
+                                      -1.0, 1.0);
+    }
+    state_.stamp_s += info_.control_period_s;
+    return Status::Ok();
+  }
+  JointState State() const override { return state_; }
+
+ private:
+  RobotInfo info_;
+  JointState state_;
+};
+
+class ZeroPolicy : public Policy {
+ public:
+  explicit ZeroPolicy(const ComponentContext&) {}
+  void Configure(const PolicySpec& spec) override { size_ = spec.action_size; }
+  void Act(const std::vector<double>&, std::vector<double>& action) override {
+    action.assign(size_, 0.0);
+  }
+  void Observe(const Transition&) override {}
+  UpdateStats Update() override { return {}; }
+  void Save(const std::filesystem::path&) const override {}
+  void Load(const std::filesystem::path&) override {}
+
+ private:
+  int size_ = 0;
+};
+
+class ConstantExplorer : public Explorer {
+ public:
+  explicit ConstantExplorer(const ComponentContext& ctx) : value_(ctx.params().GetDouble("value")) {}
+  static ParamSchema Schema() {
+    ParamSchema s;
+    s.Double("value", 0.1, "added to every action").Range(-1, 1);
+    return s;
+  }
+  void Reset(uint64_t) override {}
+  void Perturb(const ExploreInput&, std::vector<double>& action) override {
+    for (double& a : action) a += value_;
+  }
+
+ private:
+  double value_;
+};
+
+// Estimator that needs a camera: tests component references and build order.
+class NeedsCamera : public PositionEstimator {
+ public:
+  explicit NeedsCamera(const ComponentContext& ctx)
+      : camera_(ctx.Resolve<Camera>("source")) {}
+  static ParamSchema Schema() {
+    ParamSchema s;
+    s.Component("source", Interface::kCamera, "the camera");
+    s.Component("other", Interface::kEstimator, "another estimator (optional)").Optional();
+    return s;
+  }
+  int grid() const override { return 5; }
+  Status Locate(const Frame&, Estimate& out) override { return Status::Ok(); }
+
+ private:
+  Camera& camera_;
+};
+
+class ThrowingCamera : public Camera {
+ public:
+  explicit ThrowingCamera(const ComponentContext& ctx) {
+    throw Error("cannot open device /dev/video9: no such device");
+  }
+  CameraInfo Info() const override { return {}; }
+  void Reset(uint64_t) override {}
+  Status Grab(Frame&) override { return Status::Ok(); }
+};
+
+// A camera whose Grab fails: tests that the host names component and plugin.
+class FailingCamera : public Camera {
+ public:
+  explicit FailingCamera(const ComponentContext&) {}
+  CameraInfo Info() const override { return {8, 8, 30.0, true}; }
+  void Reset(uint64_t) override {}
+  Status Grab(Frame&) override { return Status::Failure("device unplugged"); }
+};
+
+}  // namespace mimic::test
+
+MIMIC_PLUGIN("mimic_test_good", "1.2.3") {
+  using namespace mimic::test;
+  registrar.Add<TestCamera>("test_camera", "a bright square on the grid", TestCamera::Schema());
+  registrar.Add<BrightestCell>("brightest_cell", "brightness per cell", BrightestCell::Schema());
+  registrar.Add<TestRobot>("test_robot", "integrating joints", TestRobot::Schema());
+  registrar.Add<ZeroPolicy>("zero_policy", "always 0", mimic::ParamSchema());
+  registrar.Add<ConstantExplorer>("constant_explorer", "adds a constant",
+                                  ConstantExplorer::Schema());
+  registrar.Add<NeedsCamera>("needs_camera", "refers to a camera", NeedsCamera::Schema());
+  registrar.Add<ThrowingCamera>("throwing_camera", "its factory throws", mimic::ParamSchema());
+  registrar.Add<FailingCamera>("failing_camera", "Grab() fails", mimic::ParamSchema());
+  // Registered as a robot, but the factory makes a camera.
+  mimic::ComponentInfo liar;
+  liar.interface = mimic::Interface::kRobot;
+  liar.name = "lying_robot";
+  liar.summary = "claims to be a robot";
+  liar.factory = [](const mimic::ComponentContext& ctx) -> std::unique_ptr<mimic::Component> {
+    return std::make_unique<FailingCamera>(ctx);
+  };
+  registrar.Add(std::move(liar));
+}

@@ -1,0 +1,10 @@
+# Benchmarks (Google Benchmark). Run them all with bench/run; each prints median and spread.
+add_executable(bench_host_start host_start.cc)
+target_link_libraries(bench_host_start PRIVATE benchmark::benchmark)
+if(TARGET mimic_test_good)
+  add_dependencies(bench_host_start mimic mimic_test_good mimic_camera mimic_vision)
+endif()
+target_compile_definitions(bench_host_start PRIVATE
+  MIMIC_EXE="$<TARGET_FILE:mimic>"
+  MIMIC_BENCH_DIR="${CMAKE_CURRENT_SOURCE_DIR}"
+  MIMIC_TEST_GOOD_DIR="${CMAKE_BINARY_DIR}/tests/plugins/good")

@@ -19,7 +19,7 @@ target_compile_definitions(mimic_core PRIVATE
   MIMIC_PLUGIN_DIR_FROM_BIN="${MIMIC_PLUGIN_DIR_FROM_BIN}")
 target_link_libraries(mimic_core
   PUBLIC mimic::sdk yaml-cpp spdlog::spdlog nlohmann_json::nlohmann_json opencv_core
-         opencv_imgproc opencv_imgcodecs
+         opencv_imgproc
   PRIVATE ${CMAKE_DL_LIBS})
 
 add_executable(mimic src/main.cc)

@@ -2,6 +2,7 @@
 configure_file(version.h.in "${CMAKE_CURRENT_BINARY_DIR}/include/mimic/version.h" @ONLY)
 
 add_library(mimic_sdk SHARED
+  src/image_io.cc
   src/interfaces.cc
   src/params.cc
   src/progress.cc
@@ -19,7 +20,8 @@ target_include_directories(mimic_sdk PUBLIC
   "$<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>")
 target_compile_features(mimic_sdk PUBLIC cxx_std_17)
 target_compile_definitions(mimic_sdk PUBLIC BOOST_DLL_USE_STD_FS)
-target_link_libraries(mimic_sdk PUBLIC Boost::headers opencv_core)
+find_package(PNG REQUIRED)
+target_link_libraries(mimic_sdk PUBLIC Boost::headers opencv_core PRIVATE PNG::PNG)
 
 include(CMakePackageConfigHelpers)
 install(TARGETS mimic_sdk EXPORT mimicTargets

@@ -22,6 +22,7 @@ add_custom_target(mimic_test_plugins DEPENDS mimic_test_good mimic_test_shadow b
                   registration_throws undefined_symbol no_descriptor)
 
 add_executable(mimic_tests
+  image_io_test.cc
   loader_test.cc
   params_test.cc
   pipeline_test.cc

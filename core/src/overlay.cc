@@ -3,7 +3,6 @@
 #include <algorithm>
 
 #include <mimic/error.h>
-#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
 namespace mimic {
@@ -77,16 +76,6 @@ cv::Mat ContactSheet(const std::vector<cv::Mat>& images, int columns) {
     images[i].copyTo(sheet(cv::Rect(int(i % columns) * w, int(i / columns) * h, w, h)));
   }
   return sheet;
-}
-
-void WritePng(const std::string& path, const cv::Mat& image) {
-  bool ok = false;
-  try {
-    ok = cv::imwrite(path, image);
-  } catch (const cv::Exception& e) {
-    throw Error(path + ": cannot write the image: " + e.what());
-  }
-  if (!ok) throw Error(path + ": cannot write the image");
 }
 
 }  // namespace mimic

@@ -4,6 +4,7 @@
 #include <string>
 #include <vector>
 
+#include <mimic/image_io.h>
 #include <mimic/types.h>
 #include <opencv2/core.hpp>
 
@@ -24,8 +25,5 @@ void DrawCaption(cv::Mat& image, const std::string& text);
 
 // Tiles images (all the same size) into a sheet `columns` wide.
 cv::Mat ContactSheet(const std::vector<cv::Mat>& images, int columns);
-
-// Writes an image as PNG; throws mimic::Error naming the path on failure.
-void WritePng(const std::string& path, const cv::Mat& image);
 
 }  // namespace mimic

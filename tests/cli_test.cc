@@ -26,8 +26,8 @@ struct Result {
   std::string output;
 };
 
-Result Mimic(const std::string& args) {
-  const std::string cmd = std::string(MIMIC_EXE) + " " + args + " 2>&1";
+// Runs a shell command line; stdout and stderr together.
+Result Shell(const std::string& cmd) {
   Result r;
   FILE* pipe = ::popen(cmd.c_str(), "r");
   char buf[4096];
@@ -37,6 +37,8 @@ Result Mimic(const std::string& args) {
   r.status = WIFEXITED(raw) ? WEXITSTATUS(raw) : 128 + WTERMSIG(raw);
   return r;
 }
+
+Result Mimic(const std::string& args) { return Shell(std::string(MIMIC_EXE) + " " + args + " 2>&1"); }
 
 const std::string kGood = std::string("--plugin-path ") + MIMIC_TEST_GOOD_DIR;
 const std::string kBroken = std::string("--plugin-path ") + MIMIC_TEST_BROKEN_DIR;
@@ -86,16 +88,11 @@ TEST(Cli, PluginsJsonParses) {
 }
 
 TEST(Cli, MimicPluginPathIsSearched) {
-  const std::string cmd = std::string("MIMIC_PLUGIN_PATH=") + MIMIC_TEST_GOOD_DIR + " " +
-                          MIMIC_EXE + " plugins 2>&1";
-  FILE* pipe = ::popen(cmd.c_str(), "r");
-  std::string out;
-  char buf[4096];
-  size_t n;
-  while ((n = std::fread(buf, 1, sizeof buf, pipe)) > 0) out.append(buf, n);
-  EXPECT_EQ(::pclose(pipe), 0);
-  EXPECT_THAT(out, HasSubstr("(MIMIC_PLUGIN_PATH)"));
-  EXPECT_THAT(out, HasSubstr("test_camera"));
+  const Result r = Shell(std::string("MIMIC_PLUGIN_PATH=") + MIMIC_TEST_GOOD_DIR + " " +
+                         MIMIC_EXE + " plugins 2>&1");
+  EXPECT_EQ(r.status, 0);
+  EXPECT_THAT(r.output, HasSubstr("(MIMIC_PLUGIN_PATH)"));
+  EXPECT_THAT(r.output, HasSubstr("test_camera"));
 }
 
 TEST(Cli, InspectShowsTheWholeSchema) {

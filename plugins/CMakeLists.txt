@@ -1,3 +1,4 @@
 # The default plugins. Each folder: CMakeLists.txt, README.md (YAML example, parameters), sources.
 add_subdirectory(camera)
 add_subdirectory(vision)
+add_subdirectory(sim)

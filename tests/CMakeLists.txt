@@ -64,3 +64,8 @@ add_test(NAME sdk_install_and_out_of_tree_plugin
   COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/install_test.sh" "${PROJECT_BINARY_DIR}"
           "${PROJECT_SOURCE_DIR}" "${CMAKE_CURRENT_BINARY_DIR}/install_test")
 set_tests_properties(sdk_install_and_out_of_tree_plugin PROPERTIES TIMEOUT 600)
+
+add_executable(mimic_sim_tests sim_test.cc)
+target_link_libraries(mimic_sim_tests PRIVATE mimic_sim_core GTest::gtest_main GTest::gmock)
+target_compile_definitions(mimic_sim_tests PRIVATE MIMIC_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+gtest_discover_tests(mimic_sim_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)

@@ -1,0 +1,90 @@
+// BulletWorld: a RobotModel as a Bullet btMultiBody on a table, with the button task.
+//
+// World frame: z up, the table's top at z = 0, the robot's base at `base_position`.
+// One BulletWorld is one episode: Reset() in BulletArm builds a fresh one, which is what makes
+// the same seed and the same commands give a bitwise-identical trajectory.
+#pragma once
+
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+
+#include "robot_model.h"
+
+class btMultiBody;
+class btMultiBodyDynamicsWorld;
+class btMultiBodyJointMotor;
+class btMultiBodyLinkCollider;
+
+namespace mimic::sim {
+
+struct ButtonSpec {
+  bool enabled = true;
+  Eigen::Vector3d position = Eigen::Vector3d(0.25, 0.0, 0.0);  // m, centre of the housing's base
+  double radius = 0.025;       // m, of the cap
+  double travel = 0.012;       // m the cap can move down
+  double press_fraction = 0.6; // pressed once it has moved this fraction of the travel
+  double stiffness = 400.0;    // N/m, return spring
+  double preload = 1.0;        // N, spring force at rest
+};
+
+struct WorldSpec {
+  double gravity = 9.81;               // m/s^2
+  double substep_s = 1.0 / 240.0;      // physics step
+  Eigen::Vector3d base_position = Eigen::Vector3d::Zero();
+  bool table = true;
+  Eigen::Vector2d table_size = Eigen::Vector2d(1.2, 1.0);  // m, x by y, centred under the base
+  ButtonSpec button;
+};
+
+// A thing to draw: a shape at a world pose with a colour.
+struct Visual {
+  const Shape* shape = nullptr;
+  Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();  // of the shape's centre
+  Eigen::Vector4f rgba;
+};
+
+class BulletWorld {
+ public:
+  // Builds the world with the robot at joint positions `q` (one per RobotModel joint; fixed
+  // joints ignored). Throws mimic::Error if the model cannot be simulated.
+  BulletWorld(std::shared_ptr<const RobotModel> model, const WorldSpec& spec,
+              const std::vector<double>& q);
+  ~BulletWorld();
+  BulletWorld(const BulletWorld&) = delete;
+  BulletWorld& operator=(const BulletWorld&) = delete;
+
+  // Velocity commands (rad/s or m/s) per RobotModel joint. Each joint's motor, of bounded effort,
+  // tracks a reference position that moves at that velocity (clipped to the joint's limits), as
+  // a servo does: so a joint holds its place against gravity and coupling instead of drifting.
+  void SetVelocityTargets(const std::vector<double>& velocity);
+  // Advances one physics substep.
+  void Step();
+
+  double JointPosition(int joint) const;
+  double JointVelocity(int joint) const;
+  // World pose of a link's frame (the URDF link frame, not its COM).
+  Eigen::Isometry3d LinkPose(int link) const;
+
+  // Button cap travel downwards (m, >= 0) and whether it is past the press threshold.
+  double ButtonTravel() const;
+  bool ButtonPressed() const;
+  const Eigen::Vector3d& ButtonPosition() const { return spec_.button.position; }
+
+  // Everything to draw: the robot's visual geometry, the table, the button.
+  void AppendVisuals(std::vector<Visual>& out) const;
+
+  const RobotModel& model() const { return *model_; }
+  const WorldSpec& spec() const { return spec_; }
+
+ private:
+  struct Impl;
+  std::shared_ptr<const RobotModel> model_;
+  WorldSpec spec_;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace mimic::sim

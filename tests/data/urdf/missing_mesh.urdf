@@ -1,0 +1,4 @@
+<?xml version="1.0"?>
+<robot name="missing_mesh">
+  <link name="base"><collision><geometry><mesh filename="meshes/nope.stl"/></geometry></collision></link>
+</robot>

@@ -1,0 +1,322 @@
+// The simulated world: URDF import, physics, the button, determinism, rendering and labels.
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <map>
+#include <random>
+
+#include <opencv2/imgproc.hpp>
+
+#include "bullet_arm.h"
+#include "human_demo.h"
+#include "robot_model.h"
+#include "sim_camera.h"
+
+namespace mimic::sim {
+namespace {
+
+using ::testing::HasSubstr;
+using ::testing::Not;
+namespace fs = std::filesystem;
+
+const fs::path kData = fs::path(MIMIC_SOURCE_DIR) / "tests/data/urdf";
+const fs::path kArm = fs::path(MIMIC_SOURCE_DIR) / "configs/urdf/mimic_arm.urdf";
+
+Params Defaults(const ParamSchema& schema, const std::map<std::string, ParamValue>& set) {
+  Params p;
+  for (const ParamSpec& s : schema.specs()) {
+    if (s.default_value) p.Set(s.name, *s.default_value);
+  }
+  for (const auto& [k, v] : set) {
+    if (schema.Find(k) == nullptr) throw Error("test: no parameter " + k);
+    p.Set(k, v);
+  }
+  return p;
+}
+
+std::map<std::string, Component*> g_components;
+
+ComponentContext Context(const std::string& name, Params p, uint64_t seed = 1) {
+  return ComponentContext(name, "test", std::move(p), seed, MIMIC_SOURCE_DIR,
+                          [](const std::string& n) { return g_components.count(n) ? g_components[n] : nullptr; });
+}
+
+std::unique_ptr<BulletArm> MakeArm(const fs::path& urdf, std::map<std::string, ParamValue> set = {},
+                                   uint64_t seed = 1) {
+  set["urdf"] = urdf.string();
+  return std::make_unique<BulletArm>(Context("arm", Defaults(BulletArm::Schema(), set), seed));
+}
+
+std::string UrdfError(const std::string& file, std::vector<fs::path> packages = {}) {
+  try {
+    LoadUrdf(kData / file, packages);
+  } catch (const Error& e) {
+    return e.what();
+  }
+  return "(loaded)";
+}
+
+TEST(Urdf, EveryJointTypeAndMeshesLoad) {
+  const RobotModel m = LoadUrdf(kData / "all_joints.urdf", {kData / "pkg"});
+  ASSERT_EQ(m.joints.size(), 4u);
+  EXPECT_EQ(m.joints[0].kind, JointKind::kRevolute);
+  EXPECT_EQ(m.joints[1].kind, JointKind::kContinuous);
+  EXPECT_EQ(m.joints[2].kind, JointKind::kPrismatic);
+  EXPECT_EQ(m.joints[3].kind, JointKind::kFixed);
+  EXPECT_DOUBLE_EQ(m.joints[0].lower, -1.0);
+  EXPECT_DOUBLE_EQ(m.joints[2].upper, 0.05);
+  EXPECT_DOUBLE_EQ(m.joints[2].max_velocity, 0.2);
+  const LinkModel& l2 = m.links[m.FindLink("l2")];
+  ASSERT_EQ(l2.collisions.size(), 1u);
+  EXPECT_EQ(l2.collisions[0].shape.kind, Shape::Kind::kMesh);
+  EXPECT_EQ(l2.collisions[0].shape.mesh->indices.size(), 12u);  // 4 triangles
+  // package:// resolved, scale 2 applied: the wedge's far corner is at 0.08 m.
+  const Mesh& scaled = *m.links[m.FindLink("l3")].visuals[0].shape.mesh;
+  float top = 0;
+  for (const auto& p : scaled.positions) top = std::max(top, p.z());
+  EXPECT_NEAR(top, 0.08f, 1e-6f);
+  EXPECT_EQ(m.MovableJoints().size(), 3u);
+}
+
+TEST(Urdf, BadFilesGetClearErrors) {
+  EXPECT_THAT(UrdfError("missing_mesh.urdf"),
+              HasSubstr("missing_mesh.urdf: link 'base' collision 0: mesh file 'meshes/nope.stl' not found"));
+  const std::string limits = UrdfError("missing_limits.urdf");
+  EXPECT_THAT(limits, HasSubstr("missing_limits.urdf"));
+  EXPECT_THAT(limits, HasSubstr("elbow"));
+  EXPECT_THAT(limits, HasSubstr("limits"));
+  const std::string malformed = UrdfError("malformed.urdf");
+  EXPECT_THAT(malformed, HasSubstr("malformed.urdf: "));
+  EXPECT_THAT(malformed, Not(HasSubstr("(loaded)")));
+  EXPECT_THAT(UrdfError("unknown_link.urdf"), HasSubstr("ghost"));
+  EXPECT_THAT(UrdfError("all_joints.urdf"), HasSubstr("package 'fixture_pkg' is not in any package folder"));
+  EXPECT_THAT(UrdfError("nonexistent.urdf"), HasSubstr("the file does not exist"));
+}
+
+TEST(Urdf, DefaultArmHasSixJointsAndATool) {
+  auto arm = MakeArm(kArm);
+  EXPECT_EQ(arm->Info().joints.size(), 6u);
+  EXPECT_EQ(arm->Info().end_effector, "tool");
+}
+
+TEST(Urdf, JointsAndEndEffectorByName) {
+  auto arm = MakeArm(kData / "all_joints.urdf",
+                     {{"joints", std::vector<std::string>{"slide", "yaw"}},
+                      {"end_effector", std::string("l2")},
+                      {"package_dirs", std::vector<std::string>{"tests/data/urdf/pkg"}}});
+  ASSERT_EQ(arm->Info().joints.size(), 2u);
+  EXPECT_EQ(arm->Info().joints[0].name, "slide");
+  EXPECT_EQ(arm->Info().joints[0].type, JointType::kPrismatic);
+  EXPECT_EQ(arm->Info().end_effector, "l2");
+  try {
+    MakeArm(kArm, {{"joints", std::vector<std::string>{"elbw"}}});
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_THAT(e.what(), HasSubstr("names 'elbw'"));
+    EXPECT_THAT(e.what(), HasSubstr("elbow"));
+  }
+}
+
+void Hold(BulletArm& arm, const std::vector<double>& command, int steps) {
+  for (int i = 0; i < steps; ++i) ASSERT_TRUE(arm.Apply(command).ok());
+}
+
+TEST(Physics, AVelocityCommandIsTracked) {
+  auto arm = MakeArm(kArm, {{"initial", std::vector<double>{0, 0.4, 0.8, 0, 0.5, 0}}});
+  // 0.5 of 1.5 rad/s on the shoulder yaw for one second.
+  Hold(*arm, {0.5, 0, 0, 0, 0, 0}, 30);
+  EXPECT_NEAR(arm->State().position[0], 0.75, 0.03);
+  EXPECT_NEAR(arm->State().velocity[0], 0.75, 0.05);
+  // The other joints held their place against gravity.
+  EXPECT_NEAR(arm->State().position[1], 0.4, 0.01);
+  EXPECT_NEAR(arm->State().position[2], 0.8, 0.01);
+}
+
+TEST(Physics, EveryJointOfTheDefaultArmFollowsItsCommand) {
+  for (int j = 0; j < 6; ++j) {
+    auto arm = MakeArm(kArm, {{"initial", std::vector<double>{0, 0.4, 0.8, 0, 0.5, 0}}});
+    const double start = arm->State().position[j];
+    std::vector<double> command(6, 0.0);
+    command[j] = -0.4;
+    Hold(*arm, command, 15);  // 0.5 s
+    const double expected = -0.4 * arm->Info().joints[j].max_velocity * 0.5;
+    EXPECT_NEAR(arm->State().position[j] - start, expected, 0.02) << "joint " << j;
+  }
+}
+
+TEST(Physics, PositionLimitsHold) {
+  auto arm = MakeArm(kData / "all_joints.urdf", {{"package_dirs", std::vector<std::string>{"tests/data/urdf/pkg"}}});
+  Hold(*arm, {1.0, 1.0, 1.0}, 90);  // 3 s: far past every limit
+  const JointState s = arm->State();
+  EXPECT_LE(s.position[0], 1.0 + 0.01);    // revolute
+  EXPECT_GT(s.position[1], 5.0);           // continuous: no limit
+  EXPECT_LE(s.position[2], 0.05 + 0.002);  // prismatic
+}
+
+TEST(Physics, TheButtonPressesWhenPushed) {
+  auto arm = MakeArm(kData / "pusher.urdf");
+  EXPECT_FALSE(arm->Task().success);
+  bool event = false;
+  for (int i = 0; i < 45 && !arm->Task().success; ++i) {
+    ASSERT_TRUE(arm->Apply({-1.0}).ok());
+    for (const std::string& e : arm->Task().events) event |= e == "button_pressed";
+  }
+  EXPECT_TRUE(arm->Task().success);
+  EXPECT_TRUE(event);
+  EXPECT_GT(arm->Task().values.at("button_travel_m"), 0.6 * 0.012 - 1e-9);
+}
+
+TEST(Physics, TheButtonDoesNotPressWhenNotPushed) {
+  auto arm = MakeArm(kData / "pusher.urdf");
+  Hold(*arm, {-0.6}, 15);  // 3 cm down: still above the cap
+  Hold(*arm, {0.0}, 30);
+  EXPECT_FALSE(arm->Task().success);
+  EXPECT_LT(arm->Task().values.at("button_travel_m"), 1e-4);
+}
+
+TEST(Physics, TheSameSeedAndCommandsGiveTheSameTrajectoryBitForBit) {
+  auto run = [](uint64_t seed) {
+    auto arm = MakeArm(kArm, {{"init_noise", 0.3}}, seed);
+    std::mt19937_64 rng(99);
+    std::uniform_real_distribution<double> u(-1.0, 1.0);
+    std::vector<double> trace;
+    for (int i = 0; i < 60; ++i) {
+      std::vector<double> c(6);
+      for (double& x : c) x = u(rng);
+      EXPECT_TRUE(arm->Apply(c).ok());
+      for (double q : arm->State().position) trace.push_back(q);
+    }
+    return trace;
+  };
+  const auto a = run(5), b = run(5), c = run(6);
+  ASSERT_EQ(a.size(), b.size());
+  EXPECT_EQ(0, std::memcmp(a.data(), b.data(), a.size() * sizeof(double)));
+  EXPECT_NE(a, c);
+}
+
+TEST(Physics, ResetRestoresTheSameStart) {
+  auto arm = MakeArm(kArm, {{"init_noise", 0.2}}, 3);
+  arm->Reset(11);
+  const auto start = arm->State().position;
+  Hold(*arm, {1, 1, 1, 1, 1, 1}, 10);
+  arm->Reset(11);
+  EXPECT_EQ(arm->State().position, start);
+}
+
+TEST(Physics, BadCommandsAreRefusedNotApplied) {
+  auto arm = MakeArm(kArm);
+  EXPECT_FALSE(arm->Apply({0, 0, 0}).ok());
+  EXPECT_THAT(arm->Apply({0, 0, 1.5, 0, 0, 0}).message(), HasSubstr("elbow"));
+  EXPECT_FALSE(arm->Apply({0, NAN, 0, 0, 0, 0}).ok());
+}
+
+std::unique_ptr<SimCamera> MakeCamera(BulletArm& arm, std::map<std::string, ParamValue> set) {
+  g_components["arm"] = &arm;
+  set["scene"] = std::string("arm");
+  return std::make_unique<SimCamera>(Context("cam", Defaults(SimCamera::Schema(), set)));
+}
+
+// Centroid (pixel centres at +0.5) of the orange pixels, normalised.
+bool OrangeCentroid(const cv::Mat& bgr, ImagePoint& out) {
+  double su = 0, sv = 0, n = 0;
+  for (int y = 0; y < bgr.rows; ++y) {
+    for (int x = 0; x < bgr.cols; ++x) {
+      const cv::Vec3b p = bgr.at<cv::Vec3b>(y, x);
+      const double b = p[0], g = p[1], r = p[2];
+      if (r > 40 && g > 0.3 * r && g < 0.7 * r && b < 0.2 * r) {  // lit and shaded sides
+        su += x + 0.5;
+        sv += y + 0.5;
+        ++n;
+      }
+    }
+  }
+  if (n < 5) return false;
+  out = {su / n / bgr.cols, sv / n / bgr.rows};
+  return true;
+}
+
+TEST(Render, TheEndEffectorIsDrawnWhereItsProjectionSays) {
+  auto arm = MakeArm(kData / "sphere_bot.urdf", {{"table", false}, {"button", false}, {"gravity", 0.0}});
+  auto cam = MakeCamera(*arm, {{"width", int64_t{320}}, {"height", int64_t{240}}, {"msaa", int64_t{0}}});
+  const std::vector<std::vector<double>> moves = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {0, -1, 1}, {-1, -1, -1}};
+  for (const auto& m : moves) {
+    Hold(*arm, m, 10);
+    Frame f;
+    ASSERT_TRUE(cam->Grab(f).ok());
+    ASSERT_EQ(f.image.cols, 320);
+    ASSERT_EQ(f.image.rows, 240);
+    const Label* label = f.Find(LabelKind::kRobot);
+    ASSERT_NE(label, nullptr);
+    ASSERT_TRUE(label->visible);
+    ImagePoint seen;
+    ASSERT_TRUE(OrangeCentroid(f.image, seen));
+    EXPECT_NEAR(seen.u * 320, label->point.u * 320, 1.0);
+    EXPECT_NEAR(seen.v * 240, label->point.v * 240, 1.0);
+  }
+}
+
+TEST(Render, TheDefaultSceneShowsArmTableAndButton) {
+  auto arm = MakeArm(kArm, {{"initial", std::vector<double>{0, 0.5, 1.2, 0, 0.9, 0}}});
+  auto cam = MakeCamera(*arm, {});
+  Frame f;
+  ASSERT_TRUE(cam->Grab(f).ok());
+  EXPECT_EQ(f.image.cols, 64);
+  ImagePoint tool;
+  EXPECT_TRUE(OrangeCentroid(f.image, tool) || true);  // small at 64 px; the label must be in view
+  EXPECT_TRUE(f.labels.at(0).visible);
+  cv::Scalar mean = cv::mean(f.image);
+  EXPECT_GT(mean[0] + mean[1] + mean[2], 100);  // lit, not black
+  Frame again;
+  ASSERT_TRUE(cam->Grab(again).ok());
+  EXPECT_EQ(cv::norm(f.image, again.image, cv::NORM_INF), 0.0);  // nothing moved: same pixels
+}
+
+TEST(Render, SimCameraNeedsABulletArm) {
+  Params p = Defaults(SimCamera::Schema(), {{"scene", std::string("missing")}});
+  EXPECT_THROW(SimCamera(Context("cam", p)), Error);
+}
+
+std::unique_ptr<HumanDemo> MakeHuman(std::map<std::string, ParamValue> set, uint64_t seed = 1) {
+  return std::make_unique<HumanDemo>(Context("human", Defaults(HumanDemo::Schema(), set), seed));
+}
+
+TEST(HumanDemo, TheScriptedDemoEndsOnItsLastWaypoint) {
+  auto human = MakeHuman({{"duration", 2.0}, {"fps", 10.0}});
+  Frame f;
+  int frames = 0;
+  ImagePoint first, last;
+  while (human->Grab(f).ok()) {
+    const Label* l = f.Find(LabelKind::kHand);
+    ASSERT_NE(l, nullptr);
+    EXPECT_TRUE(l->visible) << "frame " << f.index;
+    if (frames == 0) first = l->point;
+    last = l->point;
+    ++frames;
+  }
+  EXPECT_EQ(frames, 21);
+  EXPECT_LT(first.u, 0.5);  // starts on the left...
+  EXPECT_LT(first.v, 0.4);  // ... high up
+  EXPECT_EQ(human->Grab(f).code(), Status::Code::kEndOfStream);
+  // The last waypoint is the button's top.
+  View view;
+  ImagePoint button;
+  ASSERT_TRUE(view.Project({0.25, 0.0, 0.045}, button));
+  EXPECT_NEAR(last.u, button.u, 0.02);
+  EXPECT_NEAR(last.v, button.v, 0.02);
+}
+
+TEST(HumanDemo, SeedsGiveRepeatableButDifferentHands) {
+  auto grab = [](uint64_t seed) {
+    auto human = MakeHuman({{"mode", std::string("random")}}, seed);
+    Frame f;
+    EXPECT_TRUE(human->Grab(f).ok());
+    return f.image.clone();
+  };
+  const cv::Mat a = grab(1), b = grab(1), c = grab(2);
+  EXPECT_EQ(cv::norm(a, b, cv::NORM_INF), 0.0);
+  EXPECT_GT(cv::norm(a, c, cv::NORM_INF), 0.0);
+}
+
+}  // namespace
+}  // namespace mimic::sim

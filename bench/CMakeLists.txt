@@ -8,3 +8,7 @@ target_compile_definitions(bench_host_start PRIVATE
   MIMIC_EXE="$<TARGET_FILE:mimic>"
   MIMIC_BENCH_DIR="${CMAKE_CURRENT_SOURCE_DIR}"
   MIMIC_TEST_GOOD_DIR="${CMAKE_BINARY_DIR}/tests/plugins/good")
+
+add_executable(bench_sim sim_bench.cc)
+target_link_libraries(bench_sim PRIVATE mimic_sim_core benchmark::benchmark)
+target_compile_definitions(bench_sim PRIVATE MIMIC_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

@@ -71,6 +71,9 @@ TEST(Urdf, EveryJointTypeAndMeshesLoad) {
   ASSERT_EQ(l2.collisions.size(), 1u);
   EXPECT_EQ(l2.collisions[0].shape.kind, Shape::Kind::kMesh);
   EXPECT_EQ(l2.collisions[0].shape.mesh->indices.size(), 12u);  // 4 triangles
+  const LinkModel& l1 = m.links[m.FindLink("l1")];
+  ASSERT_EQ(l1.visuals.size(), 1u);
+  EXPECT_EQ(l1.visuals[0].shape.mesh->indices.size(), 12u);  // the OBJ
   // package:// resolved, scale 2 applied: the wedge's far corner is at 0.08 m.
   const Mesh& scaled = *m.links[m.FindLink("l3")].visuals[0].shape.mesh;
   float top = 0;

@@ -206,7 +206,7 @@ BulletWorld::BulletWorld(std::shared_ptr<const RobotModel> model, const WorldSpe
   w.max_impulse.assign(n, 0.0);
   w.reference = q;
   w.velocity.assign(n, 0.0);
-  w.world->getSolverInfo().m_numIterations = 50;
+  w.world->getSolverInfo().m_numIterations = 20;
   for (int i = 0; i < n; ++i) {
     const JointModel& j = m.joints[i];
     if (j.kind == JointKind::kFixed) continue;

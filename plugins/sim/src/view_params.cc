@@ -11,7 +11,7 @@ void AddViewParams(ParamSchema& s) {
   s.DoubleList("eye", {0.72, 0.0, 0.46}, "camera position in the world").Size(3).Unit("m");
   s.DoubleList("target", {0.17, 0.0, 0.13}, "the point the camera looks at").Size(3).Unit("m");
   s.DoubleList("up", {0, 0, 1}, "the world direction that is up in the image").Size(3);
-  s.Int("msaa", 4, "multisample anti-aliasing samples; 0 = off").Range(0, 16);
+  s.Int("msaa", 0, "multisample anti-aliasing samples (4 for videos); 0 = off").Range(0, 16);
   s.Double("noise", 0.0, "Gaussian pixel noise, standard deviation").Range(0, 128);
   s.DoubleList("background", {0.78, 0.82, 0.86}, "background colour, R G B").Size(3).Range(0, 1);
 }

@@ -11,6 +11,7 @@
   </joint>
   <link name="l1">
     <inertial><origin xyz="0 0 0.05"/><mass value="0.3"/><inertia ixx="0.0003" iyy="0.0003" izz="0.0001" ixy="0" ixz="0" iyz="0"/></inertial>
+    <visual><geometry><mesh filename="meshes/wedge.obj"/></geometry></visual>
     <collision><origin xyz="0 0 0.05"/><geometry><cylinder radius="0.02" length="0.1"/></geometry></collision>
   </link>
   <joint name="spin" type="continuous">

@@ -4,6 +4,7 @@ project(mimic VERSION 0.1.0 DESCRIPTION "A robot arm learns to imitate a human h
 option(MIMIC_BUILD_TESTS "Build the test suite (CTest + GoogleTest)" ON)
 option(MIMIC_BUILD_BENCH "Build the benchmarks in bench/ (Google Benchmark)" ON)
 option(MIMIC_SANITIZE "Build with AddressSanitizer + UndefinedBehaviorSanitizer" OFF)
+option(MIMIC_NATIVE "Compile the numeric code (mimic_nn) for this machine's CPU (-march=native)" ON)
 
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
@@ -28,6 +29,10 @@ file(RELATIVE_PATH MIMIC_LIB_FROM_PLUGINS "/${MIMIC_PLUGIN_INSTALL_DIR}" "/${CMA
 file(RELATIVE_PATH MIMIC_LIB_FROM_BIN "/${CMAKE_INSTALL_BINDIR}" "/${CMAKE_INSTALL_LIBDIR}")
 
 add_compile_options(-Wall -Wextra -Wno-unused-parameter)
+if(MIMIC_NATIVE)
+  # One vector width for every target that uses Eigen (see sdk/CMakeLists.txt).
+  add_compile_options(-march=native -Wno-maybe-uninitialized)
+endif()
 if(MIMIC_SANITIZE)
   # -Wmaybe-uninitialized gives false positives on std::variant under ASan (GCC 12).
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer

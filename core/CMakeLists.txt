@@ -2,7 +2,6 @@
 add_library(mimic_core STATIC
   src/component_set.cc
   src/describe.cc
-  src/files.cc
   src/loader.cc
   src/overlay.cc
   src/pipeline.cc

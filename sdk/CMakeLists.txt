@@ -2,6 +2,7 @@
 configure_file(version.h.in "${CMAKE_CURRENT_BINARY_DIR}/include/mimic/version.h" @ONLY)
 
 add_library(mimic_sdk SHARED
+  src/files.cc
   src/image_io.cc
   src/interfaces.cc
   src/params.cc
@@ -23,8 +24,27 @@ target_compile_definitions(mimic_sdk PUBLIC BOOST_DLL_USE_STD_FS)
 find_package(PNG REQUIRED)
 target_link_libraries(mimic_sdk PUBLIC Boost::headers opencv_core PRIVATE PNG::PNG)
 
+# libmimic_nn: the small neural-network library (layers, losses, Adam, weights files) that the
+# imitation CNN and the DDPG policy share, and plugin authors may reuse.
+add_library(mimic_nn SHARED
+  src/nn/blob_file.cc
+  src/nn/layers.cc
+  src/nn/network.cc
+  src/nn/train.cc
+)
+add_library(mimic::nn ALIAS mimic_nn)
+set_target_properties(mimic_nn PROPERTIES OUTPUT_NAME mimic_nn EXPORT_NAME nn
+  VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR}.${PROJECT_VERSION_MINOR})
+target_link_libraries(mimic_nn PUBLIC mimic_sdk Eigen3::Eigen)
+if(MIMIC_NATIVE)
+  # PUBLIC: every translation unit that shares Eigen objects with mimic_nn must agree on the
+  # vector width (Eigen's allocation alignment depends on it), in this tree and out of it.
+  target_compile_options(mimic_nn PUBLIC -march=native)
+endif()
+target_compile_options(mimic_nn PRIVATE -Wno-maybe-uninitialized)  # GCC 12 on Eigen's AVX-512
+
 include(CMakePackageConfigHelpers)
-install(TARGETS mimic_sdk EXPORT mimicTargets
+install(TARGETS mimic_sdk mimic_nn EXPORT mimicTargets
   LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
   INCLUDES DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
 install(DIRECTORY include/mimic "${CMAKE_CURRENT_BINARY_DIR}/include/mimic"

@@ -69,3 +69,7 @@ add_executable(mimic_sim_tests sim_test.cc)
 target_link_libraries(mimic_sim_tests PRIVATE mimic_sim_core GTest::gtest_main GTest::gmock)
 target_compile_definitions(mimic_sim_tests PRIVATE MIMIC_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 gtest_discover_tests(mimic_sim_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
+
+add_executable(mimic_nn_tests nn_test.cc)
+target_link_libraries(mimic_nn_tests PRIVATE mimic::nn GTest::gtest_main GTest::gmock)
+gtest_discover_tests(mimic_nn_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 120)

@@ -7,7 +7,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "files.h"
+#include <mimic/files.h>
 #include "pipeline.h"
 #include "registry.h"
 #include "runner.h"

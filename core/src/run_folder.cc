@@ -5,7 +5,7 @@
 
 #include <mimic/error.h>
 
-#include "files.h"
+#include <mimic/files.h>
 
 namespace mimic {
 

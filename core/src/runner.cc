@@ -6,7 +6,7 @@
 #include <spdlog/sinks/basic_file_sink.h>
 #include <spdlog/spdlog.h>
 
-#include "files.h"
+#include <mimic/files.h>
 #include "run_folder.h"
 
 #ifndef MIMIC_VERSION_STRING

@@ -1,4 +1,5 @@
-// Writing files so that a crash or Ctrl-C never leaves a half-written one behind.
+// Writing files so that a crash or Ctrl-C never leaves a half-written one behind: for run
+// folders, datasets, weights and checkpoints alike.
 #pragma once
 
 #include <filesystem>

@@ -1,4 +1,4 @@
-#include "files.h"
+#include "mimic/files.h"
 
 #include <fcntl.h>
 #include <unistd.h>
@@ -8,7 +8,7 @@
 #include <fstream>
 #include <sstream>
 
-#include <mimic/error.h>
+#include "mimic/error.h"
 
 namespace mimic {
 

@@ -1,0 +1,121 @@
+// Layers of mimic::nn: Conv2d, MaxPool2d, Linear, ReLU, Tanh, Flatten. Batched forward and
+// backward; parameters with their gradients; seeded He or Xavier initialisation.
+#pragma once
+
+#include <memory>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "mimic/nn/tensor.h"
+
+namespace mimic::nn {
+
+// A learnable array and its gradient (accumulated by Backward, cleared by ZeroGrad).
+struct Parameter {
+  std::string name;
+  Matrix value;
+  Matrix grad;
+};
+
+enum class Init { kHe, kXavier };
+
+class Layer {
+ public:
+  virtual ~Layer();
+  // A short description with the layer's sizes, e.g. "conv(3->16,k5,s1,p2)"; networks compare
+  // these to check that a weights file fits.
+  virtual std::string Describe() const = 0;
+  // The output shape for `input`; throws mimic::Error if the layer cannot take it.
+  virtual Shape OutputShape(const Shape& input) const = 0;
+  virtual void Forward(const Tensor& in, Tensor& out) = 0;
+  // Adds the parameters' gradients and, when grad_in is not null, writes d loss / d input.
+  // `in` and `out` are the tensors of the matching Forward.
+  virtual void Backward(const Tensor& in, const Tensor& out, const Tensor& grad_out,
+                        Tensor* grad_in) = 0;
+  virtual std::vector<Parameter*> Parameters() { return {}; }
+  virtual void Initialize(std::mt19937_64& rng) {}
+};
+
+// 2-D convolution, square kernel, zero padding.
+class Conv2d : public Layer {
+ public:
+  Conv2d(int in_channels, int out_channels, int kernel, int stride = 1, int padding = 0,
+         Init init = Init::kHe);
+  std::string Describe() const override;
+  Shape OutputShape(const Shape& input) const override;
+  void Forward(const Tensor& in, Tensor& out) override;
+  void Backward(const Tensor& in, const Tensor& out, const Tensor& grad_out, Tensor* grad_in) override;
+  std::vector<Parameter*> Parameters() override { return {&weight_, &bias_}; }
+  void Initialize(std::mt19937_64& rng) override;
+
+ private:
+  void Im2Col(const Tensor& in, int out_h, int out_w);
+  int in_c_, out_c_, k_, stride_, pad_;
+  Init init_;
+  Parameter weight_;  // (in_c*k*k) x out_c
+  Parameter bias_;    // 1 x out_c
+  Matrix cols_, grad_cols_;  // workspace
+};
+
+// Max pooling, square window, stride = window.
+class MaxPool2d : public Layer {
+ public:
+  explicit MaxPool2d(int window);
+  std::string Describe() const override;
+  Shape OutputShape(const Shape& input) const override;
+  void Forward(const Tensor& in, Tensor& out) override;
+  void Backward(const Tensor& in, const Tensor& out, const Tensor& grad_out, Tensor* grad_in) override;
+
+ private:
+  int k_;
+  std::vector<int> argmax_;  // per output element: the row of the input that won
+};
+
+// Fully connected: out = in * W + b over flat features.
+class Linear : public Layer {
+ public:
+  Linear(int in_features, int out_features, Init init = Init::kHe);
+  std::string Describe() const override;
+  Shape OutputShape(const Shape& input) const override;
+  void Forward(const Tensor& in, Tensor& out) override;
+  void Backward(const Tensor& in, const Tensor& out, const Tensor& grad_out, Tensor* grad_in) override;
+  std::vector<Parameter*> Parameters() override { return {&weight_, &bias_}; }
+  void Initialize(std::mt19937_64& rng) override;
+  // Scales the initial weights (e.g. 1e-3 for DDPG's last layers, as Lillicrap et al.).
+  void ScaleInit(float scale) { init_scale_ = scale; }
+
+ private:
+  int in_, out_;
+  Init init_;
+  float init_scale_ = 1.0f;
+  Parameter weight_;  // in x out
+  Parameter bias_;    // 1 x out
+};
+
+class ReLU : public Layer {
+ public:
+  std::string Describe() const override { return "relu"; }
+  Shape OutputShape(const Shape& input) const override { return input; }
+  void Forward(const Tensor& in, Tensor& out) override;
+  void Backward(const Tensor& in, const Tensor& out, const Tensor& grad_out, Tensor* grad_in) override;
+};
+
+class Tanh : public Layer {
+ public:
+  std::string Describe() const override { return "tanh"; }
+  Shape OutputShape(const Shape& input) const override { return input; }
+  void Forward(const Tensor& in, Tensor& out) override;
+  void Backward(const Tensor& in, const Tensor& out, const Tensor& grad_out, Tensor* grad_in) override;
+};
+
+// (c, h, w) maps to c*h*w flat features, in channel, row, column order.
+class Flatten : public Layer {
+ public:
+  std::string Describe() const override { return "flatten"; }
+  Shape OutputShape(const Shape& input) const override { return {input.size(), 1, 1}; }
+  void Forward(const Tensor& in, Tensor& out) override;
+  void Backward(const Tensor& in, const Tensor& out, const Tensor& grad_out, Tensor* grad_in) override;
+};
+
+}  // namespace mimic::nn

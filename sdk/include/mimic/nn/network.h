@@ -1,0 +1,68 @@
+// Network: a sequence of layers with its activations kept for the backward pass; weights files
+// with a versioned header, the layer description and a checksum, written atomically.
+#pragma once
+
+#include <filesystem>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "mimic/nn/layers.h"
+
+namespace mimic::nn {
+
+class Network {
+ public:
+  Network() = default;
+  Network(const Network&) = delete;
+  Network& operator=(const Network&) = delete;
+
+  // Appends a layer; returns it for configuration.
+  template <class L, class... Args>
+  L& Add(Args&&... args) {
+    layers_.push_back(std::make_unique<L>(std::forward<Args>(args)...));
+    return static_cast<L&>(*layers_.back());
+  }
+  // Checks every layer's shape for `input`; throws mimic::Error naming the layer that does not
+  // fit. Must be called once, after the last Add.
+  void Build(const Shape& input);
+  void Initialize(uint64_t seed);
+
+  // Runs every layer; the result stays valid until the next Forward. Allocates only when the
+  // batch size changes.
+  const Tensor& Forward(const Tensor& input);
+  // Back-propagates d loss / d output (same shape as the last Forward's output), accumulating
+  // every parameter's gradient.
+  void Backward(const Tensor& grad_output);
+  void ZeroGrad();
+
+  std::vector<Parameter*> Parameters();
+  int64_t ParameterCount();
+  const Shape& input_shape() const { return input_shape_; }
+  const Shape& output_shape() const { return output_shape_; }
+  // "in 3x64x64 | conv(3->16,k5,s1,p2) | relu | ...": what a weights file must match.
+  std::string Describe() const;
+  // Multiply-adds of one sample's forward pass.
+  int64_t ForwardMacs() const;
+
+  // Weights to `path` (atomically), and back. Load refuses a file from another architecture,
+  // or a corrupt or truncated one, with a mimic::Error naming the file.
+  void Save(const std::filesystem::path& path) const;
+  void Load(const std::filesystem::path& path);
+
+  // Copies the values of another network of the same architecture (target networks).
+  void CopyFrom(Network& other);
+  // value = tau * other + (1 - tau) * value, for every parameter (soft target updates).
+  void SoftUpdateFrom(Network& other, float tau);
+
+ private:
+  std::vector<std::unique_ptr<Layer>> layers_;
+  std::vector<Shape> shapes_;  // input shape of each layer, then the output shape
+  Shape input_shape_, output_shape_;
+  std::vector<Tensor> activations_;  // activations_[i] = output of layer i
+  std::vector<Tensor> grads_;        // gradients w.r.t. activations
+  const Tensor* last_input_ = nullptr;
+  bool built_ = false;
+};
+
+}  // namespace mimic::nn

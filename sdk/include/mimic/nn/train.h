@@ -1,0 +1,55 @@
+// Losses and the Adam optimiser of mimic::nn.
+#pragma once
+
+#include <cstdint>
+#include <filesystem>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "mimic/nn/layers.h"
+
+namespace mimic::nn {
+
+// Row-wise softmax of n x k logits.
+void Softmax(const Matrix& logits, Matrix& probs);
+
+// Mean over the batch of -log softmax(logits)[label]; `grad` (if not null) gets d loss / d logits.
+// Labels must lie in [0, k).
+double SoftmaxCrossEntropy(const Matrix& logits, const std::vector<int>& labels, Matrix* grad);
+
+// Mean over all elements of (pred - target)^2; `grad` gets d loss / d pred.
+double MeanSquaredError(const Matrix& pred, const Matrix& target, Matrix* grad);
+
+struct AdamOptions {
+  double learning_rate = 1e-3;
+  double beta1 = 0.9;
+  double beta2 = 0.999;
+  double epsilon = 1e-8;
+  double weight_decay = 0.0;  // L2, added to the gradient
+};
+
+// Adam (Kingma & Ba), with bias correction.
+class Adam {
+ public:
+  Adam(std::vector<Parameter*> parameters, AdamOptions options);
+  void Step();
+  void set_learning_rate(double lr) { options_.learning_rate = lr; }
+  const AdamOptions& options() const { return options_; }
+  int64_t steps() const { return t_; }
+
+  // The optimiser's state (moments and step count) as named arrays, for checkpoints.
+  std::vector<std::pair<std::string, const Matrix*>> State() const;
+  void SetState(int64_t steps, const std::vector<std::pair<std::string, Matrix>>& state);
+
+ private:
+  std::vector<Parameter*> params_;
+  AdamOptions options_;
+  std::vector<Matrix> m_, v_;
+  int64_t t_ = 0;
+};
+
+// True if every value is finite.
+bool AllFinite(const Matrix& m);
+
+}  // namespace mimic::nn

@@ -1,0 +1,293 @@
+#include "mimic/nn/layers.h"
+
+#include <cmath>
+#include <limits>
+
+#include "mimic/error.h"
+
+namespace mimic::nn {
+
+std::string Shape::ToString() const {
+  return std::to_string(c) + "x" + std::to_string(h) + "x" + std::to_string(w);
+}
+
+Layer::~Layer() = default;
+
+namespace {
+
+void InitWeights(Matrix& w, int fan_in, int fan_out, Init init, float scale, std::mt19937_64& rng) {
+  if (init == Init::kHe) {
+    std::normal_distribution<float> d(0.0f, std::sqrt(2.0f / fan_in) * scale);
+    for (Eigen::Index i = 0; i < w.size(); ++i) w.data()[i] = d(rng);
+  } else {
+    const float a = std::sqrt(6.0f / (fan_in + fan_out)) * scale;
+    std::uniform_real_distribution<float> d(-a, a);
+    for (Eigen::Index i = 0; i < w.size(); ++i) w.data()[i] = d(rng);
+  }
+}
+
+void MakeParameter(Parameter& p, const std::string& name, int rows, int cols) {
+  p.name = name;
+  p.value = Matrix::Zero(rows, cols);
+  p.grad = Matrix::Zero(rows, cols);
+}
+
+}  // namespace
+
+// ---- Conv2d ---------------------------------------------------------------------------------
+
+Conv2d::Conv2d(int in_channels, int out_channels, int kernel, int stride, int padding, Init init)
+    : in_c_(in_channels), out_c_(out_channels), k_(kernel), stride_(stride), pad_(padding), init_(init) {
+  if (in_c_ <= 0 || out_c_ <= 0 || k_ <= 0 || stride_ <= 0 || pad_ < 0) {
+    throw Error("Conv2d: channels, kernel and stride must be positive, padding >= 0");
+  }
+  MakeParameter(weight_, "weight", in_c_ * k_ * k_, out_c_);
+  MakeParameter(bias_, "bias", 1, out_c_);
+}
+
+std::string Conv2d::Describe() const {
+  return "conv(" + std::to_string(in_c_) + "->" + std::to_string(out_c_) + ",k" +
+         std::to_string(k_) + ",s" + std::to_string(stride_) + ",p" + std::to_string(pad_) + ")";
+}
+
+Shape Conv2d::OutputShape(const Shape& in) const {
+  if (in.c != in_c_) {
+    throw Error(Describe() + " takes " + std::to_string(in_c_) + " channels, got " + in.ToString());
+  }
+  const int h = (in.h + 2 * pad_ - k_) / stride_ + 1, w = (in.w + 2 * pad_ - k_) / stride_ + 1;
+  if (h <= 0 || w <= 0) throw Error(Describe() + ": input " + in.ToString() + " is smaller than the kernel");
+  return {out_c_, h, w};
+}
+
+void Conv2d::Initialize(std::mt19937_64& rng) {
+  InitWeights(weight_.value, in_c_ * k_ * k_, out_c_ * k_ * k_, init_, 1.0f, rng);
+  bias_.value.setZero();
+}
+
+// cols_ is (n*oh*ow) x (in_c*k*k): column (c, ky, kx) holds, for every output position of every
+// sample, the input pixel that the kernel's tap (ky, kx) of channel c sees.
+void Conv2d::Im2Col(const Tensor& in, int oh, int ow) {
+  const int n = in.n, ih = in.shape.h, iw = in.shape.w;
+  cols_.resize(static_cast<Eigen::Index>(n) * oh * ow, in_c_ * k_ * k_);
+  for (int c = 0; c < in_c_; ++c) {
+    const float* src_c = in.m.col(c).data();
+    for (int ky = 0; ky < k_; ++ky) {
+      for (int kx = 0; kx < k_; ++kx) {
+        float* dst = cols_.col((c * k_ + ky) * k_ + kx).data();
+        for (int s = 0; s < n; ++s) {
+          const float* src = src_c + static_cast<Eigen::Index>(s) * ih * iw;
+          for (int oy = 0; oy < oh; ++oy) {
+            const int iy = oy * stride_ - pad_ + ky;
+            if (iy < 0 || iy >= ih) {
+              std::fill(dst, dst + ow, 0.0f);
+              dst += ow;
+              continue;
+            }
+            const float* row = src + iy * iw;
+            for (int ox = 0; ox < ow; ++ox) {
+              const int ix = ox * stride_ - pad_ + kx;
+              *dst++ = (ix >= 0 && ix < iw) ? row[ix] : 0.0f;
+            }
+          }
+        }
+      }
+    }
+  }
+}
+
+void Conv2d::Forward(const Tensor& in, Tensor& out) {
+  const Shape os = OutputShape(in.shape);
+  Im2Col(in, os.h, os.w);
+  out.Resize(in.n, os);
+  out.m.noalias() = cols_ * weight_.value;
+  out.m.rowwise() += bias_.value.row(0);
+}
+
+void Conv2d::Backward(const Tensor& in, const Tensor& out, const Tensor& grad_out, Tensor* grad_in) {
+  // cols_ still holds this input's columns from Forward.
+  weight_.grad.noalias() += cols_.transpose() * grad_out.m;
+  bias_.grad += grad_out.m.colwise().sum();
+  if (grad_in == nullptr) return;
+  grad_cols_.noalias() = grad_out.m * weight_.value.transpose();
+  grad_in->Resize(in.n, in.shape);
+  grad_in->m.setZero();
+  const int n = in.n, ih = in.shape.h, iw = in.shape.w, oh = out.shape.h, ow = out.shape.w;
+  for (int c = 0; c < in_c_; ++c) {
+    float* dst_c = grad_in->m.col(c).data();
+    for (int ky = 0; ky < k_; ++ky) {
+      for (int kx = 0; kx < k_; ++kx) {
+        const float* src = grad_cols_.col((c * k_ + ky) * k_ + kx).data();
+        for (int s = 0; s < n; ++s) {
+          float* dst = dst_c + static_cast<Eigen::Index>(s) * ih * iw;
+          for (int oy = 0; oy < oh; ++oy) {
+            const int iy = oy * stride_ - pad_ + ky;
+            if (iy < 0 || iy >= ih) {
+              src += ow;
+              continue;
+            }
+            float* row = dst + iy * iw;
+            for (int ox = 0; ox < ow; ++ox, ++src) {
+              const int ix = ox * stride_ - pad_ + kx;
+              if (ix >= 0 && ix < iw) row[ix] += *src;
+            }
+          }
+        }
+      }
+    }
+  }
+}
+
+// ---- MaxPool2d ------------------------------------------------------------------------------
+
+MaxPool2d::MaxPool2d(int window) : k_(window) {
+  if (k_ <= 0) throw Error("MaxPool2d: the window must be positive");
+}
+
+std::string MaxPool2d::Describe() const { return "maxpool(" + std::to_string(k_) + ")"; }
+
+Shape MaxPool2d::OutputShape(const Shape& in) const {
+  if (in.h < k_ || in.w < k_) throw Error(Describe() + ": input " + in.ToString() + " is smaller than the window");
+  return {in.c, in.h / k_, in.w / k_};
+}
+
+void MaxPool2d::Forward(const Tensor& in, Tensor& out) {
+  const Shape os = OutputShape(in.shape);
+  out.Resize(in.n, os);
+  argmax_.resize(static_cast<size_t>(out.m.size()));
+  const int ih = in.shape.h, iw = in.shape.w;
+  int* arg = argmax_.data();
+  for (int c = 0; c < in.shape.c; ++c) {
+    const float* src = in.m.col(c).data();
+    float* dst = out.m.col(c).data();
+    for (int s = 0; s < in.n; ++s) {
+      const Eigen::Index base = static_cast<Eigen::Index>(s) * ih * iw;
+      for (int oy = 0; oy < os.h; ++oy) {
+        for (int ox = 0; ox < os.w; ++ox) {
+          float best = -std::numeric_limits<float>::infinity();
+          int best_row = 0;
+          for (int dy = 0; dy < k_; ++dy) {
+            const Eigen::Index r = base + (oy * k_ + dy) * iw + ox * k_;
+            for (int dx = 0; dx < k_; ++dx) {
+              if (src[r + dx] > best) {
+                best = src[r + dx];
+                best_row = static_cast<int>(r + dx);
+              }
+            }
+          }
+          *dst++ = best;
+          *arg++ = best_row;
+        }
+      }
+    }
+  }
+}
+
+void MaxPool2d::Backward(const Tensor& in, const Tensor& out, const Tensor& grad_out, Tensor* grad_in) {
+  if (grad_in == nullptr) return;
+  grad_in->Resize(in.n, in.shape);
+  grad_in->m.setZero();
+  const Eigen::Index per_channel = out.m.rows();
+  for (int c = 0; c < in.shape.c; ++c) {
+    const float* g = grad_out.m.col(c).data();
+    float* dst = grad_in->m.col(c).data();
+    const int* arg = argmax_.data() + c * per_channel;
+    for (Eigen::Index i = 0; i < per_channel; ++i) dst[arg[i]] += g[i];
+  }
+}
+
+// ---- Linear ---------------------------------------------------------------------------------
+
+Linear::Linear(int in_features, int out_features, Init init)
+    : in_(in_features), out_(out_features), init_(init) {
+  if (in_ <= 0 || out_ <= 0) throw Error("Linear: feature counts must be positive");
+  MakeParameter(weight_, "weight", in_, out_);
+  MakeParameter(bias_, "bias", 1, out_);
+}
+
+std::string Linear::Describe() const {
+  return "linear(" + std::to_string(in_) + "->" + std::to_string(out_) + ")";
+}
+
+Shape Linear::OutputShape(const Shape& in) const {
+  if (in.size() != in_ || in.h != 1 || in.w != 1) {
+    throw Error(Describe() + " takes " + std::to_string(in_) + " flat features, got " + in.ToString() +
+                (in.h != 1 || in.w != 1 ? " (add a Flatten before it)" : ""));
+  }
+  return {out_, 1, 1};
+}
+
+void Linear::Initialize(std::mt19937_64& rng) {
+  InitWeights(weight_.value, in_, out_, init_, init_scale_, rng);
+  bias_.value.setZero();
+  if (init_scale_ != 1.0f) {
+    // Lillicrap et al. draw the last layers' weights and biases from U(-s, s).
+    std::uniform_real_distribution<float> d(-init_scale_, init_scale_);
+    for (Eigen::Index i = 0; i < weight_.value.size(); ++i) weight_.value.data()[i] = d(rng);
+    for (Eigen::Index i = 0; i < bias_.value.size(); ++i) bias_.value.data()[i] = d(rng);
+  }
+}
+
+void Linear::Forward(const Tensor& in, Tensor& out) {
+  out.Resize(in.n, OutputShape(in.shape));
+  out.m.noalias() = in.m * weight_.value;
+  out.m.rowwise() += bias_.value.row(0);
+}
+
+void Linear::Backward(const Tensor& in, const Tensor& out, const Tensor& grad_out, Tensor* grad_in) {
+  weight_.grad.noalias() += in.m.transpose() * grad_out.m;
+  bias_.grad += grad_out.m.colwise().sum();
+  if (grad_in == nullptr) return;
+  grad_in->Resize(in.n, in.shape);
+  grad_in->m.noalias() = grad_out.m * weight_.value.transpose();
+}
+
+// ---- ReLU, Tanh, Flatten --------------------------------------------------------------------
+
+void ReLU::Forward(const Tensor& in, Tensor& out) {
+  out.Resize(in.n, in.shape);
+  out.m = in.m.cwiseMax(0.0f);
+}
+
+void ReLU::Backward(const Tensor& in, const Tensor& out, const Tensor& grad_out, Tensor* grad_in) {
+  if (grad_in == nullptr) return;
+  grad_in->Resize(in.n, in.shape);
+  grad_in->m = (in.m.array() > 0.0f).select(grad_out.m, 0.0f);
+}
+
+void Tanh::Forward(const Tensor& in, Tensor& out) {
+  out.Resize(in.n, in.shape);
+  out.m = in.m.array().tanh();
+}
+
+void Tanh::Backward(const Tensor& in, const Tensor& out, const Tensor& grad_out, Tensor* grad_in) {
+  if (grad_in == nullptr) return;
+  grad_in->Resize(in.n, in.shape);
+  grad_in->m = grad_out.m.array() * (1.0f - out.m.array().square());
+}
+
+void Flatten::Forward(const Tensor& in, Tensor& out) {
+  const int hw = in.shape.h * in.shape.w;
+  out.Resize(in.n, {in.shape.size(), 1, 1});
+  for (int c = 0; c < in.shape.c; ++c) {
+    const float* src = in.m.col(c).data();
+    for (int p = 0; p < hw; ++p) {
+      float* dst = out.m.col(c * hw + p).data();
+      for (int s = 0; s < in.n; ++s) dst[s] = src[static_cast<Eigen::Index>(s) * hw + p];
+    }
+  }
+}
+
+void Flatten::Backward(const Tensor& in, const Tensor& out, const Tensor& grad_out, Tensor* grad_in) {
+  if (grad_in == nullptr) return;
+  const int hw = in.shape.h * in.shape.w;
+  grad_in->Resize(in.n, in.shape);
+  for (int c = 0; c < in.shape.c; ++c) {
+    float* dst = grad_in->m.col(c).data();
+    for (int p = 0; p < hw; ++p) {
+      const float* src = grad_out.m.col(c * hw + p).data();
+      for (int s = 0; s < in.n; ++s) dst[static_cast<Eigen::Index>(s) * hw + p] = src[s];
+    }
+  }
+}
+
+}  // namespace mimic::nn

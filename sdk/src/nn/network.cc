@@ -1,0 +1,144 @@
+#include "mimic/nn/network.h"
+
+#include "mimic/error.h"
+#include "mimic/nn/blob_file.h"
+
+namespace mimic::nn {
+
+void Network::Build(const Shape& input) {
+  if (layers_.empty()) throw Error("Network::Build: the network has no layers");
+  shapes_.assign(1, input);
+  for (size_t i = 0; i < layers_.size(); ++i) {
+    try {
+      shapes_.push_back(layers_[i]->OutputShape(shapes_.back()));
+    } catch (const Error& e) {
+      throw Error("layer " + std::to_string(i) + ": " + e.what());
+    }
+  }
+  input_shape_ = input;
+  output_shape_ = shapes_.back();
+  activations_.assign(layers_.size(), Tensor());
+  grads_.assign(layers_.size(), Tensor());
+  built_ = true;
+}
+
+void Network::Initialize(uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  for (auto& l : layers_) l->Initialize(rng);
+}
+
+const Tensor& Network::Forward(const Tensor& input) {
+  if (!built_) throw Error("Network::Forward before Build");
+  if (input.shape != input_shape_) {
+    throw Error("Network::Forward: input is " + input.shape.ToString() + ", the network takes " +
+                input_shape_.ToString());
+  }
+  const Tensor* x = &input;
+  for (size_t i = 0; i < layers_.size(); ++i) {
+    layers_[i]->Forward(*x, activations_[i]);
+    x = &activations_[i];
+  }
+  last_input_ = &input;
+  return activations_.back();
+}
+
+void Network::Backward(const Tensor& grad_output) {
+  if (last_input_ == nullptr) throw Error("Network::Backward before Forward");
+  const Tensor* g = &grad_output;
+  for (size_t i = layers_.size(); i-- > 0;) {
+    const Tensor& in = i == 0 ? *last_input_ : activations_[i - 1];
+    Tensor* grad_in = i == 0 ? nullptr : &grads_[i - 1];
+    layers_[i]->Backward(in, activations_[i], *g, grad_in);
+    g = grad_in;
+  }
+}
+
+void Network::ZeroGrad() {
+  for (Parameter* p : Parameters()) p->grad.setZero();
+}
+
+std::vector<Parameter*> Network::Parameters() {
+  std::vector<Parameter*> out;
+  for (auto& l : layers_) {
+    for (Parameter* p : l->Parameters()) out.push_back(p);
+  }
+  return out;
+}
+
+int64_t Network::ParameterCount() {
+  int64_t n = 0;
+  for (Parameter* p : Parameters()) n += p->value.size();
+  return n;
+}
+
+std::string Network::Describe() const {
+  std::string d = "in " + input_shape_.ToString();
+  for (const auto& l : layers_) d += " | " + l->Describe();
+  return d;
+}
+
+int64_t Network::ForwardMacs() const {
+  int64_t macs = 0;
+  for (size_t i = 0; i < layers_.size(); ++i) {
+    const std::string d = layers_[i]->Describe();
+    if (d.rfind("conv", 0) == 0 || d.rfind("linear", 0) == 0) {
+      // weight rows x cols per output position
+      auto* layer = const_cast<Layer*>(layers_[i].get());
+      const Matrix& w = layer->Parameters()[0]->value;
+      macs += int64_t(w.rows()) * w.cols() * shapes_[i + 1].h * shapes_[i + 1].w;
+    }
+  }
+  return macs;
+}
+
+namespace {
+std::string ParamName(size_t index, const Parameter& p) { return std::to_string(index) + "." + p.name; }
+}  // namespace
+
+void Network::Save(const std::filesystem::path& path) const {
+  std::vector<std::pair<std::string, const Matrix*>> blobs;
+  size_t index = 0;
+  for (const auto& l : layers_) {
+    for (Parameter* p : l->Parameters()) blobs.emplace_back(ParamName(index, *p), &p->value);
+    ++index;
+  }
+  SaveBlobFile(path, "weights", Describe(), blobs);
+}
+
+void Network::Load(const std::filesystem::path& path) {
+  const BlobFile file = LoadBlobFile(path);
+  if (file.description != Describe()) {
+    throw Error(path.string() + ": these weights are for the network \"" + file.description +
+                "\", not for \"" + Describe() + "\"");
+  }
+  size_t index = 0;
+  for (auto& l : layers_) {
+    for (Parameter* p : l->Parameters()) {
+      const std::string name = ParamName(index, *p);
+      const Matrix* m = file.Find(name);
+      if (m == nullptr) throw Error(path.string() + ": no array '" + name + "'");
+      if (m->rows() != p->value.rows() || m->cols() != p->value.cols()) {
+        throw Error(path.string() + ": array '" + name + "' is " + std::to_string(m->rows()) + "x" +
+                    std::to_string(m->cols()) + ", expected " + std::to_string(p->value.rows()) +
+                    "x" + std::to_string(p->value.cols()));
+      }
+      p->value = *m;
+    }
+    ++index;
+  }
+}
+
+void Network::CopyFrom(Network& other) {
+  if (other.Describe() != Describe()) throw Error("Network::CopyFrom: different architectures");
+  auto mine = Parameters(), theirs = other.Parameters();
+  for (size_t i = 0; i < mine.size(); ++i) mine[i]->value = theirs[i]->value;
+}
+
+void Network::SoftUpdateFrom(Network& other, float tau) {
+  auto mine = Parameters(), theirs = other.Parameters();
+  for (size_t i = 0; i < mine.size(); ++i) {
+    mine[i]->value = tau * theirs[i]->value + (1.0f - tau) * mine[i]->value;
+  }
+}
+
+}  // namespace mimic::nn

@@ -1,0 +1,101 @@
+#include "mimic/nn/train.h"
+
+#include <cmath>
+
+#include "mimic/error.h"
+
+namespace mimic::nn {
+
+void Softmax(const Matrix& logits, Matrix& probs) {
+  probs.resize(logits.rows(), logits.cols());
+  for (Eigen::Index r = 0; r < logits.rows(); ++r) {
+    const float max = logits.row(r).maxCoeff();
+    probs.row(r) = (logits.row(r).array() - max).exp();
+    probs.row(r) /= probs.row(r).sum();
+  }
+}
+
+double SoftmaxCrossEntropy(const Matrix& logits, const std::vector<int>& labels, Matrix* grad) {
+  if (static_cast<Eigen::Index>(labels.size()) != logits.rows()) {
+    throw Error("SoftmaxCrossEntropy: " + std::to_string(labels.size()) + " labels for " +
+                std::to_string(logits.rows()) + " rows");
+  }
+  Matrix probs;
+  Softmax(logits, probs);
+  double loss = 0.0;
+  const double n = static_cast<double>(logits.rows());
+  for (Eigen::Index r = 0; r < logits.rows(); ++r) {
+    const int y = labels[r];
+    if (y < 0 || y >= logits.cols()) throw Error("SoftmaxCrossEntropy: label " + std::to_string(y) + " out of range");
+    loss -= std::log(std::max(probs(r, y), 1e-30f));
+  }
+  if (grad) {
+    *grad = probs;
+    for (Eigen::Index r = 0; r < logits.rows(); ++r) (*grad)(r, labels[r]) -= 1.0f;
+    *grad /= static_cast<float>(n);
+  }
+  return loss / n;
+}
+
+double MeanSquaredError(const Matrix& pred, const Matrix& target, Matrix* grad) {
+  if (pred.rows() != target.rows() || pred.cols() != target.cols()) {
+    throw Error("MeanSquaredError: shapes differ");
+  }
+  const Matrix diff = pred - target;
+  const double n = static_cast<double>(pred.size());
+  if (grad) *grad = diff * static_cast<float>(2.0 / n);
+  return diff.squaredNorm() / n;
+}
+
+Adam::Adam(std::vector<Parameter*> parameters, AdamOptions options)
+    : params_(std::move(parameters)), options_(options) {
+  for (Parameter* p : params_) {
+    m_.push_back(Matrix::Zero(p->value.rows(), p->value.cols()));
+    v_.push_back(Matrix::Zero(p->value.rows(), p->value.cols()));
+  }
+}
+
+void Adam::Step() {
+  ++t_;
+  const float b1 = float(options_.beta1), b2 = float(options_.beta2);
+  const float correction1 = 1.0f - std::pow(b1, float(t_));
+  const float correction2 = 1.0f - std::pow(b2, float(t_));
+  const float step = float(options_.learning_rate) * std::sqrt(correction2) / correction1;
+  const float eps = float(options_.epsilon) * std::sqrt(correction2);
+  const float decay = float(options_.weight_decay);
+  for (size_t i = 0; i < params_.size(); ++i) {
+    Parameter& p = *params_[i];
+    if (decay > 0) p.grad += decay * p.value;
+    m_[i] = b1 * m_[i] + (1.0f - b1) * p.grad;
+    v_[i] = b2 * v_[i] + (1.0f - b2) * p.grad.cwiseAbs2();
+    p.value.array() -= step * m_[i].array() / (v_[i].array().sqrt() + eps);
+  }
+}
+
+std::vector<std::pair<std::string, const Matrix*>> Adam::State() const {
+  std::vector<std::pair<std::string, const Matrix*>> out;
+  for (size_t i = 0; i < params_.size(); ++i) {
+    out.emplace_back("adam.m." + std::to_string(i), &m_[i]);
+    out.emplace_back("adam.v." + std::to_string(i), &v_[i]);
+  }
+  return out;
+}
+
+void Adam::SetState(int64_t steps, const std::vector<std::pair<std::string, Matrix>>& state) {
+  for (const auto& [name, value] : state) {
+    for (size_t i = 0; i < params_.size(); ++i) {
+      if (name == "adam.m." + std::to_string(i) || name == "adam.v." + std::to_string(i)) {
+        Matrix& target = name[5] == 'm' ? m_[i] : v_[i];
+        if (value.rows() != target.rows() || value.cols() != target.cols()) {
+          throw Error("Adam state '" + name + "' has the wrong shape");
+        }
+        target = value;
+      }
+    }
+  }
+  t_ = steps;
+}
+
+bool AllFinite(const Matrix& m) { return m.allFinite(); }
+
+}  // namespace mimic::nn

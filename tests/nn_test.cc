@@ -1,0 +1,346 @@
+// mimic::nn: every layer's gradient against central finite differences, losses, Adam, and
+// weights files (round trip, refusal of corrupt, truncated and mismatching files).
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+#include <random>
+
+#include <mimic/error.h>
+#include <mimic/nn/blob_file.h>
+#include <mimic/nn/network.h>
+#include <mimic/nn/train.h>
+
+namespace mimic::nn {
+namespace {
+
+using ::testing::HasSubstr;
+namespace fs = std::filesystem;
+
+void Randomize(Matrix& m, std::mt19937_64& rng, float scale = 1.0f) {
+  std::normal_distribution<float> d(0.0f, scale);
+  for (Eigen::Index i = 0; i < m.size(); ++i) m.data()[i] = d(rng);
+}
+
+// Loss = sum(out .* r) for a fixed random r: its gradient w.r.t. out is r.
+double Loss(Network& net, const Tensor& x, const Matrix& r) {
+  return double((net.Forward(x).m.array() * r.array()).sum());
+}
+
+// Checks d loss / d parameter for every parameter entry (or a sample of them) and
+// d loss / d input through a leading identity-like probe, with central differences.
+// `eps` is small where ReLU or max-pool kinks could be crossed by the perturbation.
+void CheckGradients(Network& net, Tensor x, double tolerance, float eps = 1e-2f) {
+  std::mt19937_64 rng(7);
+  const Tensor& y = net.Forward(x);
+  Matrix r(y.m.rows(), y.m.cols());
+  Randomize(r, rng);
+  net.ZeroGrad();
+  net.Forward(x);
+  Tensor grad;
+  grad.Resize(y.n, y.shape);
+  grad.m = r;
+  net.Backward(grad);
+  int checked = 0;
+  for (Parameter* p : net.Parameters()) {
+    const Eigen::Index step = std::max<Eigen::Index>(1, p->value.size() / 40);
+    for (Eigen::Index i = 0; i < p->value.size(); i += step) {
+      const float saved = p->value.data()[i];
+      p->value.data()[i] = saved + eps;
+      const double up = Loss(net, x, r);
+      p->value.data()[i] = saved - eps;
+      const double down = Loss(net, x, r);
+      p->value.data()[i] = saved;
+      const double numeric = (up - down) / (2 * eps);
+      const double analytic = p->grad.data()[i];
+      const double scale = std::max({1.0, std::abs(numeric), std::abs(analytic)});
+      EXPECT_NEAR(analytic, numeric, tolerance * scale) << p->name << "[" << i << "] of " << net.Describe();
+      ++checked;
+    }
+  }
+  EXPECT_GT(checked, 0);
+}
+
+Tensor RandomInput(int n, Shape s, uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  Tensor x;
+  x.Resize(n, s);
+  Randomize(x.m, rng);
+  return x;
+}
+
+TEST(Gradients, Conv2dWithPaddingAndStride) {
+  Network net;
+  net.Add<Conv2d>(2, 3, 3, 1, 1);
+  net.Add<Conv2d>(3, 2, 3, 2, 0);
+  net.Build({2, 7, 7});
+  net.Initialize(1);
+  CheckGradients(net, RandomInput(3, {2, 7, 7}, 2), 2e-2);
+}
+
+TEST(Gradients, MaxPoolReluFlattenLinear) {
+  Network net;
+  net.Add<Conv2d>(1, 2, 3, 1, 1);
+  net.Add<ReLU>();
+  net.Add<MaxPool2d>(2);
+  net.Add<Flatten>();
+  net.Add<Linear>(2 * 3 * 3, 4);
+  net.Build({1, 6, 6});
+  net.Initialize(3);
+  CheckGradients(net, RandomInput(2, {1, 6, 6}, 4), 2e-2, 1e-3f);
+}
+
+TEST(Gradients, TanhMlp) {
+  Network net;
+  net.Add<Linear>(5, 8, Init::kXavier);
+  net.Add<Tanh>();
+  net.Add<Linear>(8, 3, Init::kXavier);
+  net.Add<Tanh>();
+  net.Build({5, 1, 1});
+  net.Initialize(5);
+  CheckGradients(net, RandomInput(4, {5, 1, 1}, 6), 1e-2);
+}
+
+// d loss / d input: the first layer's grad_in, checked by perturbing the input of a network
+// whose second layer reads it (so the first layer's Backward computes it).
+TEST(Gradients, InputGradientsOfEveryLayerKind) {
+  for (int kind = 0; kind < 5; ++kind) {
+    Network net;
+    Shape in{2, 4, 4};
+    net.Add<Conv2d>(2, 2, 1, 1, 0);  // a probe in front, so the layer under test gets grad_out
+    switch (kind) {
+      case 0: net.Add<Conv2d>(2, 3, 3, 1, 1); break;
+      case 1: net.Add<MaxPool2d>(2); break;
+      case 2: net.Add<ReLU>(); break;
+      case 3: net.Add<Tanh>(); break;
+      case 4: net.Add<Flatten>(); net.Add<Linear>(32, 3); break;
+    }
+    net.Build(in);
+    net.Initialize(9);
+    // The probe's weight gradient is sum over positions of input x grad_in(layer under test):
+    // checking it checks the layer's input gradient.
+    CheckGradients(net, RandomInput(2, in, 10 + kind), 2e-2, 1e-3f);
+  }
+}
+
+TEST(Losses, SoftmaxCrossEntropyGradient) {
+  std::mt19937_64 rng(1);
+  Matrix logits(4, 5);
+  Randomize(logits, rng);
+  const std::vector<int> labels = {0, 3, 4, 1};
+  Matrix grad;
+  const double loss = SoftmaxCrossEntropy(logits, labels, &grad);
+  EXPECT_GT(loss, 0.0);
+  const float eps = 1e-3f;
+  for (Eigen::Index i = 0; i < logits.size(); ++i) {
+    Matrix up = logits, down = logits;
+    up.data()[i] += eps;
+    down.data()[i] -= eps;
+    const double numeric = (SoftmaxCrossEntropy(up, labels, nullptr) - SoftmaxCrossEntropy(down, labels, nullptr)) / (2 * eps);
+    EXPECT_NEAR(grad.data()[i], numeric, 1e-3);
+  }
+  EXPECT_THROW(SoftmaxCrossEntropy(logits, {0, 1, 2, 9}, nullptr), Error);
+}
+
+TEST(Losses, SoftmaxIsStableForLargeLogits) {
+  Matrix logits(1, 3);
+  logits << 1000.0f, 1001.0f, 999.0f;
+  Matrix p;
+  Softmax(logits, p);
+  EXPECT_TRUE(p.allFinite());
+  EXPECT_NEAR(p.sum(), 1.0f, 1e-6f);
+}
+
+TEST(Losses, MeanSquaredErrorGradient) {
+  Matrix pred(2, 2), target(2, 2), grad;
+  pred << 1, 2, 3, 4;
+  target << 1, 1, 1, 1;
+  EXPECT_DOUBLE_EQ(MeanSquaredError(pred, target, &grad), (0 + 1 + 4 + 9) / 4.0);
+  EXPECT_FLOAT_EQ(grad(1, 1), 2.0f * 3 / 4);
+}
+
+TEST(Adam, MinimisesAQuadratic) {
+  Parameter p{"x", Matrix::Constant(3, 1, 5.0f), Matrix::Zero(3, 1)};
+  Adam adam({&p}, {0.1});
+  for (int i = 0; i < 500; ++i) {
+    p.grad = 2.0f * (p.value.array() - 1.0f).matrix();  // d/dx (x - 1)^2
+    adam.Step();
+  }
+  EXPECT_NEAR(p.value(0), 1.0f, 1e-2f);
+  EXPECT_EQ(adam.steps(), 500);
+}
+
+TEST(Training, ASmallCnnLearnsWhereTheBrightSquareIs) {
+  // 4 classes: a bright 3x3 square in one quadrant of an 8x8 image.
+  Network net;
+  net.Add<Conv2d>(1, 4, 3, 1, 1);
+  net.Add<ReLU>();
+  net.Add<MaxPool2d>(2);
+  net.Add<Flatten>();
+  net.Add<Linear>(4 * 4 * 4, 4);
+  net.Build({1, 8, 8});
+  net.Initialize(1);
+  Adam adam(net.Parameters(), {0.01});
+  std::mt19937_64 rng(2);
+  std::uniform_int_distribution<int> q(0, 3), off(0, 1);
+  auto batch = [&](Tensor& x, std::vector<int>& y) {
+    x.Resize(16, {1, 8, 8});
+    x.m.setZero();
+    y.resize(16);
+    for (int s = 0; s < 16; ++s) {
+      y[s] = q(rng);
+      const int oy = (y[s] / 2) * 4 + off(rng), ox = (y[s] % 2) * 4 + off(rng);
+      for (int dy = 0; dy < 3; ++dy)
+        for (int dx = 0; dx < 3; ++dx) x.at(s, 0, oy + dy, ox + dx) = 1.0f;
+    }
+  };
+  Tensor x, g;
+  std::vector<int> y;
+  Matrix grad;
+  for (int step = 0; step < 200; ++step) {
+    batch(x, y);
+    net.ZeroGrad();
+    SoftmaxCrossEntropy(net.Forward(x).m, y, &grad);
+    g.Resize(x.n, net.output_shape());
+    g.m = grad;
+    net.Backward(g);
+    adam.Step();
+  }
+  batch(x, y);
+  const Matrix& logits = net.Forward(x).m;
+  int correct = 0;
+  for (int s = 0; s < 16; ++s) {
+    Eigen::Index best;
+    logits.row(s).maxCoeff(&best);
+    correct += best == y[s];
+  }
+  EXPECT_EQ(correct, 16);
+}
+
+class WeightsFile : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    path_ = fs::temp_directory_path() / ("mimic_nn_" + std::to_string(::getpid()) + ".weights");
+    Build(net_);
+    net_.Initialize(42);
+  }
+  void TearDown() override { fs::remove(path_); }
+  static void Build(Network& n, int hidden = 6) {
+    n.Add<Conv2d>(1, 2, 3, 1, 1);
+    n.Add<ReLU>();
+    n.Add<Flatten>();
+    n.Add<Linear>(2 * 4 * 4, hidden);
+    n.Build({1, 4, 4});
+  }
+  std::string LoadError() {
+    Network other;
+    Build(other);
+    try {
+      other.Load(path_);
+    } catch (const Error& e) {
+      return e.what();
+    }
+    return "(loaded)";
+  }
+  fs::path path_;
+  Network net_;
+};
+
+TEST_F(WeightsFile, RoundTripGivesIdenticalOutputs) {
+  net_.Save(path_);
+  Network other;
+  Build(other);
+  other.Initialize(7);  // different weights before loading
+  other.Load(path_);
+  const Tensor x = RandomInput(3, {1, 4, 4}, 1);
+  const Matrix a = net_.Forward(x).m;
+  const Matrix b = other.Forward(x).m;
+  EXPECT_EQ((a - b).cwiseAbs().maxCoeff(), 0.0f);
+}
+
+TEST_F(WeightsFile, TruncatedFileIsRefused) {
+  net_.Save(path_);
+  fs::resize_file(path_, fs::file_size(path_) - 20);
+  EXPECT_THAT(LoadError(), HasSubstr("truncated"));
+}
+
+TEST_F(WeightsFile, FlippedByteIsRefusedByTheChecksum) {
+  net_.Save(path_);
+  std::fstream f(path_, std::ios::in | std::ios::out | std::ios::binary);
+  f.seekp(static_cast<std::streamoff>(fs::file_size(path_) / 2));
+  f.put('\x5a');
+  f.close();
+  EXPECT_THAT(LoadError(), HasSubstr("checksum"));
+}
+
+TEST_F(WeightsFile, AnotherArchitectureIsRefused) {
+  net_.Save(path_);
+  Network other;
+  Build(other, 7);
+  try {
+    other.Load(path_);
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_THAT(e.what(), HasSubstr("linear(32->6)"));
+    EXPECT_THAT(e.what(), HasSubstr("linear(32->7)"));
+  }
+}
+
+TEST_F(WeightsFile, NotAWeightsFile) {
+  std::ofstream(path_) << "hello";
+  EXPECT_THAT(LoadError(), HasSubstr("not a mimic weights file"));
+  fs::remove(path_);
+  EXPECT_THAT(LoadError(), HasSubstr("cannot open"));
+}
+
+TEST_F(WeightsFile, NanWeightsAreNotSaved) {
+  net_.Parameters()[0]->value(0) = NAN;
+  EXPECT_THROW(net_.Save(path_), Error);
+  EXPECT_FALSE(fs::exists(path_));
+}
+
+TEST(Network, ShapeErrorsNameTheLayer) {
+  Network net;
+  net.Add<Conv2d>(3, 4, 3);
+  net.Add<Linear>(10, 2);
+  try {
+    net.Build({3, 8, 8});
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_THAT(e.what(), HasSubstr("layer 1"));
+    EXPECT_THAT(e.what(), HasSubstr("add a Flatten"));
+  }
+}
+
+TEST(Network, ForwardAllocatesOnlyWhenTheBatchChanges) {
+  Network net;
+  net.Add<Conv2d>(1, 2, 3, 1, 1);
+  net.Add<Flatten>();
+  net.Add<Linear>(2 * 4 * 4, 3);
+  net.Build({1, 4, 4});
+  net.Initialize(1);
+  const Tensor x = RandomInput(2, {1, 4, 4}, 3);
+  const float* before = net.Forward(x).m.data();
+  const float* after = net.Forward(x).m.data();
+  EXPECT_EQ(before, after);
+}
+
+TEST(Network, SoftUpdateMovesTowardsTheSource) {
+  Network a, b;
+  for (Network* n : {&a, &b}) {
+    n->Add<Linear>(2, 2);
+    n->Build({2, 1, 1});
+  }
+  a.Initialize(1);
+  b.Initialize(2);
+  const float before = b.Parameters()[0]->value(0);
+  const float target = a.Parameters()[0]->value(0);
+  b.SoftUpdateFrom(a, 0.25f);
+  EXPECT_NEAR(b.Parameters()[0]->value(0), 0.25f * target + 0.75f * before, 1e-6f);
+  b.CopyFrom(a);
+  EXPECT_EQ(b.Parameters()[0]->value, a.Parameters()[0]->value);
+}
+
+}  // namespace
+}  // namespace mimic::nn

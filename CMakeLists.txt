@@ -4,6 +4,9 @@ project(mimic VERSION 0.1.0 DESCRIPTION "A robot arm learns to imitate a human h
 option(MIMIC_BUILD_TESTS "Build the test suite (CTest + GoogleTest)" ON)
 option(MIMIC_BUILD_BENCH "Build the benchmarks in bench/ (Google Benchmark)" ON)
 option(MIMIC_SANITIZE "Build with AddressSanitizer + UndefinedBehaviorSanitizer" OFF)
+# Off: measured no faster than Eigen's own kernels on the CNN's shapes (docs/RESULTS.md); needs
+# libopenblas-dev, which scripts/setup does not install.
+option(MIMIC_USE_OPENBLAS "Let Eigen hand mimic_nn's matrix products to OpenBLAS" OFF)
 option(MIMIC_NATIVE "Compile the numeric code (mimic_nn) for this machine's CPU (-march=native)" ON)
 
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)

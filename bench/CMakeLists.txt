@@ -12,3 +12,6 @@ target_compile_definitions(bench_host_start PRIVATE
 add_executable(bench_sim sim_bench.cc)
 target_link_libraries(bench_sim PRIVATE mimic_sim_core benchmark::benchmark)
 target_compile_definitions(bench_sim PRIVATE MIMIC_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+
+add_executable(bench_nn nn_bench.cc)
+target_link_libraries(bench_nn PRIVATE mimic::nn benchmark::benchmark)

@@ -42,6 +42,12 @@ if(MIMIC_NATIVE)
   target_compile_options(mimic_nn PUBLIC -march=native)
 endif()
 target_compile_options(mimic_nn PRIVATE -Wno-maybe-uninitialized)  # GCC 12 on Eigen's AVX-512
+if(MIMIC_USE_OPENBLAS)
+  # Eigen hands its large matrix products to OpenBLAS (measured: docs/RESULTS.md).
+  find_library(OPENBLAS_LIBRARY NAMES openblas REQUIRED)
+  target_compile_definitions(mimic_nn PRIVATE EIGEN_USE_BLAS MIMIC_NN_OPENBLAS)
+  target_link_libraries(mimic_nn PRIVATE ${OPENBLAS_LIBRARY})
+endif()
 
 include(CMakePackageConfigHelpers)
 install(TARGETS mimic_sdk mimic_nn EXPORT mimicTargets

@@ -64,30 +64,28 @@ void Conv2d::Initialize(std::mt19937_64& rng) {
   bias_.value.setZero();
 }
 
-// cols_ is (n*oh*ow) x (in_c*k*k): column (c, ky, kx) holds, for every output position of every
-// sample, the input pixel that the kernel's tap (ky, kx) of channel c sees.
-void Conv2d::Im2Col(const Tensor& in, int oh, int ow) {
-  const int n = in.n, ih = in.shape.h, iw = in.shape.w;
-  cols_.resize(static_cast<Eigen::Index>(n) * oh * ow, in_c_ * k_ * k_);
+// cols_ is (oh*ow) x (in_c*k*k) for one sample: column (c, ky, kx) holds, for every output
+// position, the input pixel that the kernel's tap (ky, kx) of channel c sees. One sample at a
+// time keeps it in cache (a whole batch's columns are tens of MB and made training 6x slower).
+void Conv2d::Im2Col(const Tensor& in, int sample, int oh, int ow) {
+  const int ih = in.shape.h, iw = in.shape.w;
+  cols_.resize(static_cast<Eigen::Index>(oh) * ow, in_c_ * k_ * k_);
   for (int c = 0; c < in_c_; ++c) {
-    const float* src_c = in.m.col(c).data();
+    const float* src = in.m.col(c).data() + static_cast<Eigen::Index>(sample) * ih * iw;
     for (int ky = 0; ky < k_; ++ky) {
       for (int kx = 0; kx < k_; ++kx) {
         float* dst = cols_.col((c * k_ + ky) * k_ + kx).data();
-        for (int s = 0; s < n; ++s) {
-          const float* src = src_c + static_cast<Eigen::Index>(s) * ih * iw;
-          for (int oy = 0; oy < oh; ++oy) {
-            const int iy = oy * stride_ - pad_ + ky;
-            if (iy < 0 || iy >= ih) {
-              std::fill(dst, dst + ow, 0.0f);
-              dst += ow;
-              continue;
-            }
-            const float* row = src + iy * iw;
-            for (int ox = 0; ox < ow; ++ox) {
-              const int ix = ox * stride_ - pad_ + kx;
-              *dst++ = (ix >= 0 && ix < iw) ? row[ix] : 0.0f;
-            }
+        for (int oy = 0; oy < oh; ++oy) {
+          const int iy = oy * stride_ - pad_ + ky;
+          if (iy < 0 || iy >= ih) {
+            std::fill(dst, dst + ow, 0.0f);
+            dst += ow;
+            continue;
+          }
+          const float* row = src + iy * iw;
+          for (int ox = 0; ox < ow; ++ox) {
+            const int ix = ox * stride_ - pad_ + kx;
+            *dst++ = (ix >= 0 && ix < iw) ? row[ix] : 0.0f;
           }
         }
       }
@@ -97,28 +95,34 @@ void Conv2d::Im2Col(const Tensor& in, int oh, int ow) {
 
 void Conv2d::Forward(const Tensor& in, Tensor& out) {
   const Shape os = OutputShape(in.shape);
-  Im2Col(in, os.h, os.w);
   out.Resize(in.n, os);
-  out.m.noalias() = cols_ * weight_.value;
+  const Eigen::Index positions = static_cast<Eigen::Index>(os.h) * os.w;
+  for (int s = 0; s < in.n; ++s) {
+    Im2Col(in, s, os.h, os.w);
+    out.m.middleRows(s * positions, positions).noalias() = cols_ * weight_.value;
+  }
   out.m.rowwise() += bias_.value.row(0);
 }
 
 void Conv2d::Backward(const Tensor& in, const Tensor& out, const Tensor& grad_out, Tensor* grad_in) {
-  // cols_ still holds this input's columns from Forward.
-  weight_.grad.noalias() += cols_.transpose() * grad_out.m;
   bias_.grad += grad_out.m.colwise().sum();
-  if (grad_in == nullptr) return;
-  grad_cols_.noalias() = grad_out.m * weight_.value.transpose();
-  grad_in->Resize(in.n, in.shape);
-  grad_in->m.setZero();
-  const int n = in.n, ih = in.shape.h, iw = in.shape.w, oh = out.shape.h, ow = out.shape.w;
-  for (int c = 0; c < in_c_; ++c) {
-    float* dst_c = grad_in->m.col(c).data();
-    for (int ky = 0; ky < k_; ++ky) {
-      for (int kx = 0; kx < k_; ++kx) {
-        const float* src = grad_cols_.col((c * k_ + ky) * k_ + kx).data();
-        for (int s = 0; s < n; ++s) {
-          float* dst = dst_c + static_cast<Eigen::Index>(s) * ih * iw;
+  const int ih = in.shape.h, iw = in.shape.w, oh = out.shape.h, ow = out.shape.w;
+  const Eigen::Index positions = static_cast<Eigen::Index>(oh) * ow;
+  if (grad_in) {
+    grad_in->Resize(in.n, in.shape);
+    grad_in->m.setZero();
+  }
+  for (int s = 0; s < in.n; ++s) {
+    Im2Col(in, s, oh, ow);
+    const auto g = grad_out.m.middleRows(s * positions, positions);
+    weight_.grad.noalias() += cols_.transpose() * g;
+    if (grad_in == nullptr) continue;
+    grad_cols_.noalias() = g * weight_.value.transpose();
+    for (int c = 0; c < in_c_; ++c) {
+      float* dst = grad_in->m.col(c).data() + static_cast<Eigen::Index>(s) * ih * iw;
+      for (int ky = 0; ky < k_; ++ky) {
+        for (int kx = 0; kx < k_; ++kx) {
+          const float* src = grad_cols_.col((c * k_ + ky) * k_ + kx).data();
           for (int oy = 0; oy < oh; ++oy) {
             const int iy = oy * stride_ - pad_ + ky;
             if (iy < 0 || iy >= ih) {

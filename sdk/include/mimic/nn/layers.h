@@ -50,7 +50,7 @@ class Conv2d : public Layer {
   void Initialize(std::mt19937_64& rng) override;
 
  private:
-  void Im2Col(const Tensor& in, int out_h, int out_w);
+  void Im2Col(const Tensor& in, int sample, int out_h, int out_w);
   int in_c_, out_c_, k_, stride_, pad_;
   Init init_;
   Parameter weight_;  // (in_c*k*k) x out_c

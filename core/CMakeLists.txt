@@ -1,14 +1,18 @@
 # The host: plugin loading, pipeline validation, stages, run folders, and the `mimic` CLI.
 add_library(mimic_core STATIC
   src/component_set.cc
+  src/augment.cc
   src/describe.cc
   src/loader.cc
   src/overlay.cc
   src/pipeline.cc
+  src/plot.cc
   src/registry.cc
   src/run_folder.cc
   src/runner.cc
+  src/stages/collect.cc
   src/stages/preview.cc
+  src/stages/train_estimator.cc
   src/stages/stages.cc
   src/text.cc
   src/validate.cc

@@ -2,6 +2,7 @@
 configure_file(version.h.in "${CMAKE_CURRENT_BINARY_DIR}/include/mimic/version.h" @ONLY)
 
 add_library(mimic_sdk SHARED
+  src/dataset.cc
   src/files.cc
   src/image_io.cc
   src/interfaces.cc
@@ -22,7 +23,8 @@ target_include_directories(mimic_sdk PUBLIC
 target_compile_features(mimic_sdk PUBLIC cxx_std_17)
 target_compile_definitions(mimic_sdk PUBLIC BOOST_DLL_USE_STD_FS)
 find_package(PNG REQUIRED)
-target_link_libraries(mimic_sdk PUBLIC Boost::headers opencv_core PRIVATE PNG::PNG)
+target_link_libraries(mimic_sdk PUBLIC Boost::headers opencv_core
+                                PRIVATE PNG::PNG nlohmann_json::nlohmann_json)
 
 # libmimic_nn: the small neural-network library (layers, losses, Adam, weights files) that the
 # imitation CNN and the DDPG policy share, and plugin authors may reuse.

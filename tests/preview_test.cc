@@ -105,7 +105,7 @@ stages:
   EXPECT_EQ(s["stages"][0]["status"], "failed");
   const std::string error = s["error"];
   EXPECT_THAT(error, HasSubstr("stage 'preview'"));
-  EXPECT_THAT(error, HasSubstr("camera 'cam' (failing_camera)"));
+  EXPECT_THAT(error, HasSubstr("component 'cam' (failing_camera): error: "));
   EXPECT_THAT(error, HasSubstr("device unplugged"));
   EXPECT_TRUE(fs::exists(dir_ / "run/01_preview/estimates.csv"));
 }

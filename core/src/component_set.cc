@@ -28,6 +28,12 @@ std::string ComponentSet::PluginOf(const std::string& name) const {
   return {};
 }
 
+void ComponentSet::Check(const std::string& name, const Status& status) const {
+  if (status.ok()) return;
+  throw Error("component '" + name + "' (" + PluginOf(name) + "): " + ToString(status.code()) + ": " +
+              status.message());
+}
+
 void ComponentSet::StopRobots() noexcept {
   for (const Entry& e : entries_) {
     auto* robot = dynamic_cast<Robot*>(e.component.get());

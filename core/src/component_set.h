@@ -8,6 +8,7 @@
 
 #include <mimic/component.h>
 #include <mimic/error.h>
+#include <mimic/status.h>
 
 namespace mimic {
 
@@ -34,6 +35,9 @@ class ComponentSet {
     if (t == nullptr) throw Error("component '" + name + "' is not a " + InterfaceName<T>());
     return *t;
   }
+
+  // Throws mimic::Error "<interface> 'name' (plugin): <code>: <message>" unless `status` is ok.
+  void Check(const std::string& name, const Status& status) const;
 
   // Robot::Stop() on every robot; never throws (used on Ctrl-C and on errors).
   void StopRobots() noexcept;

@@ -4,7 +4,9 @@
 #include <iostream>
 
 #include <CLI/CLI.hpp>
+#include <mimic/files.h>
 #include <mimic/stop.h>
+#include <nlohmann/json.hpp>
 #include <mimic/version.h>
 #include <spdlog/spdlog.h>
 
@@ -85,7 +87,11 @@ int main(int argc, char** argv) {
   RunOptions run_options;
   std::optional<uint64_t> seed;
   CLI::App* run = app.add_subcommand("run", "validate a pipeline, then run its stages");
-  run->add_option("pipeline", run_file, "the pipeline YAML")->required();
+  fs::path resume_dir;
+  run->add_option("pipeline", run_file, "the pipeline YAML (with --resume: optional)");
+  run->add_option("--resume", resume_dir,
+                  "continue the run in this folder: finished stages are skipped, the interrupted "
+                  "one picks up its checkpoint");
   run->add_option("--runs", run_options.runs_root, "where new run folders go")
       ->capture_default_str();
   run->add_option("--run-dir", run_options.run_dir, "write into exactly this folder");
@@ -122,6 +128,25 @@ int main(int argc, char** argv) {
     if (*run) {
       std::signal(SIGINT, OnSignal);
       std::signal(SIGTERM, OnSignal);
+      if (!resume_dir.empty()) {
+        run_options.resume = true;
+        run_options.run_dir = resume_dir;
+        if (run_file.empty()) {
+          // The pipeline file the run was started from (relative paths in it stay valid).
+          try {
+            const auto j = nlohmann::json::parse(ReadFile(resume_dir / "summary.json"));
+            run_file = j.at("pipeline_file").get<std::string>();
+          } catch (const std::exception& e) {
+            std::cerr << (resume_dir / "summary.json").string()
+                      << ": error: cannot tell which pipeline this run used: " << e.what() << "\n";
+            return kExitInvalid;
+          }
+        }
+      }
+      if (run_file.empty()) {
+        std::cerr << "error: mimic run needs a pipeline file (or --resume RUN_FOLDER)\n";
+        return kExitInvalid;
+      }
       Registry registry;
       ValidatedPipeline pipeline;
       if (!Load(g, run_file, registry, pipeline)) return kExitInvalid;

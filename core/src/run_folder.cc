@@ -55,6 +55,15 @@ fs::path RunFolder::StageDir(size_t index, const std::string& name) const {
   return d;
 }
 
+void RunFolder::LoadSummary() {
+  const fs::path p = dir_ / "summary.json";
+  try {
+    summary_ = nlohmann::json::parse(ReadFile(p));
+  } catch (const nlohmann::json::exception& e) {
+    throw Error(p.string() + ": not valid JSON: " + e.what());
+  }
+}
+
 void RunFolder::WriteSummary() const {
   WriteFileAtomic(dir_ / "summary.json", summary_.dump(2) + "\n");
 }

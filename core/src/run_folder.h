@@ -28,6 +28,8 @@ class RunFolder {
   // Creates and returns the folder of the index-th stage (0-based): "01_<name>".
   std::filesystem::path StageDir(size_t index, const std::string& name) const;
 
+  // Reads summary.json of an existing run folder (for --resume); throws mimic::Error.
+  void LoadSummary();
   // summary.json, rewritten atomically after every change so it always tells what finished.
   nlohmann::json& summary() { return summary_; }
   void WriteSummary() const;

@@ -56,28 +56,47 @@ class RunLog {
 }  // namespace
 
 int RunPipeline(const ValidatedPipeline& pipeline, const RunOptions& options) {
+  if (options.resume && options.run_dir.empty()) throw Error("--resume needs the run folder");
   RunFolder run(options.runs_root, pipeline.spec.name, options.run_dir);
-  WriteFileAtomic(run.dir() / "pipeline.yaml", pipeline.spec.text);
+  nlohmann::json& summary = run.summary();
+  if (options.resume) {
+    run.LoadSummary();
+    const std::string before = ReadFile(run.dir() / "pipeline.yaml");
+    if (before != pipeline.spec.text) {
+      throw Error(pipeline.spec.file.string() + " has changed since the run in " + run.dir().string() +
+                  " started; resume needs the same pipeline (start a new run instead)");
+    }
+  } else {
+    WriteFileAtomic(run.dir() / "pipeline.yaml", pipeline.spec.text);
+  }
   WriteFileAtomic(run.dir() / "resolved.yaml", ResolvedYaml(pipeline));
   RunLog log(run.dir() / "log.txt");
-  spdlog::info("run folder: {}", run.dir().string());
+  spdlog::info("run folder: {}{}", run.dir().string(), options.resume ? " (resuming)" : "");
 
-  nlohmann::json& summary = run.summary();
+  const nlohmann::json previous = options.resume ? summary.value("stages", nlohmann::json::array())
+                                                 : nlohmann::json::array();
   summary["mimic_version"] = MIMIC_VERSION_STRING;
   summary["pipeline"] = pipeline.spec.name;
   summary["pipeline_file"] = fs::absolute(pipeline.spec.file).string();
   summary["seed"] = pipeline.spec.seed;
-  summary["started"] = LocalTimestamp();
+  if (!options.resume) summary["started"] = LocalTimestamp();
   summary["status"] = "running";
+  summary.erase("error");
   summary["stages"] = nlohmann::json::array();
-  for (const ResolvedStage& s : pipeline.stages) {
-    summary["stages"].push_back({{"name", s.name}, {"stage", s.info->name}, {"status", "pending"}});
+  for (size_t i = 0; i < pipeline.stages.size(); ++i) {
+    const ResolvedStage& s = pipeline.stages[i];
+    if (i < previous.size() && previous[i].value("name", "") == s.name) {
+      summary["stages"].push_back(previous[i]);
+    } else {
+      summary["stages"].push_back({{"name", s.name}, {"stage", s.info->name}, {"status", "pending"}});
+    }
   }
   run.WriteSummary();
 
   int status = kExitOk;
   std::string error;
   ComponentSet components;
+  std::map<std::string, std::string> artifacts;
   try {
     BuildComponents(pipeline, components);
     spdlog::info("{} components built", components.size());
@@ -88,13 +107,22 @@ int RunPipeline(const ValidatedPipeline& pipeline, const RunOptions& options) {
       }
       const ResolvedStage& s = pipeline.stages[i];
       nlohmann::json& entry = summary["stages"][i];
+      if (options.resume && entry.value("status", "") == "ok") {
+        for (auto& [name, path] : entry.value("artifacts", nlohmann::json::object()).items()) {
+          artifacts[name] = path.get<std::string>();
+        }
+        spdlog::info("stage {}/{}: {} finished before; skipped", i + 1, pipeline.stages.size(), s.name);
+        continue;
+      }
+      const bool resuming = options.resume && entry.value("status", "pending") != "pending";
       StageResult result;
-      StageContext context{s.name,  s.params, s.seed, run.StageDir(i, s.name), components,
-                           result};
+      StageContext context{s.name,     s.params, s.seed,   run.StageDir(i, s.name), components,
+                           result,     artifacts, resuming};
       entry["status"] = "running";
       entry["folder"] = context.out_dir.filename().string();
       run.WriteSummary();
-      spdlog::info("stage {}/{}: {} ({})", i + 1, pipeline.stages.size(), s.name, s.info->name);
+      spdlog::info("stage {}/{}: {} ({}){}", i + 1, pipeline.stages.size(), s.name, s.info->name,
+                   resuming ? ", resuming" : "");
       const auto start = std::chrono::steady_clock::now();
       try {
         s.info->factory()->Run(context);
@@ -105,6 +133,8 @@ int RunPipeline(const ValidatedPipeline& pipeline, const RunOptions& options) {
       entry["seconds"] = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
       entry["metrics"] = result.metrics;
       entry["outputs"] = result.outputs;
+      entry["artifacts"] = result.artifacts;
+      for (const auto& [name, path] : result.artifacts) artifacts[name] = path;
       entry["status"] = result.stopped || StopRequested() ? "stopped" : "ok";
       run.WriteSummary();
       if (result.stopped || StopRequested()) {
@@ -122,7 +152,10 @@ int RunPipeline(const ValidatedPipeline& pipeline, const RunOptions& options) {
   summary["status"] = status == kExitOk ? "ok" : status == kExitStopped ? "stopped" : "failed";
   if (!error.empty()) summary["error"] = error;
   run.WriteSummary();
-  if (status == kExitStopped) spdlog::warn("stopped on request; everything written so far is kept");
+  if (status == kExitStopped) {
+    spdlog::warn("stopped on request; everything written so far is kept. Continue with: mimic run --resume {}",
+                 run.dir().string());
+  }
   spdlog::info("report: {}", (run.dir() / "summary.json").string());
   return status;
 }

@@ -20,6 +20,9 @@ inline constexpr int kExitStopped = 130;  // stopped by SIGINT/SIGTERM; outputs 
 struct RunOptions {
   std::filesystem::path runs_root = "runs";
   std::filesystem::path run_dir;  // exact folder; empty: a new one under runs_root
+  // Continue the run in run_dir: stages that finished are skipped (their artifacts kept), the
+  // interrupted one is started again in its folder and may pick up its checkpoint.
+  bool resume = false;
 };
 
 // Builds every component of `pipeline` into `out`, in order. Throws mimic::Error naming the

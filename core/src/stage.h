@@ -20,6 +20,8 @@ namespace mimic {
 struct StageResult {
   std::map<std::string, double> metrics;  // e.g. {"cell_accuracy": 0.98}
   std::vector<std::string> outputs;       // files written, relative to the stage's folder
+  // What later stages may use, by name ("dataset", "weights", "demonstration"): absolute paths.
+  std::map<std::string, std::string> artifacts;
   bool stopped = false;                   // ended early by a stop request (Ctrl-C)
 };
 
@@ -30,6 +32,11 @@ struct StageContext {
   std::filesystem::path out_dir;  // the stage's own folder inside the run folder (exists)
   ComponentSet& components;
   StageResult& result;
+  // Artifacts published by the stages before this one (a later stage's wins).
+  const std::map<std::string, std::string>& artifacts;
+  // True when this run continues an interrupted one and this stage's folder holds its earlier
+  // work (checkpoints): a stage that can resume should.
+  bool resuming = false;
 };
 
 class Stage {

@@ -21,6 +21,7 @@ Error::~Error() = default;
 Component::~Component() = default;
 Camera::~Camera() = default;
 PositionEstimator::~PositionEstimator() = default;
+TrainableEstimator::~TrainableEstimator() = default;
 Robot::~Robot() = default;
 Policy::~Policy() = default;
 Explorer::~Explorer() = default;

@@ -5,6 +5,8 @@
 
 namespace mimic {
 
+StageInfo CollectStageInfo();
 StageInfo PreviewStageInfo();
+StageInfo TrainEstimatorStageInfo();
 
 }  // namespace mimic

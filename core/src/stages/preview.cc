@@ -48,10 +48,7 @@ class PreviewStage : public Stage {
     for (int64_t i = 0; i < frames && !StopRequested(); ++i) {
       const Status grab = camera.Grab(frame);
       if (grab.code() == Status::Code::kEndOfStream) break;
-      if (!grab.ok()) {
-        throw Error("camera '" + camera_name + "' (" + ctx.components.PluginOf(camera_name) +
-                    "): " + ToString(grab.code()) + ": " + grab.message());
-      }
+      ctx.components.Check(camera_name, grab);
       if (frame.image.empty() || frame.image.type() != CV_8UC3) {
         throw Error("camera '" + camera_name + "' returned an image that is not 8-bit BGR");
       }
@@ -62,10 +59,7 @@ class PreviewStage : public Stage {
         const Status s = estimator->Locate(frame, estimate);
         locate_ms +=
             std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-        if (!s.ok()) {
-          throw Error("estimator '" + estimator_name + "' (" +
-                      ctx.components.PluginOf(estimator_name) + "): " + s.message());
-        }
+        ctx.components.Check(estimator_name, s);
       }
       const Label* truth = frame.labels.empty() ? nullptr : &frame.labels.front();
       csv << frame.index << ',' << frame.stamp_s << ',';

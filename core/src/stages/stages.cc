@@ -5,7 +5,8 @@ namespace mimic {
 Stage::~Stage() = default;
 
 const std::vector<StageInfo>& BuiltInStages() {
-  static const std::vector<StageInfo> stages = {PreviewStageInfo()};
+  static const std::vector<StageInfo> stages = {CollectStageInfo(), TrainEstimatorStageInfo(),
+                                                PreviewStageInfo()};
   return stages;
 }
 

@@ -3,8 +3,11 @@
 
 #include "mimic/camera.h"
 #include "mimic/component.h"
+#include "mimic/dataset.h"
 #include "mimic/error.h"
 #include "mimic/explorer.h"
+#include "mimic/files.h"
+#include "mimic/image_io.h"
 #include "mimic/interface.h"
 #include "mimic/params.h"
 #include "mimic/plugin.h"

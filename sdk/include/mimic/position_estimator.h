@@ -2,6 +2,9 @@
 #pragma once
 
 #include <filesystem>
+#include <vector>
+
+#include <opencv2/core/mat.hpp>
 
 #include "mimic/component.h"
 #include "mimic/status.h"
@@ -22,6 +25,29 @@ class PositionEstimator : public Component {
   virtual int grid() const = 0;
   // Control loop: fill `out` for `frame`. Nothing found is not an error: out.cell = -1.
   virtual Status Locate(const Frame& frame, Estimate& out) = 0;
+};
+
+// What an estimator that learns (the imitation CNN) implements besides PositionEstimator; the
+// train_estimator stage finds it with a dynamic_cast. The stage owns the loop (data, splits,
+// augmentation, epochs, early stop, checkpoints); the estimator owns its model and optimiser.
+// All calls are set-up calls: they throw mimic::Error.
+class TrainableEstimator {
+ public:
+  virtual ~TrainableEstimator();
+
+  // Starts (or restarts) training: fresh optimiser state, seeded.
+  virtual void BeginTraining(uint64_t seed, double learning_rate) = 0;
+  // One optimisation step on a batch of images (CV_8UC3, any size: the estimator resizes) with
+  // their target cells; returns the batch's mean loss. Throws if the loss is not finite.
+  virtual double TrainBatch(const std::vector<cv::Mat>& images, const std::vector<int>& cells) = 0;
+  virtual void SetLearningRate(double learning_rate) = 0;
+
+  // The weights alone (what `weights:` loads at start), and everything needed to resume
+  // (weights and optimiser state). Written atomically.
+  virtual void SaveWeights(const std::filesystem::path& path) const = 0;
+  virtual void LoadWeights(const std::filesystem::path& path) = 0;
+  virtual void SaveCheckpoint(const std::filesystem::path& path) const = 0;
+  virtual void LoadCheckpoint(const std::filesystem::path& path) = 0;
 };
 
 }  // namespace mimic

@@ -1,0 +1,260 @@
+// The `train_estimator` stage: fits a trainable estimator (the imitation CNN) on a dataset.
+// Seeded train/validation split, augmentation (augment.h), epochs with progress, validation
+// after each (accuracy overall and per kind, within one cell, soft-argmax error), the best
+// weights kept, early stop, a checkpoint after every epoch (Ctrl-C and --resume safe), and into
+// the stage's folder: metrics.csv, curves.png and confusion.png.
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <fstream>
+#include <numeric>
+#include <random>
+#include <sstream>
+
+#include <mimic/dataset.h>
+#include <mimic/files.h>
+#include <mimic/image_io.h>
+#include <mimic/position_estimator.h>
+#include <mimic/progress.h>
+#include <mimic/stop.h>
+#include <nlohmann/json.hpp>
+#include <spdlog/spdlog.h>
+
+#include "../augment.h"
+#include "../plot.h"
+#include "builtin_stages.h"
+
+namespace mimic {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+struct Evaluation {
+  double accuracy = 0, within_one = 0, error_cells = 0, loss = 0;
+  double accuracy_hand = NAN, accuracy_robot = NAN;
+  std::vector<std::vector<double>> confusion;
+};
+
+Evaluation Evaluate(PositionEstimator& estimator, const std::string& name, ComponentSet& components,
+                    const Dataset& data, const std::vector<cv::Mat>& images,
+                    const std::vector<size_t>& indices) {
+  const int grid = data.grid();
+  Evaluation e;
+  e.confusion.assign(grid * grid, std::vector<double>(grid * grid, 0.0));
+  int correct[2] = {0, 0}, count[2] = {0, 0};
+  int near = 0;
+  Frame frame;
+  Estimate estimate;
+  for (size_t i : indices) {
+    const DatasetItem& item = data.items()[i];
+    frame.image = images[i];
+    components.Check(name, estimator.Locate(frame, estimate));
+    const int k = item.kind == LabelKind::kRobot ? 1 : 0;
+    ++count[k];
+    const int predicted = estimate.found() ? estimate.cell : 0;
+    correct[k] += predicted == item.cell;
+    near += std::max(std::abs(predicted % grid - item.cell % grid), std::abs(predicted / grid - item.cell / grid)) <= 1;
+    e.confusion[item.cell][predicted] += 1;
+    e.error_cells += std::hypot(estimate.point.u - item.point.u, estimate.point.v - item.point.v) * grid;
+    e.loss -= std::log(std::max(1e-12, double(estimate.probs.empty() ? 0.0f : estimate.probs[item.cell])));
+  }
+  const double n = std::max<size_t>(1, indices.size());
+  e.accuracy = (correct[0] + correct[1]) / n;
+  e.within_one = near / n;
+  e.error_cells /= n;
+  e.loss /= n;
+  if (count[0]) e.accuracy_hand = double(correct[0]) / count[0];
+  if (count[1]) e.accuracy_robot = double(correct[1]) / count[1];
+  return e;
+}
+
+class TrainEstimatorStage : public Stage {
+ public:
+  void Run(StageContext& ctx) override {
+    const Params& p = ctx.params;
+    const std::string name = p.GetString("estimator");
+    PositionEstimator& estimator = ctx.components.Get<PositionEstimator>(name);
+    auto* trainable = dynamic_cast<TrainableEstimator*>(&estimator);
+    if (trainable == nullptr) {
+      throw Error("estimator '" + name + "' (" + ctx.components.PluginOf(name) + ") does not learn; train_estimator needs one that does (e.g. imitation_cnn)");
+    }
+    fs::path dir = p.GetPath("dataset");
+    if (dir.empty()) {
+      auto it = ctx.artifacts.find("dataset");
+      if (it == ctx.artifacts.end()) throw Error("parameter 'dataset' is empty and no earlier stage (collect) made one");
+      dir = it->second;
+    }
+    const Dataset data = Dataset::Load(dir);
+    if (data.size() < 10) throw Error(dir.string() + ": " + std::to_string(data.size()) + " frames are too few to train on");
+    if (data.grid() != estimator.grid()) {
+      throw Error(dir.string() + " is labelled on a " + std::to_string(data.grid()) + "x" + std::to_string(data.grid()) +
+                  " grid, the estimator predicts " + std::to_string(estimator.grid()) + "x" + std::to_string(estimator.grid()));
+    }
+    std::vector<cv::Mat> images(data.size());
+    for (size_t i = 0; i < data.size(); ++i) images[i] = data.Image(i);
+
+    // Seeded split.
+    std::vector<size_t> order(data.size());
+    std::iota(order.begin(), order.end(), 0);
+    std::mt19937_64 split_rng(ctx.seed);
+    std::shuffle(order.begin(), order.end(), split_rng);
+    const size_t n_val = std::max<size_t>(1, size_t(p.GetDouble("validation_fraction") * data.size()));
+    const std::vector<size_t> val(order.begin(), order.begin() + n_val);
+    std::vector<size_t> train(order.begin() + n_val, order.end());
+
+    const int64_t epochs = p.GetInt("epochs"), batch = p.GetInt("batch"), patience = p.GetInt("patience");
+    double lr = p.GetDouble("learning_rate");
+    AugmentOptions aug;
+    aug.probability = p.GetDouble("augment");
+    aug.brightness = p.GetDouble("brightness");
+    aug.contrast_min = p.GetDouble("contrast_min");
+    aug.salt_pepper = p.GetDouble("salt_pepper");
+
+    const fs::path checkpoint = ctx.out_dir / "checkpoint.bin", state_file = ctx.out_dir / "progress.json";
+    const fs::path weights = ctx.out_dir / "weights.bin", metrics_path = ctx.out_dir / "metrics.csv";
+    int64_t epoch = 0, best_epoch = -1, since_best = 0;
+    double best = -1.0;
+    trainable->BeginTraining(ctx.seed, lr);
+    if (ctx.resuming && fs::exists(checkpoint) && fs::exists(state_file)) {
+      trainable->LoadCheckpoint(checkpoint);
+      const auto st = nlohmann::json::parse(ReadFile(state_file));
+      epoch = st.at("epoch");
+      best = st.at("best");
+      best_epoch = st.at("best_epoch");
+      since_best = st.at("since_best");
+      lr = st.at("learning_rate");
+      trainable->SetLearningRate(lr);
+      spdlog::info("train_estimator: resuming after epoch {} (best validation accuracy {:.4f})", epoch, best);
+    } else {
+      std::ofstream(metrics_path) << "epoch,train_loss,val_loss,val_accuracy,val_accuracy_hand,val_accuracy_robot,"
+                                     "val_within_one,val_error_cells,learning_rate,seconds\n";
+    }
+    std::ofstream metrics(metrics_path, std::ios::app);
+    spdlog::info("train_estimator: {} training and {} validation frames, batch {}, up to {} epochs", train.size(), val.size(), batch, epochs);
+
+    Progress progress("train_estimator", epochs);
+    progress.Update(epoch);
+    std::vector<cv::Mat> batch_images;
+    std::vector<int> batch_cells;
+    bool stopped = false;
+    while (epoch < epochs && since_best < patience) {
+      const auto start = std::chrono::steady_clock::now();
+      std::mt19937_64 rng(ctx.seed ^ (0x9e3779b97f4a7c15ull * uint64_t(epoch + 1)));
+      std::vector<size_t> shuffled = train;
+      std::shuffle(shuffled.begin(), shuffled.end(), rng);
+      double loss_sum = 0;
+      int64_t batches = 0;
+      for (size_t b = 0; b < shuffled.size(); b += size_t(batch)) {
+        if (StopRequested()) break;
+        batch_images.clear();
+        batch_cells.clear();
+        for (size_t i = b; i < std::min(shuffled.size(), b + size_t(batch)); ++i) {
+          batch_images.push_back(Augment(images[shuffled[i]], aug, rng));
+          batch_cells.push_back(data.items()[shuffled[i]].cell);
+        }
+        loss_sum += trainable->TrainBatch(batch_images, batch_cells);
+        ++batches;
+      }
+      if (StopRequested()) {  // the unfinished epoch is dropped; the checkpoint is the last whole one
+        stopped = true;
+        break;
+      }
+      ++epoch;
+      const Evaluation e = Evaluate(estimator, name, ctx.components, data, images, val);
+      const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+      metrics << epoch << ',' << loss_sum / std::max<int64_t>(1, batches) << ',' << e.loss << ',' << e.accuracy << ','
+              << e.accuracy_hand << ',' << e.accuracy_robot << ',' << e.within_one << ',' << e.error_cells << ','
+              << lr << ',' << seconds << '\n' << std::flush;
+      if (e.accuracy > best) {
+        best = e.accuracy;
+        best_epoch = epoch;
+        since_best = 0;
+        trainable->SaveWeights(weights);
+      } else {
+        ++since_best;
+        if (since_best % 3 == 0) {  // a plateau: halve the learning rate
+          lr *= 0.5;
+          trainable->SetLearningRate(lr);
+        }
+      }
+      trainable->SaveCheckpoint(checkpoint);
+      WriteFileAtomic(state_file, nlohmann::json({{"epoch", epoch}, {"best", best}, {"best_epoch", best_epoch},
+                                                  {"since_best", since_best}, {"learning_rate", lr}}).dump(2));
+      char note[160];
+      std::snprintf(note, sizeof note, "loss %.4f  val acc %.4f (hand %.3f robot %.3f)  best %.4f @%lld",
+                    loss_sum / std::max<int64_t>(1, batches), e.accuracy, e.accuracy_hand, e.accuracy_robot, best,
+                    static_cast<long long>(best_epoch));
+      progress.Update(epoch, note);
+    }
+    progress.Finish();
+    metrics.close();
+    ctx.result.stopped = stopped;
+    if (since_best >= patience && epoch < epochs) spdlog::info("train_estimator: no better for {} epochs; stopped early at epoch {}", patience, epoch);
+
+    if (fs::exists(weights)) trainable->LoadWeights(weights);  // later stages use the best
+    const Evaluation e = Evaluate(estimator, name, ctx.components, data, images, val);
+    WritePng(ctx.out_dir / "confusion.png",
+             HeatMap(e.confusion, "validation confusion, " + std::to_string(val.size()) + " frames", "true cell", "predicted cell"));
+    Plots(metrics_path, ctx.out_dir / "curves.png");
+    ctx.result.outputs = {"metrics.csv", "curves.png", "confusion.png", "weights.bin", "checkpoint.bin"};
+    ctx.result.metrics = {{"epochs", double(epoch)},          {"best_epoch", double(best_epoch)},
+                          {"val_accuracy", e.accuracy},       {"val_within_one", e.within_one},
+                          {"val_error_cells", e.error_cells}, {"val_frames", double(val.size())},
+                          {"train_frames", double(train.size())}};
+    if (!std::isnan(e.accuracy_hand)) ctx.result.metrics["val_accuracy_hand"] = e.accuracy_hand;
+    if (!std::isnan(e.accuracy_robot)) ctx.result.metrics["val_accuracy_robot"] = e.accuracy_robot;
+    if (fs::exists(weights)) ctx.result.artifacts["weights"] = fs::absolute(weights).string();
+    spdlog::info("train_estimator: validation accuracy {:.4f} (hand {:.4f}, robot {:.4f}), within one cell {:.4f}, "
+                 "soft-argmax error {:.3f} cells", e.accuracy, e.accuracy_hand, e.accuracy_robot, e.within_one, e.error_cells);
+  }
+
+  static void Plots(const fs::path& metrics_path, const fs::path& out) {
+    std::ifstream in(metrics_path);
+    std::string line;
+    std::getline(in, line);
+    Series loss{"train loss", {}, {}, PlotColour(0)}, val_loss{"validation loss", {}, {}, PlotColour(1)};
+    Series acc{"validation accuracy", {}, {}, PlotColour(2)}, near{"within one cell", {}, {}, PlotColour(3)};
+    while (std::getline(in, line)) {
+      std::vector<double> f;
+      std::stringstream ss(line);
+      std::string cell;
+      while (std::getline(ss, cell, ',')) f.push_back(cell.empty() ? NAN : std::atof(cell.c_str()));
+      if (f.size() < 7) continue;
+      for (Series* s : {&loss, &val_loss, &acc, &near}) s->x.push_back(f[0]);
+      loss.y.push_back(f[1]);
+      val_loss.y.push_back(f[2]);
+      acc.y.push_back(f[3]);
+      near.y.push_back(f[6]);
+    }
+    cv::Mat top = LinePlot({loss, val_loss}, "loss (cross-entropy)", "epoch", "loss");
+    cv::Mat bottom = LinePlot({acc, near}, "validation accuracy", "epoch", "fraction");
+    cv::Mat both;
+    cv::vconcat(top, bottom, both);
+    WritePng(out, both);
+  }
+};
+
+}  // namespace
+
+StageInfo TrainEstimatorStageInfo() {
+  StageInfo info;
+  info.name = "train_estimator";
+  info.summary = "fit a trainable estimator (imitation_cnn) on a dataset; curves, confusion, best weights";
+  ParamSchema& s = info.schema;
+  s.Component("estimator", Interface::kEstimator, "the estimator to train (imitation_cnn)");
+  s.Path("dataset", "the dataset folder; empty: the one the last collect stage made").Optional();
+  s.Int("epochs", 30, "passes over the training frames, at most").Range(1, 100000);
+  s.Int("batch", 32, "frames per optimisation step").Range(1, 4096);
+  s.Double("learning_rate", 1e-3, "Adam's step size (halved after 3 epochs without progress)").Range(1e-7, 1);
+  s.Int("patience", 8, "stop after this many epochs without a better validation accuracy").Range(1, 100000);
+  s.Double("validation_fraction", 0.2, "share of the frames held out, chosen with the seed").Range(0.01, 0.9);
+  s.Double("augment", 0.5, "probability of each augmentation").Range(0, 1);
+  s.Double("brightness", 0.25, "brightness increase, up to this fraction of full scale").Range(0, 1);
+  s.Double("contrast_min", 0.6, "contrast scaled by a factor in [contrast_min, 1]").Range(0.05, 1);
+  s.Double("salt_pepper", 0.02, "up to this fraction of pixels set to black or white").Range(0, 0.5);
+  info.factory = [] { return std::make_unique<TrainEstimatorStage>(); };
+  return info;
+}
+
+}  // namespace mimic

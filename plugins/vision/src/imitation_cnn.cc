@@ -1,0 +1,155 @@
+#include "imitation_cnn.h"
+
+#include <cmath>
+
+#include <mimic/nn/blob_file.h>
+#include <opencv2/imgproc.hpp>
+
+namespace mimic::vision {
+
+ParamSchema ImitationCnn::Schema() {
+  ParamSchema s;
+  s.Int("grid", 5, "cells per side of the output grid (25 outputs for 5)").Range(1, 16);
+  s.Int("input", 64, "frames are resized to input x input; a multiple of 4").Range(16, 512).Unit("px");
+  s.DoubleList("channels", {16, 32, 64}, "output channels of the three convolutions").Size(3).Range(1, 512);
+  s.DoubleList("kernels", {5, 5, 3}, "kernel sizes of the three convolutions (odd)").Size(3).Range(1, 11);
+  s.Int("hidden", 128, "units of the first fully connected layer").Range(1, 4096);
+  s.Double("weight_decay", 0.0, "L2 penalty added to the gradients").Range(0, 1);
+  s.Path("weights", "weights to load at start (from train_estimator); empty: untrained").Optional();
+  return s;
+}
+
+ImitationCnn::ImitationCnn(const ComponentContext& ctx) {
+  const Params& p = ctx.params();
+  grid_ = static_cast<int>(p.GetInt("grid"));
+  input_ = static_cast<int>(p.GetInt("input"));
+  weight_decay_ = p.GetDouble("weight_decay");
+  const std::string where = "component '" + ctx.name() + "' (imitation_cnn)";
+  if (input_ % 4 != 0) throw Error(where + ": parameter 'input' must be a multiple of 4, got " + std::to_string(input_));
+  const auto& ch = p.GetDoubles("channels");
+  const auto& k = p.GetDoubles("kernels");
+  for (double kk : k) {
+    if (int(kk) % 2 == 0) throw Error(where + ": parameter 'kernels' must hold odd sizes, got " + std::to_string(int(kk)));
+  }
+  const int c1 = int(ch[0]), c2 = int(ch[1]), c3 = int(ch[2]);
+  net_ = std::make_unique<nn::Network>();
+  net_->Add<nn::Conv2d>(3, c1, int(k[0]), 1, int(k[0]) / 2);
+  net_->Add<nn::ReLU>();
+  net_->Add<nn::MaxPool2d>(2);
+  net_->Add<nn::Conv2d>(c1, c2, int(k[1]), 1, int(k[1]) / 2);
+  net_->Add<nn::ReLU>();
+  net_->Add<nn::MaxPool2d>(2);
+  net_->Add<nn::Conv2d>(c2, c3, int(k[2]), 1, int(k[2]) / 2);
+  net_->Add<nn::ReLU>();
+  net_->Add<nn::Flatten>();
+  net_->Add<nn::Linear>(c3 * (input_ / 4) * (input_ / 4), int(p.GetInt("hidden")));
+  net_->Add<nn::ReLU>();
+  net_->Add<nn::Linear>(int(p.GetInt("hidden")), grid_ * grid_, nn::Init::kXavier);
+  net_->Build({3, input_, input_});
+  net_->Initialize(ctx.seed());
+  const std::filesystem::path weights = p.GetPath("weights");
+  if (!weights.empty()) LoadWeights(weights);
+}
+
+void ImitationCnn::Preprocess(const cv::Mat& image, int index, nn::Tensor& batch) {
+  if (image.cols == input_ && image.rows == input_) {
+    resized_ = image;
+  } else {
+    cv::resize(image, resized_, cv::Size(input_, input_), 0, 0, cv::INTER_AREA);
+  }
+  resized_.convertTo(floats_, CV_32FC3, 1.0 / 255.0);
+  cv::Scalar mean, stddev;
+  cv::meanStdDev(floats_.reshape(1), mean, stddev);
+  const float m = float(mean[0]);
+  const float inv = 1.0f / std::max(float(stddev[0]), 1.0f / std::sqrt(float(floats_.total() * 3)));
+  const int hw = input_ * input_;
+  for (int y = 0; y < input_; ++y) {
+    const cv::Vec3f* row = floats_.ptr<cv::Vec3f>(y);
+    for (int x = 0; x < input_; ++x) {
+      const Eigen::Index r = Eigen::Index(index) * hw + y * input_ + x;
+      // BGR in OpenCV; channels 0, 1, 2 of the tensor are R, G, B.
+      batch.m(r, 0) = (row[x][2] - m) * inv;
+      batch.m(r, 1) = (row[x][1] - m) * inv;
+      batch.m(r, 2) = (row[x][0] - m) * inv;
+    }
+  }
+}
+
+Status ImitationCnn::Locate(const Frame& frame, Estimate& out) {
+  if (frame.image.empty() || frame.image.type() != CV_8UC3) {
+    return Status::Failure("imitation_cnn needs an 8-bit BGR image");
+  }
+  one_.Resize(1, net_->input_shape());
+  Preprocess(frame.image, 0, one_);
+  const nn::Tensor& logits = net_->Forward(one_);
+  nn::Softmax(logits.m, probs_);
+  if (!probs_.allFinite()) return Status::Failure("imitation_cnn: the network's output is not finite");
+  out.grid = grid_;
+  out.probs.resize(size_t(grid_) * grid_);
+  for (int i = 0; i < grid_ * grid_; ++i) out.probs[i] = probs_(0, i);
+  CompleteEstimate(out);
+  return Status::Ok();
+}
+
+void ImitationCnn::BeginTraining(uint64_t seed, double learning_rate) {
+  nn::AdamOptions options;
+  options.learning_rate = learning_rate;
+  options.weight_decay = weight_decay_;
+  adam_ = std::make_unique<nn::Adam>(net_->Parameters(), options);
+}
+
+double ImitationCnn::TrainBatch(const std::vector<cv::Mat>& images, const std::vector<int>& cells) {
+  if (!adam_) throw Error("imitation_cnn: TrainBatch before BeginTraining");
+  if (images.size() != cells.size() || images.empty()) throw Error("imitation_cnn: a batch needs as many cells as images");
+  const int n = static_cast<int>(images.size());
+  batch_.Resize(n, net_->input_shape());
+  for (int i = 0; i < n; ++i) Preprocess(images[i], i, batch_);
+  net_->ZeroGrad();
+  const nn::Tensor& logits = net_->Forward(batch_);
+  const double loss = nn::SoftmaxCrossEntropy(logits.m, cells, &grad_logits_);
+  if (!std::isfinite(loss)) throw Error("imitation_cnn: the training loss is " + std::to_string(loss) + "; stopping (lower the learning rate?)");
+  grad_.Resize(n, net_->output_shape());
+  grad_.m = grad_logits_;
+  net_->Backward(grad_);
+  adam_->Step();
+  return loss;
+}
+
+void ImitationCnn::SetLearningRate(double learning_rate) {
+  if (adam_) adam_->set_learning_rate(learning_rate);
+}
+
+void ImitationCnn::SaveWeights(const std::filesystem::path& path) const { net_->Save(path); }
+void ImitationCnn::LoadWeights(const std::filesystem::path& path) { net_->Load(path); }
+
+void ImitationCnn::SaveCheckpoint(const std::filesystem::path& path) const {
+  if (!adam_) throw Error("imitation_cnn: no training state to checkpoint");
+  std::vector<std::pair<std::string, const nn::Matrix*>> blobs;
+  const auto params = net_->Parameters();
+  for (size_t i = 0; i < params.size(); ++i) blobs.emplace_back("param." + std::to_string(i), &params[i]->value);
+  for (const auto& s : adam_->State()) blobs.push_back(s);
+  nn::Matrix steps(1, 1);
+  steps(0, 0) = float(adam_->steps());
+  blobs.emplace_back("adam.t", &steps);
+  nn::SaveBlobFile(path, "checkpoint", net_->Describe(), blobs);
+}
+
+void ImitationCnn::LoadCheckpoint(const std::filesystem::path& path) {
+  const nn::BlobFile file = nn::LoadBlobFile(path);
+  if (file.description != net_->Describe()) {
+    throw Error(path.string() + ": a checkpoint of the network \"" + file.description + "\", not \"" + net_->Describe() + "\"");
+  }
+  const auto params = net_->Parameters();
+  for (size_t i = 0; i < params.size(); ++i) {
+    const nn::Matrix* m = file.Find("param." + std::to_string(i));
+    if (m == nullptr || m->rows() != params[i]->value.rows() || m->cols() != params[i]->value.cols()) {
+      throw Error(path.string() + ": parameter " + std::to_string(i) + " is missing or has the wrong shape");
+    }
+    params[i]->value = *m;
+  }
+  if (!adam_) BeginTraining(0, 1e-3);
+  const nn::Matrix* t = file.Find("adam.t");
+  adam_->SetState(t ? int64_t((*t)(0, 0)) : 0, file.blobs);
+}
+
+}  // namespace mimic::vision

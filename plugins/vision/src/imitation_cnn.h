@@ -1,0 +1,48 @@
+// imitation_cnn: the paper's position estimator. A CNN of 3 convolutions, 2 max-pools and 2
+// fully connected layers maps a frame to a softmax over a grid x grid lattice of image cells
+// (5 x 5 in the paper): where the hand, or the robot's gripper, is. One network for both.
+#pragma once
+
+#include <memory>
+
+#include <mimic/nn/network.h>
+#include <mimic/nn/train.h>
+#include <mimic/position_estimator.h>
+
+namespace mimic::vision {
+
+class ImitationCnn : public PositionEstimator, public TrainableEstimator {
+ public:
+  explicit ImitationCnn(const ComponentContext& context);
+  static ParamSchema Schema();
+
+  int grid() const override { return grid_; }
+  // Estimate.probs: the softmax; point: soft-argmax over cell centres; confidence: max prob.
+  Status Locate(const Frame& frame, Estimate& out) override;
+
+  void BeginTraining(uint64_t seed, double learning_rate) override;
+  double TrainBatch(const std::vector<cv::Mat>& images, const std::vector<int>& cells) override;
+  void SetLearningRate(double learning_rate) override;
+  void SaveWeights(const std::filesystem::path& path) const override;
+  void LoadWeights(const std::filesystem::path& path) override;
+  void SaveCheckpoint(const std::filesystem::path& path) const override;
+  void LoadCheckpoint(const std::filesystem::path& path) override;
+
+  nn::Network& network() { return *net_; }
+
+ private:
+  // Resizes an image to the input size and writes it, standardised (zero mean, unit standard
+  // deviation over the image), as sample `index` of `batch`.
+  void Preprocess(const cv::Mat& image, int index, nn::Tensor& batch);
+
+  int grid_, input_;
+  double weight_decay_;
+  std::unique_ptr<nn::Network> net_;
+  std::unique_ptr<nn::Adam> adam_;
+  // Workspace (no allocation per Locate once sized).
+  nn::Tensor one_, batch_, grad_;
+  nn::Matrix probs_, grad_logits_;
+  cv::Mat resized_, floats_;
+};
+
+}  // namespace mimic::vision

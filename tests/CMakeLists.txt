@@ -22,15 +22,17 @@ add_custom_target(mimic_test_plugins DEPENDS mimic_test_good mimic_test_shadow b
                   registration_throws undefined_symbol no_descriptor)
 
 add_executable(mimic_tests
+  dataset_test.cc
   image_io_test.cc
   loader_test.cc
   params_test.cc
   pipeline_test.cc
   preview_test.cc
+  training_test.cc
   types_test.cc
 )
 target_link_libraries(mimic_tests PRIVATE mimic_core GTest::gtest_main)
-add_dependencies(mimic_tests mimic_test_plugins mimic)
+add_dependencies(mimic_tests mimic_test_plugins mimic mimic_camera mimic_vision mimic_sim)
 target_compile_definitions(mimic_tests PRIVATE
   MIMIC_TEST_GOOD_PLUGIN="$<TARGET_FILE:mimic_test_good>"
   MIMIC_TEST_SHADOW_PLUGIN="$<TARGET_FILE:mimic_test_shadow>"

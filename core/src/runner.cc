@@ -108,9 +108,8 @@ int RunPipeline(const ValidatedPipeline& pipeline, const RunOptions& options) {
       const ResolvedStage& s = pipeline.stages[i];
       nlohmann::json& entry = summary["stages"][i];
       if (options.resume && entry.value("status", "") == "ok") {
-        for (auto& [name, path] : entry.value("artifacts", nlohmann::json::object()).items()) {
-          artifacts[name] = path.get<std::string>();
-        }
+        const nlohmann::json kept = entry.value("artifacts", nlohmann::json::object());
+        for (const auto& item : kept.items()) artifacts[item.key()] = item.value().get<std::string>();
         spdlog::info("stage {}/{}: {} finished before; skipped", i + 1, pipeline.stages.size(), s.name);
         continue;
       }

@@ -1,0 +1,143 @@
+// collect -> train_estimator -> preview with the real plugins (pattern_camera, imitation_cnn):
+// the CNN learns, the run folder holds its pictures, and an interrupted run resumes.
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+#include <thread>
+
+#include <mimic/files.h>
+#include <mimic/stop.h>
+#include <nlohmann/json.hpp>
+
+#include "pipeline.h"
+#include "registry.h"
+#include "runner.h"
+#include "validate.h"
+
+namespace mimic {
+namespace {
+
+namespace fs = std::filesystem;
+
+// A 2x2 grid and a small CNN keep this quick; the marker moves at random.
+std::string Pipeline(int epochs) {
+  return R"(name: learn
+seed: 4
+components:
+  cam:
+    interface: camera
+    plugin: pattern_camera
+    params: {width: 32, height: 32, motion: random, radius: 0.12, noise: 2}
+  cnn:
+    interface: estimator
+    plugin: imitation_cnn
+    params: {grid: 2, input: 16, channels: [4, 8, 8], hidden: 16}
+stages:
+  - stage: collect
+    params: {hand_camera: cam, robot_frames: 0, hand_frames: 300, grid: 2}
+  - stage: train_estimator
+    params: {estimator: cnn, epochs: )" + std::to_string(epochs) + R"(, patience: 100, learning_rate: 0.003}
+  - stage: preview
+    params: {camera: cam, estimator: cnn, frames: 50, save_frames: false}
+)";
+}
+
+class TrainingTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = fs::temp_directory_path() / ("mimic_train_" + std::to_string(::getpid()));
+    fs::remove_all(dir_);
+    fs::create_directories(dir_);
+    registry_.Scan({{MIMIC_BUILTIN_PLUGIN_DIR, "built-in"}});
+  }
+  void TearDown() override {
+    ClearStopRequest();
+    fs::remove_all(dir_);
+  }
+  int Run(const std::string& yaml, bool resume = false) {
+    std::ofstream(dir_ / "p.yaml") << yaml;
+    std::vector<Diagnostic> d;
+    PipelineSpec spec = ParsePipelineFile(dir_ / "p.yaml", d);
+    ValidatedPipeline p;
+    if (d.empty()) d = Validate(spec, registry_, &p);
+    EXPECT_TRUE(d.empty()) << FormatDiagnostic(d[0]);
+    RunOptions o;
+    o.run_dir = dir_ / "run";
+    o.resume = resume;
+    return RunPipeline(p, o);
+  }
+  nlohmann::json Summary() { return nlohmann::json::parse(ReadFile(dir_ / "run/summary.json")); }
+  int MetricRows() {
+    std::ifstream in(dir_ / "run/02_train_estimator/metrics.csv");
+    std::string l;
+    int n = -1;
+    while (std::getline(in, l)) ++n;
+    return n;
+  }
+  fs::path dir_;
+  Registry registry_;
+};
+
+TEST_F(TrainingTest, TheCnnLearnsAndTheRunFolderHasItsPictures) {
+  ASSERT_EQ(Run(Pipeline(6)), kExitOk);
+  const auto s = Summary();
+  EXPECT_EQ(s["stages"][0]["metrics"]["hand_frames"], 300.0);
+  const double accuracy = s["stages"][1]["metrics"]["val_accuracy"];
+  EXPECT_GT(accuracy, 0.85) << "chance is 0.25";
+  EXPECT_GT(s["stages"][2]["metrics"]["cell_accuracy"].get<double>(), 0.85);
+  for (const char* f : {"metrics.csv", "curves.png", "confusion.png", "weights.bin", "checkpoint.bin"}) {
+    EXPECT_TRUE(fs::exists(dir_ / "run/02_train_estimator" / f)) << f;
+  }
+  EXPECT_EQ(MetricRows(), 6);
+  EXPECT_TRUE(fs::exists(dir_ / "run/01_collect/dataset/manifest.json"));
+}
+
+TEST_F(TrainingTest, AnInterruptedRunResumesFromItsLastCheckpoint) {
+  // Stop once the second epoch's checkpoint is on disk.
+  std::thread stopper([this] {
+    const fs::path state = dir_ / "run/02_train_estimator/progress.json";
+    for (int i = 0; i < 6000; ++i) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(5));
+      try {
+        if (fs::exists(state) && nlohmann::json::parse(ReadFile(state))["epoch"] >= 2) break;
+      } catch (...) {
+      }
+    }
+    RequestStop();
+  });
+  const int first = Run(Pipeline(8));
+  stopper.join();
+  ASSERT_EQ(first, kExitStopped);
+  auto s = Summary();
+  EXPECT_EQ(s["status"], "stopped");
+  EXPECT_EQ(s["stages"][0]["status"], "ok");
+  const int done_before = MetricRows();
+  EXPECT_GE(done_before, 2);
+  EXPECT_LT(done_before, 8);
+
+  ClearStopRequest();
+  ASSERT_EQ(Run(Pipeline(8), /*resume=*/true), kExitOk);
+  s = Summary();
+  EXPECT_EQ(s["status"], "ok");
+  EXPECT_EQ(s["stages"][1]["metrics"]["epochs"], 8.0);
+  EXPECT_EQ(MetricRows(), 8);  // the epochs before the stop were not trained again
+  EXPECT_EQ(s["stages"][0]["metrics"]["hand_frames"], 300.0);  // collect was not run again
+}
+
+TEST_F(TrainingTest, ResumeRefusesAChangedPipeline) {
+  ASSERT_EQ(Run(Pipeline(1)), kExitOk);
+  std::ofstream(dir_ / "p.yaml") << Pipeline(2);
+  std::vector<Diagnostic> d;
+  PipelineSpec spec = ParsePipelineFile(dir_ / "p.yaml", d);
+  ValidatedPipeline p;
+  ASSERT_TRUE(Validate(spec, registry_, &p).empty());
+  RunOptions o;
+  o.run_dir = dir_ / "run";
+  o.resume = true;
+  EXPECT_THROW(RunPipeline(p, o), Error);
+}
+
+}  // namespace
+}  // namespace mimic

@@ -2,3 +2,4 @@
 add_subdirectory(camera)
 add_subdirectory(vision)
 add_subdirectory(sim)
+add_subdirectory(policy)

@@ -42,15 +42,16 @@ const Tensor& Network::Forward(const Tensor& input) {
   return activations_.back();
 }
 
-void Network::Backward(const Tensor& grad_output) {
+const Tensor* Network::Backward(const Tensor& grad_output, bool input_gradient) {
   if (last_input_ == nullptr) throw Error("Network::Backward before Forward");
   const Tensor* g = &grad_output;
   for (size_t i = layers_.size(); i-- > 0;) {
     const Tensor& in = i == 0 ? *last_input_ : activations_[i - 1];
-    Tensor* grad_in = i == 0 ? nullptr : &grads_[i - 1];
+    Tensor* grad_in = i == 0 ? (input_gradient ? &input_grad_ : nullptr) : &grads_[i - 1];
     layers_[i]->Backward(in, activations_[i], *g, grad_in);
     g = grad_in;
   }
+  return input_gradient ? &input_grad_ : nullptr;
 }
 
 void Network::ZeroGrad() {

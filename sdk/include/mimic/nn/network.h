@@ -32,8 +32,9 @@ class Network {
   // batch size changes.
   const Tensor& Forward(const Tensor& input);
   // Back-propagates d loss / d output (same shape as the last Forward's output), accumulating
-  // every parameter's gradient.
-  void Backward(const Tensor& grad_output);
+  // every parameter's gradient. With `input_gradient`, also returns d loss / d input (valid
+  // until the next Backward): what DDPG's actor update needs from the critic.
+  const Tensor* Backward(const Tensor& grad_output, bool input_gradient = false);
   void ZeroGrad();
 
   std::vector<Parameter*> Parameters();
@@ -61,6 +62,7 @@ class Network {
   Shape input_shape_, output_shape_;
   std::vector<Tensor> activations_;  // activations_[i] = output of layer i
   std::vector<Tensor> grads_;        // gradients w.r.t. activations
+  Tensor input_grad_;
   const Tensor* last_input_ = nullptr;
   bool built_ = false;
 };

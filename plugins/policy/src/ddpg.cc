@@ -1,0 +1,230 @@
+#include "ddpg.h"
+
+#include <cmath>
+#include <filesystem>
+
+#include <mimic/nn/blob_file.h>
+
+namespace mimic::policy {
+
+namespace fs = std::filesystem;
+
+ParamSchema Ddpg::Schema() {
+  ParamSchema s;
+  s.DoubleList("actor_hidden", {256, 256}, "hidden layer widths of the actor mu(s)").Range(1, 4096);
+  s.DoubleList("critic_hidden", {256, 256}, "hidden layer widths of the critic Q(s, a)").Range(1, 4096);
+  s.Double("actor_lr", 1e-4, "actor learning rate (Adam)").Range(1e-7, 1);
+  s.Double("critic_lr", 1e-3, "critic learning rate (Adam)").Range(1e-7, 1);
+  s.Double("critic_weight_decay", 0.0, "L2 on the critic (Lillicrap et al. use 1e-2)").Range(0, 1);
+  s.Double("tau", 0.005, "soft target update rate").Range(1e-6, 1);
+  s.Double("gamma", 0.99, "discount").Range(0, 1);
+  s.Int("batch", 256, "minibatch size").Range(1, 65536);
+  s.Int("buffer", 1000000, "replay buffer capacity, transitions").Range(1, 100000000);
+  s.Int("warmup", 1000, "transitions in the buffer before updates begin").Range(1, 100000000);
+  s.DoubleList("observation_scale", {}, "per-entry factors applied to observations; empty: 1");
+  s.Bool("save_replay", false, "checkpoints include the replay buffer (resume continues it exactly)");
+  return s;
+}
+
+Ddpg::Ddpg(const ComponentContext& ctx) : name_(ctx.name()), seed_(ctx.seed()) {
+  const Params& p = ctx.params();
+  actor_hidden_ = p.GetDoubles("actor_hidden");
+  critic_hidden_ = p.GetDoubles("critic_hidden");
+  if (actor_hidden_.empty() || critic_hidden_.empty()) {
+    throw Error("component '" + name_ + "' (ddpg): actor_hidden and critic_hidden need at least one layer");
+  }
+  actor_lr_ = p.GetDouble("actor_lr");
+  critic_lr_ = p.GetDouble("critic_lr");
+  critic_decay_ = p.GetDouble("critic_weight_decay");
+  tau_ = p.GetDouble("tau");
+  gamma_ = p.GetDouble("gamma");
+  batch_ = p.GetInt("batch");
+  capacity_ = p.GetInt("buffer");
+  warmup_ = std::max<int64_t>(p.GetInt("warmup"), 1);
+  obs_scale_ = p.GetDoubles("observation_scale");
+  save_replay_ = p.GetBool("save_replay");
+}
+
+void Ddpg::BuildMlp(nn::Network& net, int in, int out, const std::vector<double>& hidden, bool tanh_out) {
+  int width = in;
+  for (double h : hidden) {
+    net.Add<nn::Linear>(width, int(h));
+    net.Add<nn::ReLU>();
+    width = int(h);
+  }
+  // The last layer starts near zero (U(-3e-3, 3e-3)), as Lillicrap et al.
+  net.Add<nn::Linear>(width, out, nn::Init::kXavier).ScaleInit(3e-3f);
+  if (tanh_out) net.Add<nn::Tanh>();
+  net.Build({in, 1, 1});
+}
+
+void Ddpg::Configure(const PolicySpec& spec) {
+  if (spec.observation_size <= 0 || spec.action_size <= 0) throw Error("component '" + name_ + "' (ddpg): empty observation or action");
+  if (!obs_scale_.empty() && int(obs_scale_.size()) != spec.observation_size) {
+    throw Error("component '" + name_ + "' (ddpg): observation_scale has " + std::to_string(obs_scale_.size()) +
+                " entries, the observation has " + std::to_string(spec.observation_size));
+  }
+  spec_ = spec;
+  rng_.seed(spec.seed ^ seed_);
+  for (auto* n : {&actor_, &critic_, &actor_target_, &critic_target_}) *n = std::make_unique<nn::Network>();
+  BuildMlp(*actor_, spec.observation_size, spec.action_size, actor_hidden_, true);
+  BuildMlp(*actor_target_, spec.observation_size, spec.action_size, actor_hidden_, true);
+  BuildMlp(*critic_, spec.observation_size + spec.action_size, 1, critic_hidden_, false);
+  BuildMlp(*critic_target_, spec.observation_size + spec.action_size, 1, critic_hidden_, false);
+  actor_->Initialize(rng_());
+  critic_->Initialize(rng_());
+  actor_target_->CopyFrom(*actor_);
+  critic_target_->CopyFrom(*critic_);
+  nn::AdamOptions a, c;
+  a.learning_rate = actor_lr_;
+  c.learning_rate = critic_lr_;
+  c.weight_decay = critic_decay_;
+  actor_adam_ = std::make_unique<nn::Adam>(actor_->Parameters(), a);
+  critic_adam_ = std::make_unique<nn::Adam>(critic_->Parameters(), c);
+  replay_ = std::make_unique<ReplayBuffer>(size_t(capacity_), spec.observation_size, spec.action_size);
+  updates_ = 0;
+}
+
+void Ddpg::Scale(const std::vector<double>& observation, nn::Matrix& row) const {
+  for (size_t i = 0; i < observation.size(); ++i) {
+    row(0, Eigen::Index(i)) = float(observation[i] * (obs_scale_.empty() ? 1.0 : obs_scale_[i]));
+  }
+}
+
+void Ddpg::Act(const std::vector<double>& observation, std::vector<double>& action) {
+  act_in_.Resize(1, actor_->input_shape());
+  Scale(observation, act_in_.m);
+  const nn::Tensor& out = actor_->Forward(act_in_);
+  action.resize(size_t(spec_.action_size));
+  for (int i = 0; i < spec_.action_size; ++i) action[i] = out.m(0, i);
+}
+
+void Ddpg::Observe(const Transition& t) {
+  if (obs_scale_.empty()) {
+    replay_->Add(t);
+    return;
+  }
+  Transition scaled = t;
+  for (size_t i = 0; i < obs_scale_.size(); ++i) {
+    scaled.observation[i] *= obs_scale_[i];
+    scaled.next_observation[i] *= obs_scale_[i];
+  }
+  replay_->Add(scaled);
+}
+
+UpdateStats Ddpg::Update() {
+  if (!replay_ || int64_t(replay_->size()) < warmup_) return {};
+  const int n = int(batch_);
+  const int os = spec_.observation_size, as = spec_.action_size;
+  replay_->Sample(size_t(n), rng_, obs_, action_, reward_, next_obs_, not_terminal_);
+
+  // Critic: y = r + gamma * (1 - terminal) * Q'(s', mu'(s')).
+  next_t_.Resize(n, actor_target_->input_shape());
+  next_t_.m = next_obs_;
+  const nn::Tensor& next_action = actor_target_->Forward(next_t_);
+  target_in_.Resize(n, critic_target_->input_shape());
+  target_in_.m.leftCols(os) = next_obs_;
+  target_in_.m.rightCols(as) = next_action.m;
+  const nn::Tensor& q_next = critic_target_->Forward(target_in_);
+  y_ = reward_.array() + float(gamma_) * not_terminal_.array() * q_next.m.array();
+
+  critic_in_.Resize(n, critic_->input_shape());
+  critic_in_.m.leftCols(os) = obs_;
+  critic_in_.m.rightCols(as) = action_;
+  critic_->ZeroGrad();
+  const nn::Tensor& q = critic_->Forward(critic_in_);
+  const double critic_loss = nn::MeanSquaredError(q.m, y_, &grad_);
+  if (!std::isfinite(critic_loss)) throw Error("component '" + name_ + "' (ddpg): the critic's loss is not finite; lower critic_lr or scale the rewards");
+  grad_t_.Resize(n, critic_->output_shape());
+  grad_t_.m = grad_;
+  critic_->Backward(grad_t_);
+  critic_adam_->Step();
+
+  // Actor: ascend Q(s, mu(s)); d(-mean Q)/da flows back through the critic into the actor.
+  obs_t_.Resize(n, actor_->input_shape());
+  obs_t_.m = obs_;
+  actor_->ZeroGrad();
+  const nn::Tensor& mu = actor_->Forward(obs_t_);
+  critic_in_.m.rightCols(as) = mu.m;
+  const nn::Tensor& q_mu = critic_->Forward(critic_in_);
+  const double actor_q = q_mu.m.mean();
+  grad_t_.m.setConstant(-1.0f / float(n));
+  const nn::Tensor* dq_dinput = critic_->Backward(grad_t_, true);
+  grad_t_.Resize(n, actor_->output_shape());
+  grad_t_.m = dq_dinput->m.rightCols(as);
+  actor_->Backward(grad_t_);
+  actor_adam_->Step();
+
+  actor_target_->SoftUpdateFrom(*actor_, float(tau_));
+  critic_target_->SoftUpdateFrom(*critic_, float(tau_));
+  ++updates_;
+  return {{"critic_loss", critic_loss}, {"actor_q", actor_q}, {"updates", double(updates_)}};
+}
+
+namespace {
+std::vector<std::pair<std::string, const nn::Matrix*>> Blobs(nn::Network& net, const nn::Adam* adam,
+                                                               const std::string& prefix, nn::Matrix& steps) {
+  std::vector<std::pair<std::string, const nn::Matrix*>> out;
+  const auto params = net.Parameters();
+  for (size_t i = 0; i < params.size(); ++i) out.emplace_back(prefix + ".param." + std::to_string(i), &params[i]->value);
+  if (adam) {
+    for (auto [name, m] : adam->State()) out.emplace_back(prefix + "." + name, m);
+    steps.resize(1, 1);
+    steps(0, 0) = float(adam->steps());
+    out.emplace_back(prefix + ".adam.t", &steps);
+  }
+  return out;
+}
+
+void Restore(nn::Network& net, nn::Adam* adam, const std::string& prefix, const nn::BlobFile& f,
+             const fs::path& path) {
+  const auto params = net.Parameters();
+  for (size_t i = 0; i < params.size(); ++i) {
+    const nn::Matrix* m = f.Find(prefix + ".param." + std::to_string(i));
+    if (m == nullptr || m->rows() != params[i]->value.rows() || m->cols() != params[i]->value.cols()) {
+      throw Error(path.string() + ": " + prefix + " parameter " + std::to_string(i) + " is missing or of the wrong shape");
+    }
+    params[i]->value = *m;
+  }
+  if (adam) {
+    std::vector<std::pair<std::string, nn::Matrix>> state;
+    const std::string p = prefix + ".";
+    for (const auto& [name, m] : f.blobs) {
+      if (name.rfind(p + "adam.", 0) == 0 && name != p + "adam.t") state.emplace_back(name.substr(p.size()), m);
+    }
+    const nn::Matrix* t = f.Find(prefix + ".adam.t");
+    adam->SetState(t ? int64_t((*t)(0, 0)) : 0, state);
+  }
+}
+}  // namespace
+
+void Ddpg::Save(const fs::path& dir) const {
+  if (!actor_adam_) throw Error("component '" + name_ + "' (ddpg): Save before Configure");
+  fs::create_directories(dir);
+  auto& self = const_cast<Ddpg&>(*this);
+  nn::Matrix s1, s2, s3, s4, counters(1, 1);
+  counters(0, 0) = float(updates_);
+  auto blobs = Blobs(*self.actor_, actor_adam_.get(), "actor", s1);
+  for (auto& b : Blobs(*self.critic_, critic_adam_.get(), "critic", s2)) blobs.push_back(b);
+  for (auto& b : Blobs(*self.actor_target_, nullptr, "actor_target", s3)) blobs.push_back(b);
+  for (auto& b : Blobs(*self.critic_target_, nullptr, "critic_target", s4)) blobs.push_back(b);
+  blobs.emplace_back("updates", &counters);
+  nn::SaveBlobFile(dir / "ddpg.bin", "ddpg", actor_->Describe() + " || " + critic_->Describe(), blobs);
+  if (save_replay_) replay_->Save(dir / "replay.bin");
+}
+
+void Ddpg::Load(const fs::path& dir) {
+  if (!actor_adam_) throw Error("component '" + name_ + "' (ddpg): Load before Configure");
+  const fs::path path = dir / "ddpg.bin";
+  const nn::BlobFile f = nn::LoadBlobFile(path);
+  const std::string expected = actor_->Describe() + " || " + critic_->Describe();
+  if (f.description != expected) throw Error(path.string() + ": saved from networks \"" + f.description + "\", not \"" + expected + "\"");
+  Restore(*actor_, actor_adam_.get(), "actor", f, path);
+  Restore(*critic_, critic_adam_.get(), "critic", f, path);
+  Restore(*actor_target_, nullptr, "actor_target", f, path);
+  Restore(*critic_target_, nullptr, "critic_target", f, path);
+  if (const nn::Matrix* u = f.Find("updates")) updates_ = int64_t((*u)(0, 0));
+  if (save_replay_ && fs::exists(dir / "replay.bin")) replay_->Load(dir / "replay.bin");
+}
+
+}  // namespace mimic::policy

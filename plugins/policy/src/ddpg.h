@@ -1,0 +1,53 @@
+// ddpg: Deep Deterministic Policy Gradient (Lillicrap et al., arXiv:1509.02971): an actor
+// mu(s) with a tanh output, a critic Q(s, a), target networks with soft updates, a replay
+// buffer with uniform sampling, minibatch updates with Adam. Exploration is not here: an
+// Explorer adds to mu(s) (the paper's heuristic H_t, or Gaussian / OU noise).
+#pragma once
+
+#include <memory>
+#include <random>
+
+#include <mimic/nn/network.h>
+#include <mimic/nn/train.h>
+#include <mimic/policy.h>
+
+#include "replay_buffer.h"
+
+namespace mimic::policy {
+
+class Ddpg : public Policy {
+ public:
+  explicit Ddpg(const ComponentContext& context);
+  static ParamSchema Schema();
+
+  void Configure(const PolicySpec& spec) override;
+  void Act(const std::vector<double>& observation, std::vector<double>& action) override;
+  void Observe(const Transition& transition) override;
+  UpdateStats Update() override;
+  void Save(const std::filesystem::path& dir) const override;
+  void Load(const std::filesystem::path& dir) override;
+
+  const ReplayBuffer* replay() const { return replay_.get(); }
+
+ private:
+  void BuildMlp(nn::Network& net, int in, int out, const std::vector<double>& hidden, bool tanh_out);
+  void Scale(const std::vector<double>& observation, nn::Matrix& row) const;
+
+  std::string name_;
+  std::vector<double> actor_hidden_, critic_hidden_, obs_scale_;
+  double actor_lr_, critic_lr_, tau_, gamma_, critic_decay_;
+  int64_t batch_, warmup_, capacity_;
+  bool save_replay_;
+  uint64_t seed_;
+  PolicySpec spec_;
+  std::unique_ptr<nn::Network> actor_, critic_, actor_target_, critic_target_;
+  std::unique_ptr<nn::Adam> actor_adam_, critic_adam_;
+  std::unique_ptr<ReplayBuffer> replay_;
+  std::mt19937_64 rng_;
+  int64_t updates_ = 0;
+  // Workspace.
+  nn::Tensor act_in_, obs_t_, next_t_, critic_in_, target_in_, grad_t_;
+  nn::Matrix obs_, action_, reward_, next_obs_, not_terminal_, y_, grad_;
+};
+
+}  // namespace mimic::policy

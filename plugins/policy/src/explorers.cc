@@ -1,0 +1,155 @@
+#include "explorers.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include <Eigen/Dense>
+
+namespace mimic::policy {
+
+double FadeSchedule::Weight(double progress) const {
+  if (!enabled) return 1.0;
+  return std::max(floor, std::pow(std::clamp(1.0 - progress, 0.0, 1.0), power));
+}
+
+void AddFadeParams(ParamSchema& s) {
+  s.Bool("fade", true, "fade the exploration as training goes on: (1 - progress)^fade_power");
+  s.Double("fade_power", 1.0, "shape of the fade: 1 linear, 2 faster early").Range(0.01, 100);
+  s.Double("fade_floor", 0.0, "the weight never falls below this").Range(0, 1);
+}
+
+FadeSchedule ReadFadeParams(const Params& p) {
+  FadeSchedule f;
+  f.enabled = p.GetBool("fade");
+  f.power = p.GetDouble("fade_power");
+  f.floor = p.GetDouble("fade_floor");
+  return f;
+}
+
+// ---- Gaussian ---------------------------------------------------------------------------------
+
+ParamSchema GaussianExplorer::Schema() {
+  ParamSchema s;
+  s.Double("sigma", 0.1, "standard deviation of the noise added to each action").Range(0, 2);
+  AddFadeParams(s);
+  return s;
+}
+
+GaussianExplorer::GaussianExplorer(const ComponentContext& ctx)
+    : sigma_(ctx.params().GetDouble("sigma")), fade_(ReadFadeParams(ctx.params())), rng_(ctx.seed()) {}
+
+void GaussianExplorer::Reset(uint64_t seed) { rng_.seed(seed); }
+
+void GaussianExplorer::Perturb(const ExploreInput& in, std::vector<double>& action) {
+  std::normal_distribution<double> n(0.0, sigma_ * fade_.Weight(in.progress));
+  for (double& a : action) a += n(rng_);
+}
+
+// ---- Ornstein-Uhlenbeck -----------------------------------------------------------------------
+
+ParamSchema OuExplorer::Schema() {
+  ParamSchema s;
+  s.Double("theta", 0.15, "mean reversion rate").Range(0, 10);
+  s.Double("sigma", 0.2, "noise scale").Range(0, 2);
+  s.Double("dt", 1.0, "time step of the process (1: per control step, as Lillicrap et al.)").Range(1e-4, 10);
+  AddFadeParams(s);
+  return s;
+}
+
+OuExplorer::OuExplorer(const ComponentContext& ctx)
+    : theta_(ctx.params().GetDouble("theta")),
+      sigma_(ctx.params().GetDouble("sigma")),
+      dt_(ctx.params().GetDouble("dt")),
+      fade_(ReadFadeParams(ctx.params())),
+      rng_(ctx.seed()) {}
+
+void OuExplorer::Reset(uint64_t seed) {
+  rng_.seed(seed);
+  state_.clear();
+}
+
+void OuExplorer::Perturb(const ExploreInput& in, std::vector<double>& action) {
+  if (state_.size() != action.size()) state_.assign(action.size(), 0.0);
+  std::normal_distribution<double> n(0.0, 1.0);
+  const double w = fade_.Weight(in.progress);
+  for (size_t i = 0; i < action.size(); ++i) {
+    state_[i] += theta_ * -state_[i] * dt_ + sigma_ * std::sqrt(dt_) * n(rng_);
+    action[i] += w * state_[i];
+  }
+}
+
+// ---- Heuristic (the paper's H_t) --------------------------------------------------------------
+
+ParamSchema HeuristicExplorer::Schema() {
+  ParamSchema s;
+  s.Double("gain", 0.6, "largest correction, in normalised joint-velocity units").Range(0, 2);
+  s.Double("saturation", 0.2, "image distance (normalised) at which the correction is full; "
+                              "below it the correction shrinks with the distance").Range(1e-3, 2);
+  s.Double("broyden_rate", 0.5, "Broyden update step of the image Jacobian").Range(1e-3, 1);
+  s.Double("damping", 1e-3, "damped least squares lambda for the Jacobian's pseudo-inverse").Range(0, 10);
+  s.Int("warmup", 20, "Jacobian updates before the correction is trusted").Range(0, 1000000);
+  s.Double("excitation", 0.3, "random excitation while the Jacobian warms up or nothing is seen").Range(0, 2);
+  AddFadeParams(s);
+  return s;
+}
+
+HeuristicExplorer::HeuristicExplorer(const ComponentContext& ctx)
+    : gain_(ctx.params().GetDouble("gain")),
+      saturation_(ctx.params().GetDouble("saturation")),
+      broyden_rate_(ctx.params().GetDouble("broyden_rate")),
+      excitation_(ctx.params().GetDouble("excitation")),
+      damping_(ctx.params().GetDouble("damping")),
+      warmup_(ctx.params().GetInt("warmup")),
+      fade_(ReadFadeParams(ctx.params())),
+      rng_(ctx.seed()) {}
+
+void HeuristicExplorer::Reset(uint64_t seed) {
+  rng_.seed(seed);
+  have_last_ = false;  // the Jacobian is kept: it is a property of the robot and the camera
+}
+
+void HeuristicExplorer::Perturb(const ExploreInput& in, std::vector<double>& action) {
+  const size_t n = action.size();
+  const double w = fade_.Weight(in.progress);
+  const bool seen = in.robot != nullptr && in.robot->found() && in.joints != nullptr &&
+                    in.joints->position.size() == n;
+  if (seen) {
+    const Eigen::VectorXd q = Eigen::Map<const Eigen::VectorXd>(in.joints->position.data(), Eigen::Index(n));
+    const Eigen::Vector2d p(in.robot->point.u, in.robot->point.v);
+    if (jacobian_.cols() != Eigen::Index(n)) {
+      jacobian_ = Eigen::MatrixXd::Zero(2, Eigen::Index(n));
+      updates_ = 0;
+    }
+    if (have_last_) {
+      const Eigen::VectorXd dq = q - last_q_;
+      const double norm2 = dq.squaredNorm();
+      if (norm2 > 1e-8) {
+        const Eigen::Vector2d dp = p - last_p_;
+        jacobian_ += broyden_rate_ * (dp - jacobian_ * dq) * dq.transpose() / norm2;  // Broyden
+        ++updates_;
+      }
+    }
+    last_q_ = q;
+    last_p_ = p;
+    have_last_ = true;
+  } else {
+    have_last_ = false;
+  }
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  if (!seen || !in.target || updates_ < warmup_) {
+    for (double& a : action) a += w * excitation_ * u(rng_);
+    return;
+  }
+  const Eigen::Vector2d e(in.target->u - last_p_.x(), in.target->v - last_p_.y());
+  const Eigen::Matrix2d jjt = jacobian_ * jacobian_.transpose() + damping_ * Eigen::Matrix2d::Identity();
+  const Eigen::VectorXd dq = jacobian_.transpose() * jjt.ldlt().solve(e);
+  const double norm = dq.norm();
+  if (!(norm > 1e-12) || !std::isfinite(norm)) {
+    for (double& a : action) a += w * excitation_ * u(rng_);
+    return;
+  }
+  const double size = w * gain_ * std::min(1.0, e.norm() / saturation_);
+  for (size_t i = 0; i < n; ++i) action[i] += size * dq[Eigen::Index(i)] / norm;
+}
+
+}  // namespace mimic::policy

@@ -1,0 +1,191 @@
+// DDPG on a standard task (pendulum swing-up), its checkpoints, and the explorers: the heuristic
+// H_t's Broyden Jacobian and its steering, Gaussian and OU noise, the fade schedule.
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <filesystem>
+
+#include "ddpg.h"
+#include "explorers.h"
+#include "pendulum.h"
+
+namespace mimic::policy {
+namespace {
+
+namespace fs = std::filesystem;
+
+Params Defaults(const ParamSchema& schema, const std::map<std::string, ParamValue>& set = {}) {
+  Params p;
+  for (const ParamSpec& s : schema.specs()) {
+    if (s.default_value) p.Set(s.name, *s.default_value);
+  }
+  for (const auto& [k, v] : set) p.Set(k, v);
+  return p;
+}
+
+ComponentContext Context(Params p, uint64_t seed = 1) {
+  return ComponentContext("test", "test", std::move(p), seed, ".", [](const std::string&) { return nullptr; });
+}
+
+double Evaluate(Ddpg& ddpg, int episodes, uint64_t seed) {
+  test::Pendulum env(seed);
+  double total = 0;
+  std::vector<double> a;
+  for (int e = 0; e < episodes; ++e) {
+    auto obs = env.Reset();
+    bool done = false;
+    while (!done) {
+      ddpg.Act(obs, a);
+      total += env.Step(a[0], done);
+      obs = env.Observation();
+    }
+  }
+  return total / episodes;
+}
+
+std::unique_ptr<Ddpg> Train(int steps, uint64_t seed) {
+  auto ddpg = std::make_unique<Ddpg>(Context(Defaults(Ddpg::Schema(), {
+      {"actor_hidden", std::vector<double>{64, 64}}, {"critic_hidden", std::vector<double>{64, 64}},
+      {"actor_lr", 1e-3}, {"critic_lr", 1e-3}, {"batch", int64_t{64}}, {"warmup", int64_t{1000}},
+      {"gamma", 0.98}, {"tau", 0.01}}), seed));
+  ddpg->Configure({3, 1, seed});
+  GaussianExplorer noise(Context(Defaults(GaussianExplorer::Schema(), {{"sigma", 0.2}, {"fade", false}}), seed));
+  test::Pendulum env(seed);
+  auto obs = env.Reset();
+  std::vector<double> a;
+  for (int t = 0; t < steps; ++t) {
+    ddpg->Act(obs, a);
+    ExploreInput in;
+    noise.Perturb(in, a);
+    a[0] = std::clamp(a[0], -1.0, 1.0);
+    bool done = false;
+    Transition tr;
+    tr.observation = obs;
+    tr.action = a;
+    tr.reward = env.Step(a[0], done);
+    tr.next_observation = env.Observation();
+    tr.terminal = false;  // a time limit, not a terminal state
+    ddpg->Observe(tr);
+    ddpg->Update();
+    obs = done ? env.Reset() : tr.next_observation;
+  }
+  return ddpg;
+}
+
+TEST(Ddpg, LearnsToSwingUpThePendulum) {
+  auto untrained = Train(1, 3);
+  const double before = Evaluate(*untrained, 5, 100);
+  auto ddpg = Train(12000, 3);
+  const double after = Evaluate(*ddpg, 5, 100);
+  // Random and untrained policies score about -1200; published DDPG about -190 (SB3 RL Zoo,
+  // 20k steps). 12k steps with small networks must clear -400.
+  EXPECT_LT(before, -700);
+  EXPECT_GT(after, -400) << "before " << before;
+  RecordProperty("return_before", std::to_string(before));
+  RecordProperty("return_after", std::to_string(after));
+}
+
+TEST(Ddpg, CheckpointRoundTripGivesTheSameActions) {
+  auto ddpg = Train(1500, 4);
+  const fs::path dir = fs::temp_directory_path() / ("mimic_ddpg_" + std::to_string(::getpid()));
+  ddpg->Save(dir);
+  Ddpg other(Context(Defaults(Ddpg::Schema(), {
+      {"actor_hidden", std::vector<double>{64, 64}}, {"critic_hidden", std::vector<double>{64, 64}}}), 9));
+  other.Configure({3, 1, 9});
+  other.Load(dir);
+  std::vector<double> a, b;
+  for (double x : {-1.0, 0.0, 0.5}) {
+    ddpg->Act({x, 0.3, 1.0}, a);
+    other.Act({x, 0.3, 1.0}, b);
+    EXPECT_EQ(a, b);
+  }
+  Ddpg wrong(Context(Defaults(Ddpg::Schema(), {{"actor_hidden", std::vector<double>{32}}}), 9));
+  wrong.Configure({3, 1, 9});
+  EXPECT_THROW(wrong.Load(dir), Error);
+  fs::remove_all(dir);
+}
+
+TEST(Ddpg, TheSameSeedGivesTheSamePolicy) {
+  auto a = Train(1300, 5), b = Train(1300, 5);
+  std::vector<double> x, y;
+  a->Act({0.2, 0.9, -0.5}, x);
+  b->Act({0.2, 0.9, -0.5}, y);
+  EXPECT_EQ(x, y);
+}
+
+// A linear "robot": the image point is p = p0 + A q. The heuristic must learn A by Broyden and
+// then drive p to the target.
+TEST(Heuristic, LearnsTheImageJacobianAndSteersToTheTarget) {
+  HeuristicExplorer h(Context(Defaults(HeuristicExplorer::Schema(), {{"fade", false}}), 2));
+  h.Reset(1);
+  Eigen::MatrixXd A(2, 3);
+  A << 0.10, -0.05, 0.02, 0.03, 0.08, -0.06;
+  const Eigen::Vector2d p0(0.5, 0.5);
+  Eigen::VectorXd q = Eigen::VectorXd::Zero(3);
+  const ImagePoint target{0.7, 0.35};
+  double distance = 1;
+  for (int t = 0; t < 300; ++t) {
+    JointState js;
+    js.position = {q[0], q[1], q[2]};
+    Estimate robot;
+    robot.cell = 0;
+    const Eigen::Vector2d p = p0 + A * q;
+    robot.point = {p.x(), p.y()};
+    ExploreInput in;
+    in.joints = &js;
+    in.robot = &robot;
+    in.target = target;
+    std::vector<double> action(3, 0.0);  // mu(s) = 0: the heuristic alone
+    h.Perturb(in, action);
+    for (int i = 0; i < 3; ++i) q[i] += std::clamp(action[i], -1.0, 1.0) * 0.1;  // one control step
+    distance = (p0 + A * q - Eigen::Vector2d(target.u, target.v)).norm();
+  }
+  EXPECT_LT(distance, 0.01);
+  // The learned Jacobian predicts motion along the directions explored.
+  const Eigen::VectorXd dq = Eigen::VectorXd::Constant(3, 0.01);
+  EXPECT_LT((h.jacobian() * dq - A * dq).norm(), 0.2 * (A * dq).norm() + 1e-4);
+}
+
+TEST(Heuristic, WithoutAnEstimateItOnlyExcites) {
+  HeuristicExplorer h(Context(Defaults(HeuristicExplorer::Schema(), {{"excitation", 0.0}}), 2));
+  ExploreInput in;
+  std::vector<double> action = {0.1, 0.2};
+  h.Perturb(in, action);
+  EXPECT_EQ(action, (std::vector<double>{0.1, 0.2}));
+}
+
+TEST(Fade, WeightFollowsTheSchedule) {
+  FadeSchedule f;
+  f.enabled = true;
+  f.power = 2.0;
+  f.floor = 0.1;
+  EXPECT_DOUBLE_EQ(f.Weight(0.0), 1.0);
+  EXPECT_DOUBLE_EQ(f.Weight(0.5), 0.25);
+  EXPECT_DOUBLE_EQ(f.Weight(1.0), 0.1);
+}
+
+TEST(Noise, OuIsTemporallyCorrelatedAndGaussianIsNot) {
+  OuExplorer ou(Context(Defaults(OuExplorer::Schema(), {{"fade", false}}), 1));
+  GaussianExplorer g(Context(Defaults(GaussianExplorer::Schema(), {{"fade", false}}), 1));
+  auto lag1 = [](Explorer& e) {
+    e.Reset(7);
+    std::vector<double> xs;
+    for (int i = 0; i < 4000; ++i) {
+      std::vector<double> a(1, 0.0);
+      e.Perturb(ExploreInput(), a);
+      xs.push_back(a[0]);
+    }
+    double m = 0, c0 = 0, c1 = 0;
+    for (double x : xs) m += x / xs.size();
+    for (size_t i = 0; i + 1 < xs.size(); ++i) {
+      c0 += (xs[i] - m) * (xs[i] - m);
+      c1 += (xs[i] - m) * (xs[i + 1] - m);
+    }
+    return c1 / c0;
+  };
+  EXPECT_GT(lag1(ou), 0.7);  // 1 - theta = 0.85
+  EXPECT_LT(std::abs(lag1(g)), 0.1);
+}
+
+}  // namespace
+}  // namespace mimic::policy

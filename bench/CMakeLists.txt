@@ -15,3 +15,9 @@ target_compile_definitions(bench_sim PRIVATE MIMIC_SOURCE_DIR="${PROJECT_SOURCE_
 
 add_executable(bench_nn nn_bench.cc)
 target_link_libraries(bench_nn PRIVATE mimic::nn benchmark::benchmark)
+
+add_executable(bench_ddpg ddpg_bench.cc)
+target_link_libraries(bench_ddpg PRIVATE mimic_policy_core benchmark::benchmark)
+
+add_executable(bench_plot_curves plot_curves.cc)
+target_link_libraries(bench_plot_curves PRIVATE mimic_core)

@@ -2,7 +2,9 @@
 add_library(mimic_core STATIC
   src/component_set.cc
   src/augment.cc
+  src/demonstration.cc
   src/describe.cc
+  src/imitation_loop.cc
   src/loader.cc
   src/overlay.cc
   src/pipeline.cc
@@ -11,8 +13,11 @@ add_library(mimic_core STATIC
   src/run_folder.cc
   src/runner.cc
   src/stages/collect.cc
+  src/stages/demonstrate.cc
+  src/stages/evaluate.cc
   src/stages/preview.cc
   src/stages/train_estimator.cc
+  src/stages/train_policy.cc
   src/stages/stages.cc
   src/text.cc
   src/validate.cc

@@ -29,10 +29,11 @@ add_executable(mimic_tests
   pipeline_test.cc
   preview_test.cc
   training_test.cc
+  loop_test.cc
   types_test.cc
 )
 target_link_libraries(mimic_tests PRIVATE mimic_core GTest::gtest_main)
-add_dependencies(mimic_tests mimic_test_plugins mimic mimic_camera mimic_vision mimic_sim)
+add_dependencies(mimic_tests mimic_test_plugins mimic mimic_camera mimic_vision mimic_sim mimic_policy)
 target_compile_definitions(mimic_tests PRIVATE
   MIMIC_TEST_GOOD_PLUGIN="$<TARGET_FILE:mimic_test_good>"
   MIMIC_TEST_SHADOW_PLUGIN="$<TARGET_FILE:mimic_test_shadow>"

@@ -34,7 +34,7 @@ TEST(Loader, GoodPluginRegistersItsComponents) {
   for (const ComponentInfo& c : plugin->components) names.push_back(c.name);
   EXPECT_THAT(names, ::testing::Contains("test_camera"));
   EXPECT_THAT(names, ::testing::Contains("test_robot"));
-  EXPECT_EQ(plugin->components.size(), 9u);
+  EXPECT_EQ(plugin->components.size(), 10u);
 }
 
 TEST(Loader, OldAbiIsRefusedWithBothVersions) {

@@ -224,7 +224,7 @@ TEST(Pipeline, DiagnosticFormatIsFileLineColumn) {
 TEST(Pipeline, ShippedConfigsAreValid) {
   Registry r;
   r.Scan({{MIMIC_BUILTIN_PLUGIN_DIR, "built-in"}});
-  for (const char* name : {"preview.yaml", "sim_preview.yaml", "estimator.yaml"}) {
+  for (const char* name : {"preview.yaml", "sim_preview.yaml", "estimator.yaml", "push_button.yaml"}) {
     std::vector<Diagnostic> d;
     PipelineSpec spec =
         ParsePipelineFile(std::string(MIMIC_SOURCE_DIR) + "/configs/" + name, d);

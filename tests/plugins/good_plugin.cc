@@ -170,6 +170,35 @@ class NeedsCamera : public PositionEstimator {
   Camera& camera_;
 };
 
+// Reads the truth from the frame's label: a perfect estimator, for testing what is built on one.
+class LabelOracle : public PositionEstimator {
+ public:
+  explicit LabelOracle(const ComponentContext& ctx) : grid_(static_cast<int>(ctx.params().GetInt("grid"))) {}
+  static ParamSchema Schema() {
+    ParamSchema s;
+    s.Int("grid", 5, "cells per side").Range(1, 20);
+    return s;
+  }
+  int grid() const override { return grid_; }
+  Status Locate(const Frame& frame, Estimate& out) override {
+    out.grid = grid_;
+    out.probs.assign(size_t(grid_) * grid_, 0.0f);
+    if (frame.labels.empty() || !frame.labels[0].visible) {
+      out.cell = -1;
+      return Status::Ok();
+    }
+    const ImagePoint p = frame.labels[0].point;
+    out.cell = CellOf(p.u, p.v, grid_);
+    out.probs[out.cell] = 1.0f;
+    out.point = p;
+    out.confidence = 1.0;
+    return Status::Ok();
+  }
+
+ private:
+  int grid_;
+};
+
 class ThrowingCamera : public Camera {
  public:
   explicit ThrowingCamera(const ComponentContext& ctx) {
@@ -200,6 +229,7 @@ MIMIC_PLUGIN("mimic_test_good", "1.2.3") {
   registrar.Add<ConstantExplorer>("constant_explorer", "adds a constant",
                                   ConstantExplorer::Schema());
   registrar.Add<NeedsCamera>("needs_camera", "refers to a camera", NeedsCamera::Schema());
+  registrar.Add<LabelOracle>("label_oracle", "the frame's own label", LabelOracle::Schema());
   registrar.Add<ThrowingCamera>("throwing_camera", "its factory throws", mimic::ParamSchema());
   registrar.Add<FailingCamera>("failing_camera", "Grab() fails", mimic::ParamSchema());
   // Registered as a robot, but the factory makes a camera.

@@ -6,7 +6,10 @@
 namespace mimic {
 
 StageInfo CollectStageInfo();
+StageInfo DemonstrateStageInfo();
+StageInfo EvaluateStageInfo();
 StageInfo PreviewStageInfo();
 StageInfo TrainEstimatorStageInfo();
+StageInfo TrainPolicyStageInfo();
 
 }  // namespace mimic

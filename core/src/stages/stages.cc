@@ -5,8 +5,9 @@ namespace mimic {
 Stage::~Stage() = default;
 
 const std::vector<StageInfo>& BuiltInStages() {
-  static const std::vector<StageInfo> stages = {CollectStageInfo(), TrainEstimatorStageInfo(),
-                                                PreviewStageInfo()};
+  static const std::vector<StageInfo> stages = {
+      CollectStageInfo(), TrainEstimatorStageInfo(), DemonstrateStageInfo(),
+      TrainPolicyStageInfo(), EvaluateStageInfo(), PreviewStageInfo()};
   return stages;
 }
 

@@ -7,6 +7,7 @@
 
 #include <Eigen/Core>
 #include <mimic/explorer.h>
+#include <mimic/policy.h>
 
 namespace mimic::policy {
 
@@ -46,6 +47,22 @@ class OuExplorer : public Explorer {
   FadeSchedule fade_;
   std::vector<double> state_;
   std::mt19937_64 rng_;
+};
+
+// A policy that always answers 0 and learns nothing: with the heuristic explorer it is "the
+// heuristic alone" (mu = 0), the baseline of the paper's method.
+class ZeroPolicy : public Policy {
+ public:
+  explicit ZeroPolicy(const ComponentContext&) {}
+  void Configure(const PolicySpec& spec) override { size_ = spec.action_size; }
+  void Act(const std::vector<double>&, std::vector<double>& action) override { action.assign(size_t(size_), 0.0); }
+  void Observe(const Transition&) override {}
+  UpdateStats Update() override { return {}; }
+  void Save(const std::filesystem::path& dir) const override { std::filesystem::create_directories(dir); }
+  void Load(const std::filesystem::path&) override {}
+
+ private:
+  int size_ = 0;
 };
 
 class NoExplorer : public Explorer {

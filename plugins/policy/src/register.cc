@@ -10,5 +10,6 @@ MIMIC_PLUGIN("mimic_policy", "0.1.0") {
                                    HeuristicExplorer::Schema());
   registrar.Add<GaussianExplorer>("gaussian", "Gaussian action noise", GaussianExplorer::Schema());
   registrar.Add<OuExplorer>("ou", "Ornstein-Uhlenbeck action noise", OuExplorer::Schema());
+  registrar.Add<ZeroPolicy>("zero", "always 0, learns nothing (the heuristic alone, as a baseline)", mimic::ParamSchema());
   registrar.Add<NoExplorer>("none", "no exploration (evaluation)", mimic::ParamSchema());
 }

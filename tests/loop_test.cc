@@ -1,0 +1,120 @@
+// The imitation loop with the real plugins: demonstrate -> train_policy -> evaluate writes what
+// it should, and the heuristic H_t alone (mu = 0, a perfect estimator) tracks the hand.
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+
+#include <mimic/files.h>
+#include <nlohmann/json.hpp>
+
+#include "pipeline.h"
+#include "registry.h"
+#include "runner.h"
+#include "validate.h"
+
+namespace mimic {
+namespace {
+
+namespace fs = std::filesystem;
+
+const std::string kWorld = std::string(R"(
+  arm:
+    interface: robot
+    plugin: bullet_arm
+    params: {urdf: )") + MIMIC_SOURCE_DIR + R"(/configs/urdf/mimic_arm.urdf, initial: [0.0, 0.5, 1.2, 0.0, 0.9, 0.0]}
+  camera: {interface: camera, plugin: sim_camera, params: {scene: arm, width: 32, height: 32}}
+  demo: {interface: camera, plugin: human_demo, params: {scene: arm, width: 32, height: 32, duration: 2.0, fps: 15}}
+)";
+
+class LoopTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = fs::temp_directory_path() / ("mimic_loop_" + std::to_string(::getpid()));
+    fs::remove_all(dir_);
+    fs::create_directories(dir_);
+    registry_.Scan({{MIMIC_BUILTIN_PLUGIN_DIR, "built-in"}, {MIMIC_TEST_GOOD_DIR, "test"}});
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+  int Run(const std::string& yaml) {
+    std::ofstream(dir_ / "p.yaml") << yaml;
+    std::vector<Diagnostic> d;
+    PipelineSpec spec = ParsePipelineFile(dir_ / "p.yaml", d);
+    ValidatedPipeline p;
+    if (d.empty()) d = Validate(spec, registry_, &p);
+    EXPECT_TRUE(d.empty()) << FormatDiagnostic(d[0]);
+    RunOptions o;
+    o.run_dir = dir_ / "run";
+    return RunPipeline(p, o);
+  }
+  nlohmann::json Summary() { return nlohmann::json::parse(ReadFile(dir_ / "run/summary.json")); }
+  std::vector<std::vector<std::string>> Csv(const fs::path& p) {
+    std::ifstream in(p);
+    std::string line;
+    std::vector<std::vector<std::string>> rows;
+    while (std::getline(in, line)) {
+      std::vector<std::string> f;
+      std::stringstream ss(line);
+      std::string c;
+      while (std::getline(ss, c, ',')) f.push_back(c);
+      rows.push_back(f);
+    }
+    return rows;
+  }
+  fs::path dir_;
+  Registry registry_;
+};
+
+TEST_F(LoopTest, DemonstrateTrainPolicyEvaluateWriteTheirOutputs) {
+  const std::string yaml = "name: loop\nseed: 2\ncomponents:" + kWorld + R"(
+  cnn: {interface: estimator, plugin: imitation_cnn, params: {input: 16, channels: [4, 4, 4], hidden: 8}}
+  ddpg: {interface: policy, plugin: ddpg, params: {actor_hidden: [16], critic_hidden: [16], batch: 8, warmup: 10}}
+  heuristic: {interface: explorer, plugin: heuristic}
+stages:
+  - stage: demonstrate
+    params: {camera: demo, estimator: cnn}
+  - stage: train_policy
+    params: {robot: arm, camera: camera, estimator: cnn, policy: ddpg, explorer: heuristic, episodes: 3, eval_every: 1}
+  - stage: evaluate
+    params: {robot: arm, camera: camera, estimator: cnn, policy: ddpg, episodes: 2, view_size: 64}
+)";
+  ASSERT_EQ(Run(yaml), kExitOk);
+  const auto s = Summary();
+  EXPECT_EQ(s["stages"][0]["metrics"]["steps"], 31.0);  // 2 s at 15 fps, both ends
+  EXPECT_TRUE(fs::exists(dir_ / "run/01_demonstrate/trajectory.png"));
+  EXPECT_EQ(Csv(dir_ / "run/01_demonstrate/demonstration.csv").size(), 32u);
+  const auto metrics = Csv(dir_ / "run/02_train_policy/metrics.csv");
+  ASSERT_EQ(metrics.size(), 4u);
+  EXPECT_EQ(metrics[3].size(), 13u);  // with the noise-free evaluation columns
+  EXPECT_EQ(metrics[3][1], "90");     // 3 episodes x 30 steps
+  EXPECT_TRUE(fs::exists(dir_ / "run/02_train_policy/policy/ddpg.bin"));
+  EXPECT_TRUE(fs::exists(dir_ / "run/02_train_policy/curves.png"));
+  EXPECT_EQ(Csv(dir_ / "run/03_evaluate/evaluation.csv").size(), 3u);
+  EXPECT_TRUE(fs::exists(dir_ / "run/03_evaluate/overlay_sheet.png"));
+  EXPECT_TRUE(s["stages"][2]["metrics"].contains("true_error_cells_mean"));
+  EXPECT_TRUE(s["stages"][2]["metrics"].contains("button_success_rate"));
+}
+
+TEST_F(LoopTest, TheHeuristicAloneTracksTheHand) {
+  // mu = 0, the truth as the estimator: only H_t moves the arm. Long enough to learn the image
+  // Jacobian and reach the hand's path.
+  const std::string yaml = "name: heuristic\nseed: 3\ncomponents:" + kWorld + R"(
+  oracle: {interface: estimator, plugin: label_oracle}
+  zero: {interface: policy, plugin: zero}
+  heuristic: {interface: explorer, plugin: heuristic, params: {fade: false}}
+stages:
+  - stage: demonstrate
+    params: {camera: demo, estimator: oracle, smooth: 1}
+  - stage: train_policy
+    params: {robot: arm, camera: camera, estimator: oracle, policy: zero, explorer: heuristic, episodes: 3, eval_every: 0}
+)";
+  ASSERT_EQ(Run(yaml), kExitOk);
+  const auto metrics = Csv(dir_ / "run/02_train_policy/metrics.csv");
+  ASSERT_EQ(metrics.size(), 4u);
+  const double first = std::stod(metrics[1][4]), last = std::stod(metrics[3][4]);
+  EXPECT_LT(last, 1.0) << "first episode " << first;  // mean true error, grid cells
+}
+
+}  // namespace
+}  // namespace mimic

@@ -29,10 +29,10 @@ variants="heuristic_ddpg gaussian_ddpg ou_ddpg heuristic_alone"
 jobs=()
 for variant in $variants; do
   case $variant in
-    heuristic_ddpg)  policy=ddpg; explorer=heuristic ;;
-    gaussian_ddpg)   policy=ddpg; explorer=gaussian ;;
-    ou_ddpg)         policy=ddpg; explorer=ou ;;
-    heuristic_alone) policy=zero; explorer=heuristic ;;
+    heuristic_ddpg)  policy=ddpg; explorer=heuristic; with=false ;;
+    gaussian_ddpg)   policy=ddpg; explorer=gaussian; with=false ;;
+    ou_ddpg)         policy=ddpg; explorer=ou; with=false ;;
+    heuristic_alone) policy=zero; explorer=heuristic_steady; with=true ;;  # H_t is the controller: no fade
   esac
   for seed in $(seq 1 "$seeds"); do
     dir="$out/$variant-$seed"
@@ -55,12 +55,13 @@ components:
     params: {actor_hidden: [128, 128], critic_hidden: [128, 128], batch: 128, warmup: 500, actor_lr: 0.0003}
   zero: {interface: policy, plugin: zero}
   heuristic: {interface: explorer, plugin: heuristic}
+  heuristic_steady: {interface: explorer, plugin: heuristic, params: {fade: false}}
   gaussian: {interface: explorer, plugin: gaussian, params: {sigma: 0.2}}
   ou: {interface: explorer, plugin: ou}
 stages:
   - stage: train_policy
     params: {robot: arm, camera: camera, estimator: cnn, policy: $policy, explorer: $explorer,
-             demonstration: $demo, episodes: $episodes, eval_every: 2}
+             demonstration: $demo, episodes: $episodes, eval_every: 2, evaluate_with_explorer: $with}
 YAML
     jobs+=("$out/$variant-$seed.yaml|$dir")
   done

@@ -47,6 +47,6 @@ stages:
   - stage: demonstrate
     params: {camera: demo, estimator: cnn}
   - stage: train_policy
-    params: {robot: arm, camera: camera, estimator: cnn, policy: ddpg, explorer: heuristic, episodes: 40}
+    params: {robot: arm, camera: camera, estimator: cnn, policy: ddpg, explorer: heuristic, episodes: 120}
   - stage: evaluate
     params: {robot: arm, camera: camera, estimator: cnn, policy: ddpg, video_camera: video, episodes: 3}

@@ -62,7 +62,8 @@ class EvaluateStage : public Stage {
  public:
   void Run(StageContext& ctx) override {
     const Params& p = ctx.params;
-    LoopComponents names{p.GetString("robot"), p.GetString("camera"), p.GetString("estimator"), p.GetString("policy"), ""};
+    LoopComponents names{p.GetString("robot"), p.GetString("camera"), p.GetString("estimator"), p.GetString("policy"),
+                         p.GetString("explorer")};
     PositionEstimator& estimator = ctx.components.Get<PositionEstimator>(names.estimator);
     fs::path csv = p.GetPath("demonstration");
     if (csv.empty()) {
@@ -178,6 +179,7 @@ StageInfo EvaluateStageInfo() {
   ParamSchema& s = info.schema;
   AddLoopParams(s);
   s.Int("episodes", 3, "evaluation episodes (seeded; the first is filmed)").Range(1, 100000);
+  s.Component("explorer", Interface::kExplorer, "normally empty (noise-free); the heuristic to evaluate it alone").Optional();
   s.Component("video_camera", Interface::kCamera, "a camera for the video (e.g. a 320x240 sim_camera); empty: the loop's").Optional();
   s.Int("view_size", 240, "height of each half of the video").Range(32, 2160).Unit("px");
   info.factory = [] { return std::make_unique<EvaluateStage>(); };

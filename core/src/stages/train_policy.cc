@@ -48,7 +48,9 @@ class TrainPolicyStage : public Stage {
     options.button_bonus = p.GetDouble("button_bonus");
     ImitationLoop loop(ctx.components, names, demo, options);
     LoopComponents eval_names = names;
-    eval_names.explorer.clear();
+    // The evaluations are noise-free, unless the explorer is the controller (the heuristic
+    // alone, with the zero policy).
+    if (!p.GetBool("evaluate_with_explorer")) eval_names.explorer.clear();
     LoopOptions eval_options = options;
     eval_options.learn = false;
     ImitationLoop eval_loop(ctx.components, eval_names, demo, eval_options);
@@ -172,6 +174,7 @@ StageInfo TrainPolicyStageInfo() {
   s.Int("episodes", 40, "episodes, each the length of the demonstration").Range(1, 10000000);
   s.Int("updates_per_step", 1, "policy updates after each environment step").Range(0, 1000);
   s.Int("checkpoint_every", 5, "episodes between checkpoints").Range(1, 1000000);
+  s.Bool("evaluate_with_explorer", false, "keep the explorer in the evaluations (for the heuristic alone)");
   s.Int("eval_every", 5, "episodes between noise-free evaluation episodes in metrics.csv; 0 = none").Range(0, 1000000);
   info.factory = [] { return std::make_unique<TrainPolicyStage>(); };
   return info;

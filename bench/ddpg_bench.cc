@@ -10,10 +10,7 @@ namespace mimic::policy {
 namespace {
 
 std::unique_ptr<Ddpg> Make(int obs, int act) {
-  Params p;
-  const ParamSchema schema = Ddpg::Schema();  // a named schema: its specs outlive the loop
-  for (const ParamSpec& s : schema.specs()) p.Set(s.name, *s.default_value);
-  p.Set("warmup", int64_t{256});
+  Params p = Ddpg::Schema().Defaults({{"warmup", int64_t{256}}});
   auto d = std::make_unique<Ddpg>(ComponentContext("bench", "ddpg", p, 1, ".", [](const std::string&) { return nullptr; }));
   d->Configure({obs, act, 1});
   std::mt19937_64 rng(1);

@@ -9,6 +9,7 @@
 #include <map>
 #include <sstream>
 
+#include <mimic/csv.h>
 #include <mimic/image_io.h>
 
 #include "plot.h"
@@ -27,14 +28,7 @@ int main(int argc, char** argv) {
     ::glob(arg.substr(eq + 1).c_str(), 0, nullptr, &g);
     std::map<double, std::vector<double>> by_step;
     for (size_t i = 0; i < g.gl_pathc; ++i) {
-      std::ifstream in(g.gl_pathv[i]);
-      std::string line;
-      std::getline(in, line);
-      while (std::getline(in, line)) {
-        std::vector<std::string> f;
-        std::stringstream ss(line);
-        std::string c;
-        while (std::getline(ss, c, ',')) f.push_back(c);
+      for (const auto& f : mimic::ReadCsvRows(g.gl_pathv[i])) {
         if (f.size() >= 11 && !f[10].empty() && f[10] != "nan") by_step[std::atof(f[1].c_str())].push_back(std::atof(f[10].c_str()));
       }
     }

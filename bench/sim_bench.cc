@@ -13,14 +13,6 @@ namespace {
 
 const std::string kArm = std::string(MIMIC_SOURCE_DIR) + "/configs/urdf/mimic_arm.urdf";
 
-Params Defaults(const ParamSchema& schema) {
-  Params p;
-  for (const ParamSpec& s : schema.specs()) {
-    if (s.default_value) p.Set(s.name, *s.default_value);
-  }
-  return p;
-}
-
 Component* g_arm = nullptr;
 
 ComponentContext Context(Params p) {
@@ -29,7 +21,7 @@ ComponentContext Context(Params p) {
 }
 
 std::unique_ptr<BulletArm> Arm() {
-  Params p = Defaults(BulletArm::Schema());
+  Params p = BulletArm::Schema().Defaults();
   p.Set("urdf", kArm);
   p.Set("initial", std::vector<double>{0, 0.5, 1.2, 0, 0.9, 0});
   return std::make_unique<BulletArm>(Context(p));
@@ -65,7 +57,7 @@ BENCHMARK(BM_ArmReset)->Unit(benchmark::kMicrosecond)->Repetitions(5)->ReportAgg
 void BM_SimCameraRender(benchmark::State& state) {
   auto arm = Arm();
   g_arm = arm.get();
-  Params p = Defaults(SimCamera::Schema());
+  Params p = SimCamera::Schema().Defaults();
   p.Set("scene", std::string("arm"));
   p.Set("width", int64_t{state.range(0)});
   p.Set("height", int64_t{state.range(1)});

@@ -144,9 +144,7 @@ TEST(Components, AnObjectKeepsItsLibraryAlive) {
     r.AddFile(MIMIC_TEST_GOOD_PLUGIN);
     const RegisteredComponent* kind = r.Find("test_camera");
     ASSERT_NE(kind, nullptr);
-    Params p;
-    for (const ParamSpec& s : kind->info->schema.specs()) p.Set(s.name, *s.default_value);
-    camera = CreateComponent(kind->plugin, *kind->info, Context("cam", p));
+    camera = CreateComponent(kind->plugin, *kind->info, Context("cam", kind->info->schema.Defaults()));
   }  // the registry is gone; the camera still works
   auto& cam = dynamic_cast<Camera&>(*camera);
   Frame f;

@@ -6,13 +6,11 @@
 #include <filesystem>
 #include <fstream>
 
+#include <mimic/csv.h>
 #include <mimic/files.h>
 #include <nlohmann/json.hpp>
 
-#include "pipeline.h"
-#include "registry.h"
-#include "runner.h"
-#include "validate.h"
+#include "run_yaml.h"
 
 namespace mimic {
 namespace {
@@ -37,29 +35,12 @@ class LoopTest : public ::testing::Test {
     registry_.Scan({{MIMIC_BUILTIN_PLUGIN_DIR, "built-in"}, {MIMIC_TEST_GOOD_DIR, "test"}});
   }
   void TearDown() override { fs::remove_all(dir_); }
-  int Run(const std::string& yaml) {
-    std::ofstream(dir_ / "p.yaml") << yaml;
-    std::vector<Diagnostic> d;
-    PipelineSpec spec = ParsePipelineFile(dir_ / "p.yaml", d);
-    ValidatedPipeline p;
-    if (d.empty()) d = Validate(spec, registry_, &p);
-    EXPECT_TRUE(d.empty()) << FormatDiagnostic(d[0]);
-    RunOptions o;
-    o.run_dir = dir_ / "run";
-    return RunPipeline(p, o);
-  }
-  nlohmann::json Summary() { return nlohmann::json::parse(ReadFile(dir_ / "run/summary.json")); }
+  int Run(const std::string& yaml) { return test::RunYaml(dir_, yaml, registry_); }
+  nlohmann::json Summary() { return test::RunSummary(dir_); }
+  // Header included, as a row.
   std::vector<std::vector<std::string>> Csv(const fs::path& p) {
-    std::ifstream in(p);
-    std::string line;
-    std::vector<std::vector<std::string>> rows;
-    while (std::getline(in, line)) {
-      std::vector<std::string> f;
-      std::stringstream ss(line);
-      std::string c;
-      while (std::getline(ss, c, ',')) f.push_back(c);
-      rows.push_back(f);
-    }
+    auto rows = ReadCsvRows(p);
+    rows.insert(rows.begin(), std::vector<std::string>{"header"});
     return rows;
   }
   fs::path dir_;

@@ -101,3 +101,20 @@ TEST(Seeds, DerivedSeedsDifferByNameAndRepeat) {
 
 }  // namespace
 }  // namespace mimic
+
+namespace mimic {
+namespace {
+
+TEST(Params, SchemaDefaultsWithCheckedOverrides) {
+  ParamSchema s;
+  s.Int("width", 64, "").Range(8, 4096);
+  s.Path("urdf", "");
+  const Params p = s.Defaults({{"width", int64_t{128}}});
+  EXPECT_EQ(p.GetInt("width"), 128);
+  EXPECT_FALSE(p.Has("urdf"));  // required: no default
+  EXPECT_THROW(s.Defaults({{"width", int64_t{2}}}), Error);
+  EXPECT_THROW(s.Defaults({{"height", int64_t{2}}}), Error);
+}
+
+}  // namespace
+}  // namespace mimic

@@ -15,12 +15,7 @@ namespace {
 namespace fs = std::filesystem;
 
 Params Defaults(const ParamSchema& schema, const std::map<std::string, ParamValue>& set = {}) {
-  Params p;
-  for (const ParamSpec& s : schema.specs()) {
-    if (s.default_value) p.Set(s.name, *s.default_value);
-  }
-  for (const auto& [k, v] : set) p.Set(k, v);
-  return p;
+  return schema.Defaults({set.begin(), set.end()});
 }
 
 ComponentContext Context(Params p, uint64_t seed = 1) {

@@ -24,15 +24,7 @@ const fs::path kData = fs::path(MIMIC_SOURCE_DIR) / "tests/data/urdf";
 const fs::path kArm = fs::path(MIMIC_SOURCE_DIR) / "configs/urdf/mimic_arm.urdf";
 
 Params Defaults(const ParamSchema& schema, const std::map<std::string, ParamValue>& set) {
-  Params p;
-  for (const ParamSpec& s : schema.specs()) {
-    if (s.default_value) p.Set(s.name, *s.default_value);
-  }
-  for (const auto& [k, v] : set) {
-    if (schema.Find(k) == nullptr) throw Error("test: no parameter " + k);
-    p.Set(k, v);
-  }
-  return p;
+  return schema.Defaults({set.begin(), set.end()});
 }
 
 std::map<std::string, Component*> g_components;

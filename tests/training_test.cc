@@ -11,10 +11,7 @@
 #include <mimic/stop.h>
 #include <nlohmann/json.hpp>
 
-#include "pipeline.h"
-#include "registry.h"
-#include "runner.h"
-#include "validate.h"
+#include "run_yaml.h"
 
 namespace mimic {
 namespace {
@@ -56,19 +53,8 @@ class TrainingTest : public ::testing::Test {
     ClearStopRequest();
     fs::remove_all(dir_);
   }
-  int Run(const std::string& yaml, bool resume = false) {
-    std::ofstream(dir_ / "p.yaml") << yaml;
-    std::vector<Diagnostic> d;
-    PipelineSpec spec = ParsePipelineFile(dir_ / "p.yaml", d);
-    ValidatedPipeline p;
-    if (d.empty()) d = Validate(spec, registry_, &p);
-    EXPECT_TRUE(d.empty()) << FormatDiagnostic(d[0]);
-    RunOptions o;
-    o.run_dir = dir_ / "run";
-    o.resume = resume;
-    return RunPipeline(p, o);
-  }
-  nlohmann::json Summary() { return nlohmann::json::parse(ReadFile(dir_ / "run/summary.json")); }
+  int Run(const std::string& yaml, bool resume = false) { return test::RunYaml(dir_, yaml, registry_, resume); }
+  nlohmann::json Summary() { return test::RunSummary(dir_); }
   int MetricRows() {
     std::ifstream in(dir_ / "run/02_train_estimator/metrics.csv");
     std::string l;

@@ -4,6 +4,7 @@
 #include <fstream>
 #include <sstream>
 
+#include <mimic/csv.h>
 #include <mimic/error.h>
 #include <mimic/files.h>
 
@@ -36,11 +37,7 @@ Demonstration Demonstration::Load(const std::filesystem::path& csv, int grid) {
     ++n;
     if (n == 1) continue;
     if (line.empty()) continue;
-    std::vector<std::string> f;
-    std::stringstream ss(line);
-    std::string cell;
-    while (std::getline(ss, cell, ',')) f.push_back(cell);
-    if (!line.empty() && line.back() == ',') f.emplace_back();
+    const std::vector<std::string> f = SplitCsvLine(line);
     const std::string where = csv.string() + ":" + std::to_string(n);
     if (f.size() != 8) throw Error(where + ": expected 8 fields, got " + std::to_string(f.size()));
     auto number = [&](size_t i, const char* name) {

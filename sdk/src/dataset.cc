@@ -5,6 +5,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "mimic/csv.h"
 #include "mimic/error.h"
 #include "mimic/files.h"
 #include "mimic/image_io.h"
@@ -16,15 +17,6 @@ namespace fs = std::filesystem;
 namespace {
 
 constexpr const char* kHeader = "file,u,v,cell,kind,source";
-
-std::vector<std::string> SplitCsv(const std::string& line) {
-  std::vector<std::string> out;
-  std::string field;
-  std::stringstream in(line);
-  while (std::getline(in, field, ',')) out.push_back(field);
-  if (!line.empty() && line.back() == ',') out.emplace_back();
-  return out;
-}
 
 double ParseNumber(const std::string& text, const std::string& where, const char* field) {
   try {
@@ -72,14 +64,14 @@ Dataset Dataset::Load(const fs::path& dir) {
   int line_no = 0;
   while (std::getline(csv, line)) {
     ++line_no;
-    if (!line.empty() && line.back() == '\r') line.pop_back();
     const std::string where = csv_path.string() + ":" + std::to_string(line_no);
+    if (!line.empty() && line.back() == '\r') line.pop_back();
     if (line_no == 1) {
       if (line != kHeader) throw Error(where + ": the header must be '" + std::string(kHeader) + "'");
       continue;
     }
     if (line.empty()) continue;
-    const std::vector<std::string> f = SplitCsv(line);
+    const std::vector<std::string> f = SplitCsvLine(line);
     if (f.size() != 6) {
       throw Error(where + ": expected 6 fields (" + kHeader + "), got " + std::to_string(f.size()));
     }

@@ -202,6 +202,21 @@ std::string CheckValue(const ParamSpec& spec, const ParamValue& value) {
   return {};
 }
 
+Params ParamSchema::Defaults(const std::vector<std::pair<std::string, ParamValue>>& overrides) const {
+  Params p;
+  for (const ParamSpec& s : specs_) {
+    if (s.default_value) p.Set(s.name, *s.default_value);
+  }
+  for (const auto& [name, value] : overrides) {
+    const ParamSpec* spec = Find(name);
+    if (spec == nullptr) throw Error("no parameter '" + name + "' in this schema");
+    const std::string why = CheckValue(*spec, value);
+    if (!why.empty()) throw Error("parameter '" + name + "' " + why);
+    p.Set(name, value);
+  }
+  return p;
+}
+
 void Params::Set(const std::string& name, ParamValue value) { values_[name] = std::move(value); }
 
 bool Params::Has(const std::string& name) const { return values_.count(name) != 0; }

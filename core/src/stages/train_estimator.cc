@@ -11,6 +11,7 @@
 #include <random>
 #include <sstream>
 
+#include <mimic/csv.h>
 #include <mimic/dataset.h>
 #include <mimic/files.h>
 #include <mimic/image_io.h>
@@ -210,16 +211,11 @@ class TrainEstimatorStage : public Stage {
   }
 
   static void Plots(const fs::path& metrics_path, const fs::path& out) {
-    std::ifstream in(metrics_path);
-    std::string line;
-    std::getline(in, line);
     Series loss{"train loss", {}, {}, PlotColour(0)}, val_loss{"validation loss", {}, {}, PlotColour(1)};
     Series acc{"validation accuracy", {}, {}, PlotColour(2)}, near{"within one cell", {}, {}, PlotColour(3)};
-    while (std::getline(in, line)) {
+    for (const auto& row : ReadCsvRows(metrics_path)) {
       std::vector<double> f;
-      std::stringstream ss(line);
-      std::string cell;
-      while (std::getline(ss, cell, ',')) f.push_back(cell.empty() ? NAN : std::atof(cell.c_str()));
+      for (const std::string& cell : row) f.push_back(cell.empty() ? NAN : std::atof(cell.c_str()));
       if (f.size() < 7) continue;
       for (Series* s : {&loss, &val_loss, &acc, &near}) s->x.push_back(f[0]);
       loss.y.push_back(f[1]);

@@ -7,6 +7,7 @@
 #include <sstream>
 #include <fstream>
 
+#include <mimic/csv.h>
 #include <mimic/files.h>
 #include <mimic/image_io.h>
 #include <mimic/progress.h>
@@ -124,17 +125,12 @@ class TrainPolicyStage : public Stage {
   }
 
   static void Curves(const fs::path& metrics_path, const fs::path& out) {
-    std::ifstream in(metrics_path);
-    std::string line;
-    std::getline(in, line);
     Series ret{"return", {}, {}, PlotColour(0)}, est{"error to Map_hand (estimated)", {}, {}, PlotColour(1)};
     Series truth{"error to the hand (true)", {}, {}, PlotColour(2)};
     Series eval{"noise-free evaluation (true)", {}, {}, PlotColour(3)};
-    while (std::getline(in, line)) {
+    for (const auto& row : ReadCsvRows(metrics_path)) {
       std::vector<double> f;
-      std::stringstream ss(line);
-      std::string c;
-      while (std::getline(ss, c, ',')) f.push_back(c.empty() || c == "nan" ? NAN : std::atof(c.c_str()));
+      for (const std::string& c : row) f.push_back(c.empty() || c == "nan" ? NAN : std::atof(c.c_str()));
       if (f.size() < 5) continue;
       for (Series* s : {&ret, &est, &truth}) s->x.push_back(f[1]);
       ret.y.push_back(f[2]);

@@ -74,6 +74,8 @@ struct ParamSpec {
   ParamSpec& Optional();  // a kComponent or kPath that may be left out (default: empty string)
 };
 
+class Params;
+
 class ParamSchema {
  public:
   // Each adder appends a spec and returns it for chaining; the reference is valid until the next
@@ -92,6 +94,9 @@ class ParamSchema {
 
   const std::vector<ParamSpec>& specs() const { return specs_; }
   const ParamSpec* Find(const std::string& name) const;
+  // Every default, plus `overrides` (each checked against its spec: mimic::Error names the key
+  // and why). What a plugin's own unit tests build a component from, without a pipeline file.
+  class Params Defaults(const std::vector<std::pair<std::string, ParamValue>>& overrides = {}) const;
 
  private:
   ParamSpec& Add(ParamSpec spec);

@@ -1,0 +1,34 @@
+#include "mimic/csv.h"
+
+#include <fstream>
+
+#include "mimic/error.h"
+
+namespace mimic {
+
+std::vector<std::string> SplitCsvLine(std::string line) {
+  if (!line.empty() && line.back() == '\r') line.pop_back();
+  std::vector<std::string> out(1);
+  for (char c : line) {
+    if (c == ',') {
+      out.emplace_back();
+    } else {
+      out.back() += c;
+    }
+  }
+  return out;
+}
+
+std::vector<std::vector<std::string>> ReadCsvRows(const std::filesystem::path& path) {
+  std::ifstream in(path);
+  if (!in) throw Error(path.string() + ": cannot open");
+  std::string line;
+  std::getline(in, line);  // header
+  std::vector<std::vector<std::string>> rows;
+  while (std::getline(in, line)) {
+    if (!line.empty() && line != "\r") rows.push_back(SplitCsvLine(line));
+  }
+  return rows;
+}
+
+}  // namespace mimic

@@ -1,0 +1,41 @@
+// Test helper: a pipeline from YAML text, validated against a registry and run into DIR/run.
+#pragma once
+
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+#include <string>
+
+#include <mimic/files.h>
+#include <nlohmann/json.hpp>
+
+#include "pipeline.h"
+#include "registry.h"
+#include "runner.h"
+#include "validate.h"
+
+namespace mimic::test {
+
+// Writes `yaml` to dir/p.yaml, validates it (a test failure names the first error) and runs it
+// into dir/run; returns the exit status.
+inline int RunYaml(const std::filesystem::path& dir, const std::string& yaml, const Registry& registry,
+                   bool resume = false) {
+  std::ofstream(dir / "p.yaml") << yaml;
+  std::vector<Diagnostic> d;
+  PipelineSpec spec = ParsePipelineFile(dir / "p.yaml", d);
+  ValidatedPipeline p;
+  if (d.empty()) d = Validate(spec, registry, &p);
+  EXPECT_TRUE(d.empty()) << FormatDiagnostic(d[0]);
+  if (!d.empty()) return kExitInvalid;
+  RunOptions o;
+  o.run_dir = dir / "run";
+  o.resume = resume;
+  return RunPipeline(p, o);
+}
+
+inline nlohmann::json RunSummary(const std::filesystem::path& dir) {
+  return nlohmann::json::parse(ReadFile(dir / "run/summary.json"));
+}
+
+}  // namespace mimic::test

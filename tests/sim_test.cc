@@ -251,6 +251,20 @@ TEST(Render, TheEndEffectorIsDrawnWhereItsProjectionSays) {
   }
 }
 
+TEST(Render, AnOccludedEndEffectorIsNotVisible) {
+  auto arm = MakeArm(kData / "occluded_bot.urdf", {{"table", false}, {"button", false}, {"gravity", 0.0}});
+  auto cam = MakeCamera(*arm, {{"width", int64_t{160}}, {"height", int64_t{120}}});
+  Frame f;
+  ASSERT_TRUE(cam->Grab(f).ok());
+  ImagePoint seen;
+  EXPECT_FALSE(OrangeCentroid(f.image, seen));  // the wall hides it...
+  EXPECT_FALSE(f.labels.at(0).visible);        // ... and the label says so
+  auto open = MakeArm(kData / "sphere_bot.urdf", {{"table", false}, {"button", false}, {"gravity", 0.0}});
+  auto cam2 = MakeCamera(*open, {{"width", int64_t{160}}, {"height", int64_t{120}}, {"msaa", int64_t{4}}});
+  ASSERT_TRUE(cam2->Grab(f).ok());
+  EXPECT_TRUE(f.labels.at(0).visible);  // the same point without the wall, with MSAA
+}
+
 TEST(Render, TheDefaultSceneShowsArmTableAndButton) {
   auto arm = MakeArm(kArm, {{"initial", std::vector<double>{0, 0.5, 1.2, 0, 0.9, 0}}});
   auto cam = MakeCamera(*arm, {});

@@ -167,6 +167,9 @@ Status HumanDemo::Grab(Frame& out) {
   Label label;
   label.kind = LabelKind::kHand;
   label.visible = settings_.view.Project(tip, label.point);
+  if (label.visible && renderer_->DepthAt(label.point, settings_.view) < settings_.view.DepthOf(tip) - 0.03) {
+    label.visible = false;  // the fingertip is behind something (the hand's own parts are within 3 cm)
+  }
   out.labels.assign(1, label);
   ++index_;
   return Status::Ok();

@@ -6,6 +6,7 @@
 #include <GL/gl.h>
 #include <GL/glext.h>
 
+#include <algorithm>
 #include <cmath>
 #include <mutex>
 #include <string>
@@ -53,6 +54,10 @@ bool View::Project(const Eigen::Vector3d& world, ImagePoint& out) const {
   out.u = 0.5 * (x + 1.0);
   out.v = 0.5 * (1.0 - y);
   return out.u >= 0 && out.u <= 1 && out.v >= 0 && out.v <= 1;
+}
+
+double View::DepthOf(const Eigen::Vector3d& world) const {
+  return (target - eye).normalized().dot(world - eye);
 }
 
 namespace {
@@ -126,7 +131,7 @@ struct Renderer::Gpu {
   EGLContext context = EGL_NO_CONTEXT;
   int width, height, samples;
   GLuint fbo = 0, color = 0, depth = 0;          // drawn into (multisampled if samples > 0)
-  GLuint resolve_fbo = 0, resolve_color = 0;     // read from, when multisampled
+  GLuint resolve_fbo = 0, resolve_color = 0, resolve_depth = 0;  // read from, when multisampled
   GLuint program = 0;
   GLint u_mvp, u_model, u_normal, u_color, u_light, u_eye;
   struct Buffers {
@@ -210,7 +215,8 @@ Renderer::Renderer(int width, int height, int samples) : gpu_(std::make_unique<G
     }
   };
   make_target(g.fbo, g.color, &g.depth, samples);
-  if (samples > 0) make_target(g.resolve_fbo, g.resolve_color, nullptr, 0);
+  // The resolve target has a depth buffer too, so DepthAt works with MSAA.
+  if (samples > 0) make_target(g.resolve_fbo, g.resolve_color, &g.resolve_depth, 0);
 
   const GLuint vs = Compile(GL_VERTEX_SHADER, kVertexShader);
   const GLuint fs = Compile(GL_FRAGMENT_SHADER, kFragmentShader);
@@ -247,6 +253,7 @@ Renderer::~Renderer() {
     glDeleteFramebuffers(1, &g.fbo);
     if (g.resolve_fbo) {
       glDeleteRenderbuffers(1, &g.resolve_color);
+      glDeleteRenderbuffers(1, &g.resolve_depth);
       glDeleteFramebuffers(1, &g.resolve_fbo);
     }
   }
@@ -297,7 +304,8 @@ void Renderer::Render(const std::vector<Visual>& visuals, const View& view,
   if (g.samples > 0) {
     glBindFramebuffer(GL_READ_FRAMEBUFFER, g.fbo);
     glBindFramebuffer(GL_DRAW_FRAMEBUFFER, g.resolve_fbo);
-    glBlitFramebuffer(0, 0, g.width, g.height, 0, 0, g.width, g.height, GL_COLOR_BUFFER_BIT, GL_NEAREST);
+    glBlitFramebuffer(0, 0, g.width, g.height, 0, 0, g.width, g.height,
+                      GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT, GL_NEAREST);
     read_fbo = g.resolve_fbo;
   }
   glBindFramebuffer(GL_FRAMEBUFFER, read_fbo);
@@ -306,6 +314,20 @@ void Renderer::Render(const std::vector<Visual>& visuals, const View& view,
   // OpenGL's rows start at the bottom.
   cv::flip(g.rgba, g.rgba, 0);
   cv::cvtColor(g.rgba, out, cv::COLOR_RGBA2BGR);
+}
+
+double Renderer::DepthAt(const ImagePoint& p, const View& view) {
+  Gpu& g = *gpu_;
+  g.MakeCurrent();
+  glBindFramebuffer(GL_FRAMEBUFFER, g.samples > 0 ? g.resolve_fbo : g.fbo);
+  const int x = std::clamp(int(p.u * g.width), 0, g.width - 1);
+  const int y = std::clamp(int(p.v * g.height), 0, g.height - 1);
+  float z = 1.0f;
+  glReadPixels(x, g.height - 1 - y, 1, 1, GL_DEPTH_COMPONENT, GL_FLOAT, &z);
+  if (z >= 1.0f) return INFINITY;
+  // Window depth back to distance along the axis (perspective projection, see ProjectionMatrix).
+  const double n = view.near_m, f = view.far_m, ndc = 2.0 * z - 1.0;
+  return 2.0 * n * f / (f + n - ndc * (f - n));
 }
 
 }  // namespace mimic::sim

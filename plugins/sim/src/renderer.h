@@ -30,6 +30,8 @@ struct View {
   Eigen::Matrix4f ProjectionMatrix() const;
   // Where a world point appears; false if behind the camera or outside the image.
   bool Project(const Eigen::Vector3d& world, ImagePoint& out) const;
+  // Distance of a world point from the camera along its viewing axis, m.
+  double DepthOf(const Eigen::Vector3d& world) const;
 };
 
 class Renderer {
@@ -44,6 +46,9 @@ class Renderer {
   // row 0 at the top; reallocated only if its size changes).
   void Render(const std::vector<Visual>& visuals, const View& view,
               const Eigen::Vector3f& background, cv::Mat& out);
+  // After Render: the depth (m along the viewing axis) of the nearest surface drawn at the image
+  // point p; infinity where nothing was drawn.
+  double DepthAt(const ImagePoint& p, const View& view);
 
  private:
   struct Gpu;

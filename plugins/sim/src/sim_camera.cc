@@ -3,6 +3,9 @@
 namespace mimic::sim {
 
 namespace {
+// Surfaces nearer than the tool point by more than this hide it. The gripper's own body (up to
+// ~7 cm from the tool point) does not: a gripper seen from behind is still where it is.
+constexpr double kOcclusionMargin = 0.07;  // m
 BulletArm& ResolveArm(const ComponentContext& ctx) {
   Robot& robot = ctx.Resolve<Robot>("scene");
   auto* arm = dynamic_cast<BulletArm*>(&robot);
@@ -46,7 +49,12 @@ Status SimCamera::Grab(Frame& out) {
   out.stamp_s = arm_.State().stamp_s;
   Label label;
   label.kind = LabelKind::kRobot;
-  label.visible = settings_.view.Project(arm_.EndEffectorPosition(), label.point);
+  const Eigen::Vector3d tool = arm_.EndEffectorPosition();
+  label.visible = settings_.view.Project(tool, label.point);
+  // Hidden behind the arm (or anything else) counts as out of view.
+  if (label.visible && renderer_->DepthAt(label.point, settings_.view) < settings_.view.DepthOf(tool) - kOcclusionMargin) {
+    label.visible = false;
+  }
   out.labels.assign(1, label);
   return Status::Ok();
 }

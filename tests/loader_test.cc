@@ -8,6 +8,9 @@
 
 #include <sys/stat.h>
 
+#include <mimic/files.h>
+#include <nlohmann/json.hpp>
+
 #include "loader.h"
 #include "registry.h"
 
@@ -175,6 +178,57 @@ TEST(Components, AFactoryThatLiesAboutItsInterfaceIsCaught) {
   } catch (const Error& e) {
     EXPECT_THAT(e.what(), HasSubstr("not a robot"));
   }
+}
+
+}  // namespace
+}  // namespace mimic
+
+namespace mimic {
+namespace {
+
+TEST(RegistryCache, ACachedLibraryIsLoadedOnlyWhenOneOfItsComponentsIsAskedFor) {
+  const fs::path cache = fs::temp_directory_path() / ("mimic_cache_" + std::to_string(::getpid()) + ".json");
+  fs::remove(cache);
+  {
+    Registry first;  // no cache yet: everything is loaded and indexed
+    first.Scan({{MIMIC_TEST_GOOD_DIR, "test"}, {MIMIC_TEST_BROKEN_DIR, "test"}}, cache);
+    EXPECT_EQ(first.plugins().size(), 1u);
+    EXPECT_EQ(first.broken().size(), 6u);
+    ASSERT_TRUE(fs::exists(cache));
+  }
+  Registry second;
+  second.Scan({{MIMIC_TEST_GOOD_DIR, "test"}, {MIMIC_TEST_BROKEN_DIR, "test"}}, cache);
+  EXPECT_EQ(second.plugins().size(), 0u);  // indexed from the cache, nothing loaded
+  EXPECT_EQ(second.broken().size(), 6u);   // broken ones are remembered with their reasons
+  EXPECT_EQ(second.ComponentNames().size(), 10u);
+  const RegisteredComponent* c = second.Find("test_camera");
+  ASSERT_NE(c, nullptr);
+  EXPECT_EQ(c->info->name, "test_camera");
+  EXPECT_EQ(second.plugins().size(), 1u);
+  EXPECT_EQ(second.Find("no_such_thing"), nullptr);
+  fs::remove(cache);
+}
+
+TEST(RegistryCache, AChangedLibraryIsLoadedAgain) {
+  const fs::path dir = fs::temp_directory_path() / ("mimic_cache_dir_" + std::to_string(::getpid()));
+  fs::create_directories(dir);
+  ::chmod(dir.c_str(), 0755);
+  const fs::path lib = dir / "plugin.so", cache = dir / "cache.json";
+  fs::copy_file(MIMIC_TEST_GOOD_PLUGIN, lib, fs::copy_options::overwrite_existing);
+  Registry().Scan({{dir, "test"}}, cache);
+  // Rebuilt, as a linker does it: a new file (writing into the mapped one would crash the host).
+  fs::remove(lib);
+  fs::copy_file(MIMIC_TEST_SHADOW_PLUGIN, lib);
+  Registry again;
+  again.Scan({{dir, "test"}}, cache);
+  EXPECT_EQ(again.plugins().size(), 1u);  // the stale entry was not trusted: loaded at Scan
+  // ... and the cache now describes the new file. (Which components the host sees is not
+  // checked here: within one process glibc's dlopen hands back the first library mapped from a
+  // path; a new `mimic` process sees the new one.)
+  const auto j = nlohmann::json::parse(ReadFile(cache));
+  ASSERT_EQ(j["libraries"].size(), 1u);
+  EXPECT_EQ(j["libraries"].begin().value()["size"].get<int64_t>(), int64_t(fs::file_size(lib)));
+  fs::remove_all(dir);
 }
 
 }  // namespace

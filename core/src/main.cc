@@ -37,9 +37,10 @@ struct Globals {
   bool quiet = false;
 };
 
-Registry ScanFor(const Globals& g, const std::vector<fs::path>& pipeline_dirs) {
+Registry ScanFor(const Globals& g, const std::vector<fs::path>& pipeline_dirs, bool load_all = false) {
   Registry registry;
-  registry.Scan(PluginSearchPath(g.plugin_paths, pipeline_dirs));
+  registry.Scan(PluginSearchPath(g.plugin_paths, pipeline_dirs), DefaultRegistryCache());
+  if (load_all) registry.LoadAll();
   for (const BrokenPlugin& b : registry.broken()) {
     spdlog::debug("plugin not loaded: {}: {}", b.path.string(), b.reason);
   }
@@ -190,7 +191,7 @@ int main(int argc, char** argv) {
         std::vector<Diagnostic> ignored;
         extra = ParsePipelineFile(plugins_pipeline, ignored).plugin_path;
       }
-      Registry registry = ScanFor(g, extra);
+      Registry registry = ScanFor(g, extra, /*load_all=*/true);
       if (plugins_json) {
         std::cout << PluginsJson(registry).dump(2) << "\n";
       } else {

@@ -1,10 +1,14 @@
 #include "registry.h"
 
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <algorithm>
 #include <cstdlib>
 #include <system_error>
+
+#include <mimic/files.h>
+#include <nlohmann/json.hpp>
 
 #ifndef MIMIC_PLUGIN_DIR_FROM_BIN
 #define MIMIC_PLUGIN_DIR_FROM_BIN "../lib/mimic/plugins"
@@ -40,7 +44,40 @@ std::vector<SearchDir> PluginSearchPath(const std::vector<fs::path>& cli_dirs,
   return path;
 }
 
-void Registry::Scan(const std::vector<SearchDir>& path) {
+fs::path DefaultRegistryCache() {
+  if (const char* env = std::getenv("MIMIC_REGISTRY_CACHE")) {
+    return std::string(env) == "off" ? fs::path() : fs::path(env);
+  }
+  if (const char* xdg = std::getenv("XDG_CACHE_HOME"); xdg && *xdg) return fs::path(xdg) / "mimic/registry.json";
+  if (const char* home = std::getenv("HOME"); home && *home) return fs::path(home) / ".cache/mimic/registry.json";
+  return {};
+}
+
+namespace {
+
+struct FileStamp {
+  int64_t mtime_ns = 0, size = 0;
+};
+
+FileStamp Stamp(const fs::path& file) {
+  struct stat st {};
+  if (::stat(file.c_str(), &st) != 0) return {};
+  return {int64_t(st.st_mtim.tv_sec) * 1000000000 + st.st_mtim.tv_nsec, int64_t(st.st_size)};
+}
+
+}  // namespace
+
+void Registry::Scan(const std::vector<SearchDir>& path, const fs::path& cache_file) {
+  nlohmann::json cache = nlohmann::json::object(), updated = nlohmann::json::object();
+  if (!cache_file.empty()) {
+    try {
+      cache = nlohmann::json::parse(ReadFile(cache_file));
+      if (cache.value("abi", 0u) != kAbiVersion) cache = nlohmann::json::object();
+    } catch (const std::exception&) {
+      cache = nlohmann::json::object();  // missing or unreadable: rebuilt below
+    }
+  }
+  bool changed = false;
   for (const SearchDir& d : path) {
     search_path_.push_back(d);
     std::error_code ec;
@@ -50,46 +87,144 @@ void Registry::Scan(const std::vector<SearchDir>& path) {
       if (e.path().extension() == ".so") files.push_back(e.path());
     }
     std::sort(files.begin(), files.end());
-    for (const fs::path& f : files) AddFile(f);
+    for (const fs::path& f : files) {
+      if (cache_file.empty()) {
+        AddFile(f);
+        continue;
+      }
+      const std::string key = fs::weakly_canonical(f, ec).string();
+      const FileStamp stamp = Stamp(f);
+      const nlohmann::json* hit = nullptr;
+      if (cache.contains("libraries") && cache["libraries"].contains(key)) {
+        const nlohmann::json& c = cache["libraries"][key];
+        if (c.value("mtime_ns", int64_t(-1)) == stamp.mtime_ns && c.value("size", int64_t(-1)) == stamp.size) hit = &c;
+      }
+      if (hit != nullptr) {
+        Library lib;
+        lib.path = f;
+        lib.mtime_ns = stamp.mtime_ns;
+        lib.size = stamp.size;
+        lib.error = hit->value("error", "");
+        for (const auto& c : hit->value("components", nlohmann::json::array())) {
+          if (auto i = ParseInterface(c.value("interface", ""))) lib.components.emplace_back(c.value("name", ""), *i);
+        }
+        updated["libraries"][key] = *hit;
+        Index(std::move(lib));
+      } else {
+        AddFile(f);
+        changed = true;
+        if (!libraries_.empty() && libraries_.back().path == f) {
+          const Library& lib = libraries_.back();
+          nlohmann::json c = {{"mtime_ns", stamp.mtime_ns}, {"size", stamp.size}, {"components", nlohmann::json::array()}};
+          if (!lib.error.empty()) c["error"] = lib.error;
+          for (const auto& [name, i] : lib.components) c["components"].push_back({{"name", name}, {"interface", ToString(i)}});
+          updated["libraries"][key] = c;
+        }
+      }
+    }
   }
+  if (!cache_file.empty() && (changed || !cache.contains("libraries") ||
+                              cache["libraries"].size() != updated.value("libraries", nlohmann::json::object()).size())) {
+    updated["abi"] = kAbiVersion;
+    std::error_code ec;
+    fs::create_directories(cache_file.parent_path(), ec);
+    try {
+      WriteFileAtomic(cache_file, updated.dump(1) + "\n");
+    } catch (const std::exception&) {
+      // A read-only cache folder only costs speed.
+    }
+  }
+}
+
+void Registry::Index(Library library) {
+  for (const Library& l : libraries_) {
+    if (l.path == library.path) return;
+  }
+  const size_t index = libraries_.size();
+  if (!library.error.empty()) broken_.push_back({library.path, library.error});
+  for (const auto& [name, interface] : library.components) {
+    bool taken = false;
+    for (const Entry& e : components_) {
+      if (e.name == name) {
+        shadowed_.push_back({name, libraries_[e.library].path, library.path});
+        taken = true;
+        break;
+      }
+    }
+    if (!taken) components_.push_back({name, index, {}});
+  }
+  libraries_.push_back(std::move(library));
 }
 
 void Registry::AddFile(const fs::path& file) {
   std::error_code ec;
   fs::path canonical = fs::weakly_canonical(file, ec);
   if (ec) canonical = file;
-  if (std::find(seen_.begin(), seen_.end(), canonical) != seen_.end()) return;
-  seen_.push_back(canonical);
-  std::shared_ptr<const LoadedPlugin> plugin;
+  for (const Library& l : libraries_) {
+    if (fs::weakly_canonical(l.path, ec) == canonical) return;
+  }
+  Library lib;
+  lib.path = file;
   try {
-    plugin = LoadPlugin(file);
+    lib.plugin = LoadPlugin(file);
   } catch (const std::exception& e) {
     std::string reason = e.what();
     const std::string prefix = file.string() + ": ";
     if (reason.rfind(prefix, 0) == 0) reason = reason.substr(prefix.size());
-    broken_.push_back({file, reason});
-    return;
+    lib.error = reason;
   }
-  plugins_.push_back(plugin);
-  for (const ComponentInfo& info : plugin->components) {
-    if (const RegisteredComponent* first = Find(info.name)) {
-      shadowed_.push_back({info.name, first->plugin->path, file});
-      continue;
+  if (lib.plugin) {
+    for (const ComponentInfo& info : lib.plugin->components) lib.components.emplace_back(info.name, info.interface);
+    plugins_.push_back(lib.plugin);
+  }
+  const size_t index = libraries_.size();
+  Index(std::move(lib));
+  for (Entry& e : components_) {
+    if (e.library != index || !libraries_[index].plugin) continue;
+    for (const ComponentInfo& info : libraries_[index].plugin->components) {
+      if (info.name == e.name) e.component = RegisteredComponent{libraries_[index].plugin, &info};
     }
-    components_.push_back({info.name, RegisteredComponent{plugin, &info}});
   }
 }
 
+bool Registry::Load(size_t index) const {
+  Library& lib = libraries_[index];
+  if (lib.plugin) return true;
+  if (!lib.error.empty()) return false;
+  try {
+    lib.plugin = LoadPlugin(lib.path);
+  } catch (const std::exception& e) {
+    lib.error = e.what();
+    broken_.push_back({lib.path, lib.error});
+    return false;
+  }
+  plugins_.push_back(lib.plugin);
+  for (Entry& e : components_) {
+    if (e.library != index) continue;
+    for (const ComponentInfo& info : lib.plugin->components) {
+      if (info.name == e.name) e.component = RegisteredComponent{lib.plugin, &info};
+    }
+  }
+  return true;
+}
+
+void Registry::LoadAll() {
+  for (size_t i = 0; i < libraries_.size(); ++i) Load(i);
+}
+
 const RegisteredComponent* Registry::Find(const std::string& name) const {
-  for (const auto& [n, c] : components_) {
-    if (n == name) return &c;
+  for (Entry& e : components_) {
+    if (e.name != name) continue;
+    if (!Load(e.library)) return nullptr;
+    // The cache said it is here; a rebuilt library might not have it any more.
+    return e.component.info ? &e.component : nullptr;
   }
   return nullptr;
 }
 
 std::vector<std::string> Registry::ComponentNames() const {
   std::vector<std::string> names;
-  for (const auto& entry : components_) names.push_back(entry.first);
+  for (const Entry& e : components_) names.push_back(e.name);
   return names;
 }
 

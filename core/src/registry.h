@@ -42,32 +42,60 @@ struct ShadowedComponent {
   std::filesystem::path ignored;
 };
 
+// The plugin registry. With a cache file (what `mimic` uses: ~/.cache/mimic/registry.json), a
+// library whose size and modification time match its cached entry is indexed from the cache
+// and loaded only when one of its components is asked for, as GStreamer's registry does: a
+// pipeline pays for the libraries it uses, not for every library on the path. Without one,
+// every library is loaded at Scan.
 class Registry {
  public:
-  // Loads every *.so in each folder of `path`, folders in order, files in name order. A file that
-  // fails to load is kept as a BrokenPlugin with its reason; nothing here throws for a bad file.
-  // A path reached twice (same file through two folders) is loaded once.
-  void Scan(const std::vector<SearchDir>& path);
-  // Loads one library file (used by Scan and by tests).
+  // Indexes every *.so in each folder of `path`, folders in order, files in name order. A file
+  // that fails to load is kept as a BrokenPlugin with its reason; nothing here throws for a bad
+  // file. A path reached twice (same file through two folders) is indexed once.
+  void Scan(const std::vector<SearchDir>& path, const std::filesystem::path& cache_file = {});
+  // Loads one library file now (used by Scan and by tests).
   void AddFile(const std::filesystem::path& file);
+  // Loads every indexed library (for `mimic plugins`).
+  void LoadAll();
 
   const std::vector<SearchDir>& search_path() const { return search_path_; }
+  // The libraries loaded so far (all of them after LoadAll or a Scan without cache).
   const std::vector<std::shared_ptr<const LoadedPlugin>>& plugins() const { return plugins_; }
   const std::vector<BrokenPlugin>& broken() const { return broken_; }
   const std::vector<ShadowedComponent>& shadowed() const { return shadowed_; }
+  size_t library_count() const { return libraries_.size(); }
 
-  // The component kind `name`, or nullptr.
+  // The component kind `name` (its library loaded on first use), or nullptr.
   const RegisteredComponent* Find(const std::string& name) const;
   // Every component name, in search order.
   std::vector<std::string> ComponentNames() const;
 
  private:
+  struct Library {
+    std::filesystem::path path;
+    int64_t mtime_ns = 0, size = 0;
+    std::string error;  // non-empty: broken
+    std::vector<std::pair<std::string, Interface>> components;  // from the cache or the descriptor
+    std::shared_ptr<const LoadedPlugin> plugin;                 // null until loaded
+  };
+  struct Entry {
+    std::string name;
+    size_t library;
+    RegisteredComponent component;  // filled when the library is loaded
+  };
+  void Index(Library library);
+  bool Load(size_t library) const;
+
   std::vector<SearchDir> search_path_;
-  std::vector<std::shared_ptr<const LoadedPlugin>> plugins_;
-  std::vector<BrokenPlugin> broken_;
+  mutable std::vector<std::shared_ptr<const LoadedPlugin>> plugins_;
+  mutable std::vector<BrokenPlugin> broken_;
   std::vector<ShadowedComponent> shadowed_;
-  std::vector<std::pair<std::string, RegisteredComponent>> components_;
-  std::vector<std::filesystem::path> seen_;
+  mutable std::vector<Library> libraries_;
+  mutable std::vector<Entry> components_;
 };
+
+// ~/.cache/mimic/registry.json ($XDG_CACHE_HOME if set; MIMIC_REGISTRY_CACHE overrides it, and
+// "off" turns the cache off: empty result).
+std::filesystem::path DefaultRegistryCache();
 
 }  // namespace mimic

@@ -8,10 +8,7 @@
 #include <nlohmann/json.hpp>
 
 #include <mimic/files.h>
-#include "pipeline.h"
-#include "registry.h"
-#include "runner.h"
-#include "validate.h"
+#include "run_yaml.h"
 
 namespace mimic {
 namespace {
@@ -30,18 +27,8 @@ class RunnerTest : public ::testing::Test {
   }
   void TearDown() override { fs::remove_all(dir_); }
 
-  int Run(const std::string& yaml) {
-    std::vector<Diagnostic> d;
-    PipelineSpec spec = ParsePipelineText(yaml, dir_ / "p.yaml", d);
-    EXPECT_TRUE(d.empty());
-    ValidatedPipeline p;
-    d = Validate(spec, registry_, &p);
-    EXPECT_TRUE(d.empty()) << FormatDiagnostic(d[0]);
-    RunOptions options;
-    options.run_dir = dir_ / "run";
-    return RunPipeline(p, options);
-  }
-  nlohmann::json Summary() { return nlohmann::json::parse(ReadFile(dir_ / "run/summary.json")); }
+  int Run(const std::string& yaml) { return test::RunYaml(dir_, yaml, registry_); }
+  nlohmann::json Summary() { return test::RunSummary(dir_); }
 
   fs::path dir_;
   Registry registry_;

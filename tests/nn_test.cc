@@ -140,7 +140,28 @@ TEST(Losses, SoftmaxCrossEntropyGradient) {
     const double numeric = (SoftmaxCrossEntropy(up, labels, nullptr) - SoftmaxCrossEntropy(down, labels, nullptr)) / (2 * eps);
     EXPECT_NEAR(grad.data()[i], numeric, 1e-3);
   }
-  EXPECT_THROW(SoftmaxCrossEntropy(logits, {0, 1, 2, 9}, nullptr), Error);
+  EXPECT_THROW(SoftmaxCrossEntropy(logits, std::vector<int>{0, 1, 2, 9}, nullptr), Error);
+}
+
+TEST(Losses, SoftTargetCrossEntropyGradientAndOneHotAgreement) {
+  std::mt19937_64 rng(2);
+  Matrix logits(3, 4), targets(3, 4);
+  Randomize(logits, rng);
+  targets << 0.7f, 0.3f, 0, 0, 0, 0.5f, 0.5f, 0, 0.25f, 0.25f, 0.25f, 0.25f;
+  Matrix grad;
+  SoftmaxCrossEntropy(logits, targets, &grad);
+  const float eps = 1e-3f;
+  for (Eigen::Index i = 0; i < logits.size(); ++i) {
+    Matrix up = logits, down = logits;
+    up.data()[i] += eps;
+    down.data()[i] -= eps;
+    const double numeric = (SoftmaxCrossEntropy(up, targets, nullptr) - SoftmaxCrossEntropy(down, targets, nullptr)) / (2 * eps);
+    EXPECT_NEAR(grad.data()[i], numeric, 1e-3);
+  }
+  // One-hot targets give the same loss as labels.
+  Matrix onehot = Matrix::Zero(3, 4);
+  onehot(0, 1) = onehot(1, 3) = onehot(2, 0) = 1.0f;
+  EXPECT_NEAR(SoftmaxCrossEntropy(logits, onehot, nullptr), SoftmaxCrossEntropy(logits, std::vector<int>{1, 3, 0}, nullptr), 1e-6);
 }
 
 TEST(Losses, SoftmaxIsStableForLargeLogits) {

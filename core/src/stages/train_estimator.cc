@@ -138,6 +138,7 @@ class TrainEstimatorStage : public Stage {
     progress.Update(epoch);
     std::vector<cv::Mat> batch_images;
     std::vector<int> batch_cells;
+    std::vector<ImagePoint> batch_points;
     bool stopped = false;
     while (epoch < epochs && since_best < patience) {
       const auto start = std::chrono::steady_clock::now();
@@ -150,11 +151,13 @@ class TrainEstimatorStage : public Stage {
         if (StopRequested()) break;
         batch_images.clear();
         batch_cells.clear();
+        batch_points.clear();
         for (size_t i = b; i < std::min(shuffled.size(), b + size_t(batch)); ++i) {
           batch_images.push_back(Augment(images[shuffled[i]], aug, rng));
           batch_cells.push_back(data.items()[shuffled[i]].cell);
+          batch_points.push_back(data.items()[shuffled[i]].point);
         }
-        loss_sum += trainable->TrainBatch(batch_images, batch_cells);
+        loss_sum += trainable->TrainBatch(batch_images, batch_points, batch_cells);
         ++batches;
       }
       if (StopRequested()) {  // the unfinished epoch is dropped; the checkpoint is the last whole one

@@ -15,6 +15,9 @@ ParamSchema ImitationCnn::Schema() {
   s.DoubleList("kernels", {5, 5, 3}, "kernel sizes of the three convolutions (odd)").Size(3).Range(1, 11);
   s.Int("hidden", 128, "units of the first fully connected layer").Range(1, 4096);
   s.Double("weight_decay", 0.0, "L2 penalty added to the gradients").Range(0, 1);
+  s.Double("label_sigma", 0.35, "train on soft targets: a Gaussian of this width (in cells) around the "
+                                "labelled point over the cell centres; 0: the labelled cell only (the paper)")
+      .Range(0, 5);
   s.Path("weights", "weights to load at start (from train_estimator); empty: untrained").Optional();
   return s;
 }
@@ -24,6 +27,7 @@ ImitationCnn::ImitationCnn(const ComponentContext& ctx) {
   grid_ = static_cast<int>(p.GetInt("grid"));
   input_ = static_cast<int>(p.GetInt("input"));
   weight_decay_ = p.GetDouble("weight_decay");
+  label_sigma_ = p.GetDouble("label_sigma");
   const std::string where = "component '" + ctx.name() + "' (imitation_cnn)";
   if (input_ % 4 != 0) throw Error(where + ": parameter 'input' must be a multiple of 4, got " + std::to_string(input_));
   const auto& ch = p.GetDoubles("channels");
@@ -98,15 +102,33 @@ void ImitationCnn::BeginTraining(uint64_t seed, double learning_rate) {
   adam_ = std::make_unique<nn::Adam>(net_->Parameters(), options);
 }
 
-double ImitationCnn::TrainBatch(const std::vector<cv::Mat>& images, const std::vector<int>& cells) {
+double ImitationCnn::TrainBatch(const std::vector<cv::Mat>& images, const std::vector<ImagePoint>& points,
+                               const std::vector<int>& cells) {
   if (!adam_) throw Error("imitation_cnn: TrainBatch before BeginTraining");
-  if (images.size() != cells.size() || images.empty()) throw Error("imitation_cnn: a batch needs as many cells as images");
+  if (images.size() != cells.size() || images.size() != points.size() || images.empty()) {
+    throw Error("imitation_cnn: a batch needs as many points and cells as images");
+  }
   const int n = static_cast<int>(images.size());
   batch_.Resize(n, net_->input_shape());
   for (int i = 0; i < n; ++i) Preprocess(images[i], i, batch_);
   net_->ZeroGrad();
   const nn::Tensor& logits = net_->Forward(batch_);
-  const double loss = nn::SoftmaxCrossEntropy(logits.m, cells, &grad_logits_);
+  double loss;
+  if (label_sigma_ > 0) {
+    targets_.resize(n, grid_ * grid_);
+    const double s2 = 2.0 * label_sigma_ * label_sigma_;
+    for (int i = 0; i < n; ++i) {
+      for (int c = 0; c < grid_ * grid_; ++c) {
+        const ImagePoint centre = CellCenter(c, grid_);
+        const double du = (centre.u - points[i].u) * grid_, dv = (centre.v - points[i].v) * grid_;
+        targets_(i, c) = float(std::exp(-(du * du + dv * dv) / s2));
+      }
+      targets_.row(i) /= targets_.row(i).sum();
+    }
+    loss = nn::SoftmaxCrossEntropy(logits.m, targets_, &grad_logits_);
+  } else {
+    loss = nn::SoftmaxCrossEntropy(logits.m, cells, &grad_logits_);
+  }
   if (!std::isfinite(loss)) throw Error("imitation_cnn: the training loss is " + std::to_string(loss) + "; stopping (lower the learning rate?)");
   grad_.Resize(n, net_->output_shape());
   grad_.m = grad_logits_;

@@ -21,7 +21,8 @@ class ImitationCnn : public PositionEstimator, public TrainableEstimator {
   Status Locate(const Frame& frame, Estimate& out) override;
 
   void BeginTraining(uint64_t seed, double learning_rate) override;
-  double TrainBatch(const std::vector<cv::Mat>& images, const std::vector<int>& cells) override;
+  double TrainBatch(const std::vector<cv::Mat>& images, const std::vector<ImagePoint>& points,
+                    const std::vector<int>& cells) override;
   void SetLearningRate(double learning_rate) override;
   void SaveWeights(const std::filesystem::path& path) const override;
   void LoadWeights(const std::filesystem::path& path) override;
@@ -37,11 +38,12 @@ class ImitationCnn : public PositionEstimator, public TrainableEstimator {
 
   int grid_, input_;
   double weight_decay_;
+  double label_sigma_;  // cells; 0: one-hot targets
   std::unique_ptr<nn::Network> net_;
   std::unique_ptr<nn::Adam> adam_;
   // Workspace (no allocation per Locate once sized).
   nn::Tensor one_, batch_, grad_;
-  nn::Matrix probs_, grad_logits_;
+  nn::Matrix probs_, grad_logits_, targets_;
   cv::Mat resized_, floats_;
 };
 

@@ -38,8 +38,10 @@ class TrainableEstimator {
   // Starts (or restarts) training: fresh optimiser state, seeded.
   virtual void BeginTraining(uint64_t seed, double learning_rate) = 0;
   // One optimisation step on a batch of images (CV_8UC3, any size: the estimator resizes) with
-  // their target cells; returns the batch's mean loss. Throws if the loss is not finite.
-  virtual double TrainBatch(const std::vector<cv::Mat>& images, const std::vector<int>& cells) = 0;
+  // their labelled positions (and the cells they fall in); returns the batch's mean loss.
+  // Throws if the loss is not finite.
+  virtual double TrainBatch(const std::vector<cv::Mat>& images, const std::vector<ImagePoint>& points,
+                            const std::vector<int>& cells) = 0;
   virtual void SetLearningRate(double learning_rate) = 0;
 
   // The weights alone (what `weights:` loads at start), and everything needed to resume

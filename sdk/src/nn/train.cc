@@ -37,6 +37,18 @@ double SoftmaxCrossEntropy(const Matrix& logits, const std::vector<int>& labels,
   return loss / n;
 }
 
+double SoftmaxCrossEntropy(const Matrix& logits, const Matrix& targets, Matrix* grad) {
+  if (targets.rows() != logits.rows() || targets.cols() != logits.cols()) {
+    throw Error("SoftmaxCrossEntropy: targets and logits differ in shape");
+  }
+  Matrix probs;
+  Softmax(logits, probs);
+  const double n = static_cast<double>(logits.rows());
+  const double loss = -(targets.array() * probs.array().max(1e-30f).log()).sum() / n;
+  if (grad) *grad = (probs - targets) / static_cast<float>(n);
+  return loss;
+}
+
 double MeanSquaredError(const Matrix& pred, const Matrix& target, Matrix* grad) {
   if (pred.rows() != target.rows() || pred.cols() != target.cols()) {
     throw Error("MeanSquaredError: shapes differ");

@@ -18,6 +18,10 @@ void Softmax(const Matrix& logits, Matrix& probs);
 // Labels must lie in [0, k).
 double SoftmaxCrossEntropy(const Matrix& logits, const std::vector<int>& labels, Matrix* grad);
 
+// The same with a target distribution per row (each row of `targets` sums to 1): mean over the
+// batch of -sum_k targets_k log softmax(logits)_k.
+double SoftmaxCrossEntropy(const Matrix& logits, const Matrix& targets, Matrix* grad);
+
 // Mean over all elements of (pred - target)^2; `grad` gets d loss / d pred.
 double MeanSquaredError(const Matrix& pred, const Matrix& target, Matrix* grad);
 

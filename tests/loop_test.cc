@@ -70,6 +70,10 @@ stages:
   EXPECT_EQ(metrics[3].size(), 13u);  // with the noise-free evaluation columns
   EXPECT_EQ(metrics[3][1], "90");     // 3 episodes x 30 steps
   EXPECT_TRUE(fs::exists(dir_ / "run/02_train_policy/policy/ddpg.bin"));
+  // evaluate gets the policy of the best noise-free evaluation, not the last one.
+  EXPECT_TRUE(fs::exists(dir_ / "run/02_train_policy/best_policy/ddpg.bin"));
+  EXPECT_THAT(s["stages"][1]["artifacts"]["policy"].get<std::string>(), ::testing::EndsWith("best_policy"));
+  EXPECT_GE(s["stages"][1]["metrics"]["best_episode"].get<double>(), 1.0);
   EXPECT_TRUE(fs::exists(dir_ / "run/02_train_policy/curves.png"));
   EXPECT_EQ(Csv(dir_ / "run/03_evaluate/evaluation.csv").size(), 3u);
   EXPECT_TRUE(fs::exists(dir_ / "run/03_evaluate/overlay_sheet.png"));

@@ -63,6 +63,9 @@ class TrainPolicyStage : public Stage {
     const int64_t episodes = p.GetInt("episodes"), every = p.GetInt("checkpoint_every");
     const int64_t budget = episodes * int64_t(demo.size() - 1);
     const fs::path policy_dir = ctx.out_dir / "policy", state = ctx.out_dir / "progress.json";
+    const fs::path best_dir = ctx.out_dir / "best_policy";
+    double best_score = INFINITY;
+    int64_t best_episode = -1;
     const fs::path metrics_path = ctx.out_dir / "metrics.csv";
     int64_t episode = 0, total_steps = 0;
     if (ctx.resuming && fs::exists(state) && fs::exists(policy_dir)) {
@@ -70,6 +73,8 @@ class TrainPolicyStage : public Stage {
       const auto j = nlohmann::json::parse(ReadFile(state));
       episode = j.at("episode");
       total_steps = j.at("total_steps");
+      best_score = j.value("best_score", double(INFINITY));
+      best_episode = j.value("best_episode", int64_t(-1));
       spdlog::info("train_policy: resuming after episode {} ({} steps)", episode, total_steps);
     } else {
       std::ofstream(metrics_path) << "episode,steps,return,error_cells,true_error_cells,pressed,press_step,"
@@ -81,7 +86,9 @@ class TrainPolicyStage : public Stage {
     bool stopped = false;
     auto checkpoint = [&] {
       policy.Save(policy_dir);
-      WriteFileAtomic(state, nlohmann::json({{"episode", episode}, {"total_steps", total_steps}}).dump(2));
+      nlohmann::json st = {{"episode", episode}, {"total_steps", total_steps}, {"best_episode", best_episode}};
+      if (std::isfinite(best_score)) st["best_score"] = best_score;
+      WriteFileAtomic(state, st.dump(2));
     };
     while (episode < episodes) {
       const auto start = std::chrono::steady_clock::now();
@@ -103,6 +110,15 @@ class TrainPolicyStage : public Stage {
         int64_t eval_steps = 0;
         const EpisodeResult ev = eval_loop.Run(ctx.seed + 1000003 + uint64_t(episode), eval_steps, 0);
         metrics << (ev.has_truth ? ev.true_error_cells : NAN) << ',' << ev.error_cells << ',' << int(ev.pressed);
+        // The best policy so far by what the robot can know: the estimated error (no ground
+        // truth on a real arm), a pressed button first. DDPG's evaluations swing from one
+        // evaluation to the next; the last policy is often not the best.
+        const double score = ev.error_cells - (ev.pressed ? 1000.0 : 0.0);
+        if (score < best_score) {
+          best_score = score;
+          best_episode = episode;
+          policy.Save(best_dir);
+        }
       } else {
         metrics << ",,";
       }
@@ -118,8 +134,13 @@ class TrainPolicyStage : public Stage {
     ctx.result.stopped = stopped;
     Curves(metrics_path, ctx.out_dir / "curves.png");
     ctx.result.outputs = {"metrics.csv", "curves.png", "policy/"};
-    ctx.result.metrics = {{"episodes", double(episode)}, {"steps", double(total_steps)}};
-    if (fs::exists(policy_dir / "ddpg.bin") || fs::exists(policy_dir)) {
+    ctx.result.metrics = {{"episodes", double(episode)}, {"steps", double(total_steps)},
+                          {"best_episode", double(best_episode)}};
+    if (p.GetBool("keep_best") && best_episode > 0 && fs::exists(best_dir)) {
+      ctx.result.artifacts["policy"] = fs::absolute(best_dir).string();  // what evaluate loads
+      ctx.result.outputs.push_back("best_policy/");
+      spdlog::info("train_policy: the best noise-free evaluation was after episode {}; evaluate uses that policy", best_episode);
+    } else if (fs::exists(policy_dir)) {
       ctx.result.artifacts["policy"] = fs::absolute(policy_dir).string();
     }
   }
@@ -170,6 +191,7 @@ StageInfo TrainPolicyStageInfo() {
   s.Int("episodes", 40, "episodes, each the length of the demonstration").Range(1, 10000000);
   s.Int("updates_per_step", 1, "policy updates after each environment step").Range(0, 1000);
   s.Int("checkpoint_every", 5, "episodes between checkpoints").Range(1, 1000000);
+  s.Bool("keep_best", true, "publish the policy of the best noise-free evaluation (estimated error) for evaluate, not the last");
   s.Bool("evaluate_with_explorer", false, "keep the explorer in the evaluations (for the heuristic alone)");
   s.Int("eval_every", 5, "episodes between noise-free evaluation episodes in metrics.csv; 0 = none").Range(0, 1000000);
   info.factory = [] { return std::make_unique<TrainPolicyStage>(); };

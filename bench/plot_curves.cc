@@ -33,7 +33,7 @@ int main(int argc, char** argv) {
       }
     }
     ::globfree(&g);
-    mimic::Series s{arg.substr(0, eq), {}, {}, mimic::PlotColour(int(series.size()))};
+    mimic::Series s{arg.substr(0, eq), {}, {}, mimic::PlotColour(int(series.size())), {}};
     for (const auto& [step, v] : by_step) {
       double m = 0, sd = 0;
       for (double x : v) m += x / v.size();

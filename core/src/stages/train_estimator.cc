@@ -214,8 +214,8 @@ class TrainEstimatorStage : public Stage {
   }
 
   static void Plots(const fs::path& metrics_path, const fs::path& out) {
-    Series loss{"train loss", {}, {}, PlotColour(0)}, val_loss{"validation loss", {}, {}, PlotColour(1)};
-    Series acc{"validation accuracy", {}, {}, PlotColour(2)}, near{"within one cell", {}, {}, PlotColour(3)};
+    Series loss{"train loss", {}, {}, PlotColour(0), {}}, val_loss{"validation loss", {}, {}, PlotColour(1), {}};
+    Series acc{"validation accuracy", {}, {}, PlotColour(2), {}}, near{"within one cell", {}, {}, PlotColour(3), {}};
     for (const auto& row : ReadCsvRows(metrics_path)) {
       std::vector<double> f;
       for (const std::string& cell : row) f.push_back(cell.empty() ? NAN : std::atof(cell.c_str()));

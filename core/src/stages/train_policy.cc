@@ -146,9 +146,9 @@ class TrainPolicyStage : public Stage {
   }
 
   static void Curves(const fs::path& metrics_path, const fs::path& out) {
-    Series ret{"return", {}, {}, PlotColour(0)}, est{"error to Map_hand (estimated)", {}, {}, PlotColour(1)};
-    Series truth{"error to the hand (true)", {}, {}, PlotColour(2)};
-    Series eval{"noise-free evaluation (true)", {}, {}, PlotColour(3)};
+    Series ret{"return", {}, {}, PlotColour(0), {}}, est{"error to Map_hand (estimated)", {}, {}, PlotColour(1), {}};
+    Series truth{"error to the hand (true)", {}, {}, PlotColour(2), {}};
+    Series eval{"noise-free evaluation (true)", {}, {}, PlotColour(3), {}};
     for (const auto& row : ReadCsvRows(metrics_path)) {
       std::vector<double> f;
       for (const std::string& c : row) f.push_back(c.empty() || c == "nan" ? NAN : std::atof(c.c_str()));

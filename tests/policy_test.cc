@@ -136,6 +136,7 @@ TEST(Heuristic, LearnsTheImageJacobianAndSteersToTheTarget) {
     distance = (p0 + A * q - Eigen::Vector2d(target.u, target.v)).norm();
   }
   EXPECT_LT(distance, 0.01);
+  EXPECT_GT(h.updates(), 20);  // the Jacobian learned from the motion it excited
   // The learned Jacobian predicts motion along the directions explored.
   const Eigen::VectorXd dq = Eigen::VectorXd::Constant(3, 0.01);
   EXPECT_LT((h.jacobian() * dq - A * dq).norm(), 0.2 * (A * dq).norm() + 1e-4);

@@ -271,9 +271,7 @@ TEST(Render, TheDefaultSceneShowsArmTableAndButton) {
   Frame f;
   ASSERT_TRUE(cam->Grab(f).ok());
   EXPECT_EQ(f.image.cols, 64);
-  ImagePoint tool;
-  EXPECT_TRUE(OrangeCentroid(f.image, tool) || true);  // small at 64 px; the label must be in view
-  EXPECT_TRUE(f.labels.at(0).visible);
+  EXPECT_TRUE(f.labels.at(0).visible);  // the tool point is in view at this pose
   cv::Scalar mean = cv::mean(f.image);
   EXPECT_GT(mean[0] + mean[1] + mean[2], 100);  // lit, not black
   Frame again;

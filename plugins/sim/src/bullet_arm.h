@@ -29,6 +29,7 @@ class BulletArm : public Robot {
   // For the plugin's cameras: the world as it is now, and the tool point.
   const BulletWorld& world() const { return *world_; }
   Eigen::Vector3d EndEffectorPosition() const;
+  double elapsed_s() const { return elapsed_s_; }  // since Reset, without building a JointState
   int end_effector_link() const { return end_effector_; }
 
  private:

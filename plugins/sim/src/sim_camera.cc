@@ -46,7 +46,7 @@ Status SimCamera::Grab(Frame& out) {
   renderer_->Render(visuals_, settings_.view, settings_.background, out.image);
   AddPixelNoise(out.image, settings_.noise, rng_, scratch_);
   out.index = index_++;
-  out.stamp_s = arm_.State().stamp_s;
+  out.stamp_s = arm_.elapsed_s();
   Label label;
   label.kind = LabelKind::kRobot;
   const Eigen::Vector3d tool = arm_.EndEffectorPosition();

@@ -108,6 +108,4 @@ void Adam::SetState(int64_t steps, const std::vector<std::pair<std::string, Matr
   t_ = steps;
 }
 
-bool AllFinite(const Matrix& m) { return m.allFinite(); }
-
 }  // namespace mimic::nn

@@ -53,7 +53,4 @@ class Adam {
   int64_t t_ = 0;
 };
 
-// True if every value is finite.
-bool AllFinite(const Matrix& m);
-
 }  // namespace mimic::nn

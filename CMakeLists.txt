@@ -45,7 +45,8 @@ endif()
 
 # Dependencies: the design card's packages and Debian's well-kept helpers (docs/DEPENDENCIES.md).
 find_package(Boost 1.74 REQUIRED)
-find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc)
+find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs videoio highgui)
+find_package(Threads REQUIRED)
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(yaml-cpp REQUIRED)
 find_package(CLI11 REQUIRED)

@@ -28,12 +28,14 @@ add_executable(mimic_tests
   params_test.cc
   pipeline_test.cc
   preview_test.cc
+  realworld_test.cc
   training_test.cc
   loop_test.cc
   types_test.cc
 )
-target_link_libraries(mimic_tests PRIVATE mimic_core GTest::gtest_main)
-add_dependencies(mimic_tests mimic_test_plugins mimic mimic_camera mimic_vision mimic_sim mimic_policy)
+target_link_libraries(mimic_tests PRIVATE mimic_core opencv_videoio GTest::gtest_main GTest::gmock)
+add_dependencies(mimic_tests mimic_test_plugins mimic mimic_camera mimic_opencv_camera mimic_vision mimic_sim
+                 mimic_policy)
 target_compile_definitions(mimic_tests PRIVATE
   MIMIC_TEST_GOOD_PLUGIN="$<TARGET_FILE:mimic_test_good>"
   MIMIC_TEST_SHADOW_PLUGIN="$<TARGET_FILE:mimic_test_shadow>"
@@ -53,13 +55,19 @@ gtest_discover_tests(mimic_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 120)
 
 add_executable(mimic_cli_tests cli_test.cc)
 target_link_libraries(mimic_cli_tests PRIVATE GTest::gtest_main nlohmann_json::nlohmann_json)
-add_dependencies(mimic_cli_tests mimic_test_plugins mimic mimic_camera mimic_vision)
+add_dependencies(mimic_cli_tests mimic_test_plugins mimic mimic_camera mimic_vision mimic_highgui)
 target_compile_definitions(mimic_cli_tests PRIVATE
   MIMIC_EXE="$<TARGET_FILE:mimic>"
   MIMIC_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
   MIMIC_TEST_GOOD_DIR="${good_dir}"
   MIMIC_TEST_BROKEN_DIR="${broken_dir}")
 gtest_discover_tests(mimic_cli_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 120)
+
+# mimic label's real window under Xvfb, clicked by xdotool (skipped where either is missing).
+add_test(NAME label_window_under_xvfb
+  COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/label_window_test.sh" "$<TARGET_FILE:mimic>"
+          "${CMAKE_CURRENT_BINARY_DIR}/label_window_test")
+set_tests_properties(label_window_under_xvfb PROPERTIES TIMEOUT 120 SKIP_RETURN_CODE 77)
 
 # The SDK as users get it: installed into a prefix, then an out-of-tree plugin built with
 # find_package(mimic) and loaded by the installed host.

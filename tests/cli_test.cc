@@ -210,4 +210,85 @@ TEST(Cli, CtrlCStopsCleanlyAndKeepsTheRunFolder) {
   fs::remove_all(d);
 }
 
+const char* kRecordPipeline =
+    "components:\n"
+    "  cam: {interface: camera, plugin: pattern_camera, params: {motion: random, background: plain}}\n"
+    "  other: {interface: camera, plugin: pattern_camera}\n"
+    "  marker: {interface: estimator, plugin: color_marker}\n"
+    "stages:\n"
+    "  - stage: preview\n"
+    "    params: {camera: cam}\n";
+
+int CountLines(const fs::path& file) {
+  std::ifstream in(file);
+  std::string line;
+  int n = 0;
+  while (std::getline(in, line)) ++n;
+  return n;
+}
+
+TEST(Cli, RecordThenLabelAutomaticallyAndByScript) {
+  const fs::path d = TempDir("record_label");
+  std::ofstream(d / "p.yaml") << kRecordPipeline;
+  const std::string p = (d / "p.yaml").string(), rec = (d / "rec").string();
+  Result r = Mimic("record " + p + " -o " + rec + " --frames 20");
+  EXPECT_EQ(r.status, 2) << r.output;  // two cameras: which one?
+  EXPECT_THAT(r.output, HasSubstr("several camera components (cam, other): choose one with --camera"));
+  r = Mimic("record " + p + " --camera cma -o " + rec + " --frames 20");
+  EXPECT_THAT(r.output, HasSubstr("no camera component named 'cma' (did you mean 'cam'?"));
+  r = Mimic("record " + p + " --camera cam -o " + rec + " --frames 20 --every 2");
+  ASSERT_EQ(r.status, 0) << r.output;
+  EXPECT_THAT(r.output, HasSubstr("20 frames written to " + rec + " (20 in the folder)"));
+  EXPECT_THAT(r.output, HasSubstr("next: mimic label " + rec));
+  EXPECT_EQ(CountLines(d / "rec/frames.csv"), 21);
+
+  r = Mimic("label " + rec + " --auto marker --pipeline " + p + " --kind robot");
+  ASSERT_EQ(r.status, 0) << r.output;
+  EXPECT_THAT(r.output, HasSubstr("20 frames labelled by 'marker', 0 already labelled, 0 left"));
+  EXPECT_EQ(CountLines(d / "rec/labels.csv"), 41);  // the camera's 20 hand labels + 20 robot
+
+  std::ofstream(d / "events.txt") << "key k\nclick 0.25 0.75\nkey s\nkey q\n";
+  r = Mimic("label " + rec + " --events " + (d / "events.txt").string());
+  ASSERT_EQ(r.status, 0) << r.output;
+  EXPECT_THAT(r.output, HasSubstr("20 frames; hand 20 labelled, 0 absent; robot 19 labelled, 1 absent; next time it "
+                                  "resumes at frame 3"));
+
+  // No window without a display, and the message says what to do.
+  r = Shell("env -u DISPLAY -u WAYLAND_DISPLAY " + std::string(MIMIC_EXE) + " label " + rec + " 2>&1");
+  EXPECT_EQ(r.status, 1);
+  EXPECT_THAT(r.output, HasSubstr("xvfb-run"));
+  fs::remove_all(d);
+}
+
+TEST(Cli, CtrlCDuringRecordKeepsEveryFrame) {
+  const fs::path d = TempDir("record_sigint");
+  std::ofstream(d / "p.yaml") << kRecordPipeline;
+  const pid_t pid = ::fork();
+  if (pid == 0) {
+    const std::string p = (d / "p.yaml").string(), rec = (d / "rec").string();
+    ::freopen("/dev/null", "w", stdout);
+    ::freopen("/dev/null", "w", stderr);
+    ::execl(MIMIC_EXE, MIMIC_EXE, "record", p.c_str(), "--camera", "cam", "-o", rec.c_str(), nullptr);
+    ::_exit(127);
+  }
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(30);
+  while (CountLines(d / "rec/frames.csv") < 30 && std::chrono::steady_clock::now() < deadline) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  ::kill(pid, SIGINT);
+  int raw = 0;
+  ::waitpid(pid, &raw, 0);
+  ASSERT_TRUE(WIFEXITED(raw)) << "killed by signal " << WTERMSIG(raw);
+  EXPECT_EQ(WEXITSTATUS(raw), 130);
+  // Every image is listed, every listed image exists, and the manifest counts them.
+  const int listed = CountLines(d / "rec/frames.csv") - 1;
+  EXPECT_GE(listed, 30);
+  int images = 0;
+  for (const auto& e : fs::directory_iterator(d / "rec/images")) images += e.path().extension() == ".png";
+  EXPECT_EQ(images, listed);
+  std::ifstream in(d / "rec/manifest.json");
+  EXPECT_EQ(nlohmann::json::parse(in)["frames"].get<int>(), listed);
+  fs::remove_all(d);
+}
+
 }  // namespace

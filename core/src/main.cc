@@ -10,7 +10,12 @@
 #include <mimic/version.h>
 #include <spdlog/spdlog.h>
 
+#include <mimic/camera.h>
+#include <mimic/position_estimator.h>
+
 #include "describe.h"
+#include "labeling.h"
+#include "recording.h"
 #include "pipeline.h"
 #include "registry.h"
 #include "runner.h"
@@ -63,6 +68,118 @@ bool Load(const Globals& g, const fs::path& file, Registry& registry, ValidatedP
               << (diagnostics.size() == 1 ? "" : "s") << "\n";
   }
   return diagnostics.empty();
+}
+
+// The components of `pipeline` of one interface, for "which camera?" messages.
+std::vector<std::string> ComponentsOf(const ValidatedPipeline& pipeline, Interface interface) {
+  std::vector<std::string> names;
+  for (const ResolvedComponent& c : pipeline.components) {
+    if (c.kind.info->interface == interface) names.push_back(c.name);
+  }
+  return names;
+}
+
+// A mistake on the command line or in the pipeline: exit status kExitInvalid.
+struct UsageError : Error {
+  using Error::Error;
+};
+
+// `name`, or the pipeline's only component of `interface` when name is empty.
+std::string PickComponent(const ValidatedPipeline& pipeline, Interface interface, const std::string& name,
+                          const std::string& option, const fs::path& file) {
+  const std::vector<std::string> names = ComponentsOf(pipeline, interface);
+  if (!name.empty()) {
+    if (std::find(names.begin(), names.end(), name) != names.end()) return name;
+    throw UsageError(file.string() + ": no " + ToString(interface) + " component named '" + name + "'" +
+                DidYouMean(name, names) + " (" + option + "; the pipeline has: " + JoinNames(names) + ")");
+  }
+  if (names.size() == 1) return names.front();
+  throw UsageError(file.string() + ": " + (names.empty() ? "has no " + std::string(ToString(interface)) + " component"
+                                                     : "has several " + std::string(ToString(interface)) +
+                                                           " components (" + JoinNames(names) + "): choose one with " +
+                                                           option));
+}
+
+struct RecordArgs {
+  fs::path pipeline;
+  std::string camera;
+  RecordOptions options;
+  bool preview = false;
+  std::optional<uint64_t> seed;
+};
+
+int RunRecord(const Globals& g, RecordArgs& a) {
+  Registry registry;
+  ValidatedPipeline pipeline;
+  if (!Load(g, a.pipeline, registry, pipeline)) return kExitInvalid;
+  const std::string camera_name = PickComponent(pipeline, Interface::kCamera, a.camera, "--camera", a.pipeline);
+  ComponentSet components;
+  BuildComponents(pipeline, components, {camera_name});
+  Camera& camera = components.Get<Camera>(camera_name);
+  std::unique_ptr<ui::Display> window;
+  if (a.preview) window = ui::OpenWindow("mimic record: " + camera_name);
+  a.options.preview = window.get();
+  a.options.source = camera_name;
+  uint64_t seed = pipeline.spec.seed;
+  for (const ResolvedComponent& c : pipeline.components) {
+    if (c.name == camera_name) seed = c.seed;
+  }
+  camera.Reset(a.seed ? *a.seed : seed);
+  const RecordResult r = Record(camera, camera_name, a.options);
+  std::cout << r.written << " frames written to " << a.options.out.string() << " (" << r.total << " in the folder"
+            << (r.ended ? "; end of stream" : "") << (r.stopped ? "; stopped, every frame so far is kept" : "")
+            << ")\n";
+  if (r.video) std::cout << "video: " << a.options.video.string() << "\n";
+  std::cout << "next: mimic label " << a.options.out.string() << "\n";
+  return r.stopped && g_signal != 0 ? kExitStopped : kExitOk;
+}
+
+struct LabelArgs {
+  fs::path dir;
+  std::string kind = "hand";
+  std::string auto_estimator;
+  fs::path pipeline;
+  double min_confidence = 0.5;
+  bool overwrite = false;
+  fs::path events;
+  bool no_advance = false;
+  int view_size = 480;
+};
+
+int RunLabel(const Globals& g, const LabelArgs& a) {
+  const LabelKind kind = a.kind == "robot" ? LabelKind::kRobot : LabelKind::kHand;
+  if (!a.auto_estimator.empty() || !a.pipeline.empty()) {
+    if (a.pipeline.empty()) throw UsageError("--auto needs --pipeline FILE, the pipeline that declares the estimator");
+    Registry registry;
+    ValidatedPipeline pipeline;
+    if (!Load(g, a.pipeline, registry, pipeline)) return kExitInvalid;
+    const std::string name = PickComponent(pipeline, Interface::kEstimator, a.auto_estimator, "--auto", a.pipeline);
+    ComponentSet components;
+    BuildComponents(pipeline, components, {name});
+    const AutoLabelResult r =
+        AutoLabel(a.dir, components.Get<PositionEstimator>(name), name, kind, a.min_confidence, a.overwrite);
+    std::cout << a.dir.string() << ": " << r.labelled << " frames labelled by '" << name << "', " << r.kept
+              << " already labelled, " << r.uncertain << " left (below " << a.min_confidence << " confidence)\n"
+              << "check and correct them: mimic label " << a.dir.string() << "\n";
+    return r.stopped ? kExitStopped : kExitOk;
+  }
+  LabelOptions options;
+  options.kind = kind;
+  options.advance_on_click = !a.no_advance;
+  options.view_size = a.view_size;
+  LabelSession session(a.dir, options);
+  std::unique_ptr<ui::Display> display;
+  if (!a.events.empty()) {
+    display = std::make_unique<ui::ScriptDisplay>(a.events);
+  } else {
+    display = ui::OpenWindow("mimic label: " + a.dir.filename().string());
+  }
+  session.Run(*display);
+  std::cout << a.dir.string() << ": " << session.frames() << " frames; hand " << session.Labelled(LabelKind::kHand)
+            << " labelled, " << session.Skipped(LabelKind::kHand) << " absent; robot "
+            << session.Labelled(LabelKind::kRobot) << " labelled, " << session.Skipped(LabelKind::kRobot)
+            << " absent; next time it resumes at frame " << session.cursor() + 1 << "\n";
+  return g_signal != 0 ? kExitStopped : kExitOk;
 }
 
 }  // namespace
@@ -121,6 +238,46 @@ int main(int argc, char** argv) {
   inspect->add_option("name", inspect_name, "e.g. bullet_arm, preview")->required();
   inspect->add_flag("--json", inspect_json, "machine-readable output");
 
+  // record
+  RecordArgs record_args;
+  CLI::App* record = app.add_subcommand(
+      "record", "record frames from a pipeline's camera into a dataset folder (PNG + frames.csv)");
+  record->add_option("pipeline", record_args.pipeline, "the pipeline YAML that declares the camera")->required();
+  record->add_option("--camera", record_args.camera, "which camera component (needed if there are several)");
+  record->add_option("-o,--out", record_args.options.out, "the dataset folder to write (appended to if it exists)")
+      ->required();
+  record->add_option("--frames", record_args.options.frames, "frames to write; 0 = until the stream ends or Ctrl-C")
+      ->capture_default_str();
+  record->add_option("--seconds", record_args.options.seconds, "stop after this much stream time; 0 = no limit")
+      ->capture_default_str();
+  record->add_option("--every", record_args.options.every, "keep one frame in this many")->capture_default_str();
+  record->add_option("--grid", record_args.options.grid, "the grid written into the manifest")->capture_default_str();
+  record->add_option("--video", record_args.options.video, "also write an MP4 of the frames here (ffmpeg)");
+  record->add_flag("--preview", record_args.preview, "show the frames in a window while recording (q stops)");
+  record->add_option("--seed", record_args.seed, "seed for the camera's Reset (synthetic cameras)");
+
+  // label
+  LabelArgs label_args;
+  CLI::App* label = app.add_subcommand(
+      "label", "label a recording by hand (click where the hand or gripper is), or pre-label it with --auto");
+  label->add_option("dataset", label_args.dir, "the dataset folder (from mimic record)")->required();
+  label->add_option("--kind", label_args.kind, "what a click labels at the start (k switches)")
+      ->check(CLI::IsMember({"hand", "robot"}))
+      ->capture_default_str();
+  label->add_option("--auto", label_args.auto_estimator,
+                    "non-interactive: label every unlabelled frame with this estimator component of --pipeline");
+  label->add_option("--pipeline", label_args.pipeline, "the pipeline YAML that declares the --auto estimator");
+  label->add_option("--min-confidence", label_args.min_confidence, "--auto leaves frames below this unlabelled")
+      ->check(CLI::Range(0.0, 1.0))
+      ->capture_default_str();
+  label->add_flag("--overwrite", label_args.overwrite, "--auto replaces earlier automatic labels (never a person's)");
+  label->add_option("--events", label_args.events,
+                    "replay clicks and keys from this file instead of opening a window (tests, scripts)");
+  label->add_flag("--no-advance", label_args.no_advance, "stay on the frame after a click");
+  label->add_option("--view-size", label_args.view_size, "frames are enlarged to at least this side (px)")
+      ->check(CLI::Range(64, 4096))
+      ->capture_default_str();
+
   CLI11_PARSE(app, argc, argv);
   spdlog::set_level(g.verbose ? spdlog::level::debug
                               : g.quiet ? spdlog::level::warn : spdlog::level::info);
@@ -159,6 +316,11 @@ int main(int argc, char** argv) {
       const int status = RunPipeline(pipeline, run_options);
       if (g_signal != 0) spdlog::warn("stopped by signal {}", static_cast<int>(g_signal));
       return status;
+    }
+    if (*record || *label) {
+      std::signal(SIGINT, OnSignal);
+      std::signal(SIGTERM, OnSignal);
+      return *record ? RunRecord(g, record_args) : RunLabel(g, label_args);
     }
     if (*check) {
       bool all_ok = true;
@@ -213,6 +375,9 @@ int main(int argc, char** argv) {
                 << "\n";
       return kExitInvalid;
     }
+  } catch (const UsageError& e) {
+    spdlog::error("{}", e.what());
+    return kExitInvalid;
   } catch (const std::exception& e) {
     spdlog::error("{}", e.what());
     return kExitFailed;

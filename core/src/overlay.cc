@@ -1,5 +1,7 @@
 #include "overlay.h"
 
+#include <cstdlib>
+
 #include <algorithm>
 
 #include <mimic/error.h>
@@ -76,6 +78,33 @@ cv::Mat ContactSheet(const std::vector<cv::Mat>& images, int columns) {
     images[i].copyTo(sheet(cv::Rect(int(i % columns) * w, int(i / columns) * h, w, h)));
   }
   return sheet;
+}
+
+VideoPipe::VideoPipe(const std::filesystem::path& path, int width, int height, double fps)
+    : width_(width), height_(height) {
+  if (std::system("command -v ffmpeg > /dev/null 2>&1") != 0) return;
+  const std::string cmd = "ffmpeg -y -loglevel error -f rawvideo -pix_fmt bgr24 -s " + std::to_string(width) + "x" +
+                          std::to_string(height) + " -r " + std::to_string(fps) +
+                          " -i - -pix_fmt yuv420p -vf 'pad=ceil(iw/2)*2:ceil(ih/2)*2' '" + path.string() + "'";
+  pipe_ = ::popen(cmd.c_str(), "w");
+}
+
+VideoPipe::~VideoPipe() { Close(); }
+
+void VideoPipe::Write(const cv::Mat& frame) {
+  if (!pipe_ || frame.cols != width_ || frame.rows != height_ || frame.type() != CV_8UC3) return;
+  if (frame.isContinuous()) {
+    std::fwrite(frame.data, 1, frame.total() * frame.elemSize(), pipe_);
+  } else {
+    for (int r = 0; r < frame.rows; ++r) std::fwrite(frame.ptr(r), 1, frame.cols * frame.elemSize(), pipe_);
+  }
+}
+
+bool VideoPipe::Close() {
+  if (!pipe_) return false;
+  const int rc = ::pclose(pipe_);
+  pipe_ = nullptr;
+  return rc == 0;
 }
 
 }  // namespace mimic

@@ -1,6 +1,8 @@
 // Pictures for people: the grid, estimates and ground truth drawn on frames, and contact sheets.
 #pragma once
 
+#include <cstdio>
+#include <filesystem>
 #include <string>
 #include <vector>
 
@@ -25,5 +27,22 @@ void DrawCaption(cv::Mat& image, const std::string& text);
 
 // Tiles images (all the same size) into a sheet `columns` wide.
 cv::Mat ContactSheet(const std::vector<cv::Mat>& images, int columns);
+
+// Writes BGR frames of one size into an MP4 (H.264, yuv420p) through ffmpeg's standard input.
+// open() is false when ffmpeg is not installed: callers then skip the video, never fail.
+class VideoPipe {
+ public:
+  VideoPipe(const std::filesystem::path& path, int width, int height, double fps);
+  ~VideoPipe();
+  VideoPipe(const VideoPipe&) = delete;
+  VideoPipe& operator=(const VideoPipe&) = delete;
+  bool open() const { return pipe_ != nullptr; }
+  void Write(const cv::Mat& frame);  // must be width x height, CV_8UC3
+  bool Close();                      // true if ffmpeg finished without error
+
+ private:
+  FILE* pipe_ = nullptr;
+  int width_, height_;
+};
 
 }  // namespace mimic

@@ -1,5 +1,6 @@
 #include "runner.h"
 
+#include <algorithm>
 #include <chrono>
 
 #include <mimic/stop.h>
@@ -13,12 +14,35 @@
 #include <mimic/version.h>
 #endif
 
+#include <set>
+
 namespace mimic {
 
 namespace fs = std::filesystem;
 
 void BuildComponents(const ValidatedPipeline& pipeline, ComponentSet& out) {
+  std::vector<std::string> all;
+  for (const ResolvedComponent& c : pipeline.components) all.push_back(c.name);
+  BuildComponents(pipeline, out, all);
+}
+
+void BuildComponents(const ValidatedPipeline& pipeline, ComponentSet& out, const std::vector<std::string>& only) {
+  // Everything `only` needs, transitively.
+  std::set<std::string> wanted(only.begin(), only.end());
+  for (bool grew = true; grew;) {
+    grew = false;
+    for (const ResolvedComponent& c : pipeline.components) {
+      if (!wanted.count(c.name)) continue;
+      for (const std::string& d : c.depends_on) grew |= wanted.insert(d).second;
+    }
+  }
+  for (const std::string& name : only) {
+    const bool known = std::any_of(pipeline.components.begin(), pipeline.components.end(),
+                                   [&](const ResolvedComponent& c) { return c.name == name; });
+    if (!known) throw Error("the pipeline has no component named '" + name + "'");
+  }
   for (const ResolvedComponent& c : pipeline.components) {
+    if (!wanted.count(c.name)) continue;
     const std::string where = "component '" + c.name + "' (plugin " + c.kind.info->name + " from " +
                               c.kind.plugin->path.string() + ")";
     ComponentContext context(c.name, c.kind.info->name, c.params, c.seed, pipeline.spec.base_dir,

@@ -4,6 +4,7 @@
 
 #include <filesystem>
 #include <string>
+#include <vector>
 
 #include "component_set.h"
 #include "registry.h"
@@ -28,6 +29,9 @@ struct RunOptions {
 // Builds every component of `pipeline` into `out`, in order. Throws mimic::Error naming the
 // component, its plugin kind and library on the first failure.
 void BuildComponents(const ValidatedPipeline& pipeline, ComponentSet& out);
+// Builds only the components named in `only` and those they depend on (for tools that need one
+// camera or one estimator of a pipeline, such as `mimic record` and `mimic label --auto`).
+void BuildComponents(const ValidatedPipeline& pipeline, ComponentSet& out, const std::vector<std::string>& only);
 
 // Runs `pipeline`; returns an exit status above. Prints the run folder's path at the end.
 int RunPipeline(const ValidatedPipeline& pipeline, const RunOptions& options);

@@ -1,5 +1,6 @@
 #include "mimic/dataset.h"
 
+#include <algorithm>
 #include <ctime>
 #include <sstream>
 
@@ -17,6 +18,7 @@ namespace fs = std::filesystem;
 namespace {
 
 constexpr const char* kHeader = "file,u,v,cell,kind,source";
+constexpr const char* kFramesHeader = "file,index,stamp_s";
 
 double ParseNumber(const std::string& text, const std::string& where, const char* field) {
   try {
@@ -56,6 +58,13 @@ Dataset Dataset::Load(const fs::path& dir) {
     throw Error(manifest_path.string() + ": field 'grid' must be a positive integer");
   }
   d.grid_ = manifest["grid"].get<int>();
+  for (const char* key : {"width", "height"}) {
+    if (manifest.contains(key) && (!manifest[key].is_number_integer() || manifest[key].get<int>() < 0)) {
+      throw Error(manifest_path.string() + ": field '" + key + "' must be a non-negative integer");
+    }
+  }
+  d.width_ = manifest.value("width", 0);
+  d.height_ = manifest.value("height", 0);
 
   const fs::path csv_path = dir / "labels.csv";
   std::ifstream csv(csv_path);
@@ -100,6 +109,41 @@ Dataset Dataset::Load(const fs::path& dir) {
     item.source = f[5];
     d.items_.push_back(std::move(item));
   }
+
+  const fs::path frames_path = dir / "frames.csv";
+  if (fs::exists(frames_path)) {
+    std::ifstream in(frames_path);
+    if (!in) throw Error(frames_path.string() + ": cannot open");
+    line_no = 0;
+    while (std::getline(in, line)) {
+      ++line_no;
+      const std::string where = frames_path.string() + ":" + std::to_string(line_no);
+      if (!line.empty() && line.back() == '\r') line.pop_back();
+      if (line_no == 1) {
+        if (line != kFramesHeader) throw Error(where + ": the header must be '" + std::string(kFramesHeader) + "'");
+        continue;
+      }
+      if (line.empty()) continue;
+      const std::vector<std::string> f = SplitCsvLine(line);
+      if (f.size() != 3) throw Error(where + ": expected 3 fields (" + kFramesHeader + "), got " + std::to_string(f.size()));
+      DatasetFrame frame;
+      frame.file = f[0];
+      if (!fs::is_regular_file(dir / frame.file)) throw Error(where + ": field 'file': " + (dir / frame.file).string() + " does not exist");
+      const double index = ParseNumber(f[1], where, "index");
+      if (index < 0 || index != static_cast<double>(static_cast<int64_t>(index))) {
+        throw Error(where + ": field 'index' must be a non-negative integer, got " + f[1]);
+      }
+      frame.index = static_cast<int64_t>(index);
+      frame.stamp_s = ParseNumber(f[2], where, "stamp_s");
+      d.frames_.push_back(std::move(frame));
+    }
+  } else {
+    for (const DatasetItem& item : d.items_) {
+      if (d.frames_.empty() || d.frames_.back().file != item.file) {
+        d.frames_.push_back({item.file, static_cast<int64_t>(d.frames_.size()), 0.0});
+      }
+    }
+  }
   return d;
 }
 
@@ -111,6 +155,7 @@ DatasetWriter::DatasetWriter(const fs::path& dir, int grid, std::string made_by)
   fs::create_directories(dir_ / "images", ec);
   if (ec) throw Error(dir_.string() + ": cannot create the dataset folder: " + ec.message());
   const bool existing = fs::exists(dir_ / "labels.csv");
+  const bool existing_frames = fs::exists(dir_ / "frames.csv");
   if (existing) {
     if (!fs::exists(dir_ / "manifest.json")) WriteManifest();  // interrupted before its first manifest
     const Dataset old = Dataset::Load(dir_);
@@ -119,10 +164,33 @@ DatasetWriter::DatasetWriter(const fs::path& dir, int grid, std::string made_by)
                   std::to_string(old.grid()) + " grid, not " + std::to_string(grid_));
     }
     items_ = old.items();
+    frames_ = old.frames().size();
+    width_ = old.width();
+    height_ = old.height();
+  }
+  // New images are numbered past every image on disk, listed or not: nothing is overwritten.
+  for (const auto& entry : fs::directory_iterator(dir_ / "images")) {
+    const std::string stem = entry.path().stem().string();
+    if (entry.path().extension() != ".png" || stem.empty() ||
+        stem.find_first_not_of("0123456789") != std::string::npos) {
+      continue;
+    }
+    next_number_ = std::max<int64_t>(next_number_, std::stoll(stem) + 1);
   }
   csv_.open(dir_ / "labels.csv", std::ios::app);
   if (!csv_) throw Error((dir_ / "labels.csv").string() + ": cannot open for writing");
   if (!existing) csv_ << kHeader << "\n" << std::flush;
+  if (existing && !existing_frames && frames_ > 0) {
+    // An older dataset without frames.csv: list its images first, so the new file is complete.
+    std::string text = std::string(kFramesHeader) + "\n";
+    const Dataset old = Dataset::Load(dir_);
+    for (const DatasetFrame& f : old.frames()) text += f.file + "," + std::to_string(f.index) + ",0\n";
+    WriteFileAtomic(dir_ / "frames.csv", text);
+  }
+  const bool frames_header = !fs::exists(dir_ / "frames.csv");
+  frames_csv_.open(dir_ / "frames.csv", std::ios::app);
+  if (!frames_csv_) throw Error((dir_ / "frames.csv").string() + ": cannot open for writing");
+  if (frames_header) frames_csv_ << kFramesHeader << "\n" << std::flush;
   WriteManifest();  // the folder is a valid (maybe empty) dataset from now on
 }
 
@@ -136,31 +204,116 @@ DatasetWriter::~DatasetWriter() {
 
 const DatasetItem& DatasetWriter::Add(const cv::Mat& image, const Label& label,
                                       const std::string& source) {
-  char name[32];
-  std::snprintf(name, sizeof name, "images/%06zu.png", items_.size());
-  WritePng(dir_ / name, image);
-  width_ = image.cols;
-  height_ = image.rows;
-  DatasetItem item;
-  item.file = name;
-  item.point = label.point;
-  item.cell = CellOf(label.point.u, label.point.v, grid_);
-  item.kind = label.kind;
-  item.source = source;
-  char row[256];
-  std::snprintf(row, sizeof row, "%s,%.6f,%.6f,%d,%s,", name, item.point.u, item.point.v, item.cell,
-                ToString(item.kind));
-  csv_ << row << source << "\n" << std::flush;
-  if (!csv_) throw Error((dir_ / "labels.csv").string() + ": write failed (disk full?)");
-  items_.push_back(std::move(item));
+  const size_t before = items_.size();
+  AddFrame(image, {label}, source, static_cast<int64_t>(frames_), 0.0);
+  if (items_.size() == before) throw Error("DatasetWriter::Add: the label is not visible");
   return items_.back();
 }
 
+std::string DatasetWriter::AddFrame(const cv::Mat& image, const std::vector<Label>& labels,
+                                    const std::string& source, int64_t index, double stamp_s) {
+  if (source.find_first_of(",\n\r") != std::string::npos) {
+    throw Error("dataset source '" + source + "' must not contain a comma or a line break");
+  }
+  char name[32];
+  std::snprintf(name, sizeof name, "images/%06lld.png", static_cast<long long>(next_number_));
+  WritePng(dir_ / name, image);
+  ++next_number_;
+  width_ = image.cols;
+  height_ = image.rows;
+  for (const Label& label : labels) {
+    if (!label.visible) continue;
+    DatasetItem item;
+    item.file = name;
+    item.point = label.point;
+    item.cell = CellOf(label.point.u, label.point.v, grid_);
+    item.kind = label.kind;
+    item.source = source;
+    char row[256];
+    std::snprintf(row, sizeof row, "%s,%.6f,%.6f,%d,%s,", name, item.point.u, item.point.v, item.cell,
+                  ToString(item.kind));
+    csv_ << row << source << "\n" << std::flush;
+    if (!csv_) throw Error((dir_ / "labels.csv").string() + ": write failed (disk full?)");
+    items_.push_back(std::move(item));
+  }
+  char row[96];
+  std::snprintf(row, sizeof row, "%s,%lld,%.6f\n", name, static_cast<long long>(index), stamp_s);
+  frames_csv_ << row << std::flush;
+  if (!frames_csv_) throw Error((dir_ / "frames.csv").string() + ": write failed (disk full?)");
+  ++frames_;
+  return name;
+}
+
+namespace {
+
+void WriteManifestFile(const fs::path& dir, int grid, int width, int height, size_t count, size_t frames,
+                       const std::string& made_by) {
+  nlohmann::json m = {{"format", "mimic-dataset"}, {"version", 1},       {"grid", grid},
+                      {"width", width},            {"height", height},   {"count", count},
+                      {"frames", frames},          {"made_by", made_by}, {"created", Now()}};
+  WriteFileAtomic(dir / "manifest.json", m.dump(2) + "\n");
+}
+
+std::string MadeBy(const fs::path& dir) {
+  try {
+    return nlohmann::json::parse(ReadFile(dir / "manifest.json")).value("made_by", "");
+  } catch (const std::exception&) {
+    return "";
+  }
+}
+
+}  // namespace
+
 void DatasetWriter::WriteManifest() {
-  nlohmann::json m = {{"format", "mimic-dataset"}, {"version", 1},       {"grid", grid_},
-                      {"width", width_},           {"height", height_}, {"count", items_.size()},
-                      {"made_by", made_by_},       {"created", Now()}};
-  WriteFileAtomic(dir_ / "manifest.json", m.dump(2) + "\n");
+  WriteManifestFile(dir_, grid_, width_, height_, items_.size(), frames_, made_by_);
+}
+
+LabelBook::LabelBook(const fs::path& dir) : dataset_(Dataset::Load(dir)), items_(dataset_.items()) {}
+
+const DatasetItem* LabelBook::Find(const std::string& file, LabelKind kind) const {
+  for (const DatasetItem& item : items_) {
+    if (item.file == file && item.kind == kind) return &item;
+  }
+  return nullptr;
+}
+
+void LabelBook::Set(const std::string& file, LabelKind kind, ImagePoint point, const std::string& source) {
+  if (!(point.u >= 0 && point.u <= 1 && point.v >= 0 && point.v <= 1)) {
+    throw Error("label of " + file + ": u, v must lie in [0, 1]");
+  }
+  if (source.find_first_of(",\n\r") != std::string::npos) {
+    throw Error("label source '" + source + "' must not contain a comma or a line break");
+  }
+  DatasetItem item{file, point, CellOf(point.u, point.v, dataset_.grid()), kind, source};
+  for (DatasetItem& existing : items_) {
+    if (existing.file == file && existing.kind == kind) {
+      existing = item;
+      return;
+    }
+  }
+  items_.push_back(std::move(item));
+}
+
+bool LabelBook::Remove(const std::string& file, LabelKind kind) {
+  const auto it = std::find_if(items_.begin(), items_.end(),
+                               [&](const DatasetItem& i) { return i.file == file && i.kind == kind; });
+  if (it == items_.end()) return false;
+  items_.erase(it);
+  return true;
+}
+
+void LabelBook::Save() {
+  std::string text = std::string(kHeader) + "\n";
+  char row[256];
+  for (const DatasetItem& item : items_) {
+    std::snprintf(row, sizeof row, "%s,%.6f,%.6f,%d,%s,", item.file.c_str(), item.point.u, item.point.v, item.cell,
+                  ToString(item.kind));
+    text += row + item.source + "\n";
+  }
+  const fs::path& dir = dataset_.dir();
+  WriteFileAtomic(dir / "labels.csv", text);
+  WriteManifestFile(dir, dataset_.grid(), dataset_.width(), dataset_.height(), items_.size(),
+                    dataset_.frames().size(), MadeBy(dir));
 }
 
 }  // namespace mimic

@@ -8,6 +8,8 @@ namespace mimic {
 StageInfo CollectStageInfo();
 StageInfo DemonstrateStageInfo();
 StageInfo EvaluateStageInfo();
+StageInfo LabelStageInfo();
+StageInfo RecordStageInfo();
 StageInfo PreviewStageInfo();
 StageInfo TrainEstimatorStageInfo();
 StageInfo TrainPolicyStageInfo();

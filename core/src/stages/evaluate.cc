@@ -32,32 +32,6 @@ void Path(cv::Mat& img, const std::vector<ImagePoint>& pts, size_t upto, cv::Sca
   for (size_t t = 1; t < std::min(upto, pts.size()); ++t) cv::line(img, At(pts[t - 1], img), At(pts[t], img), colour, width, cv::LINE_AA);
 }
 
-// Writes BGR frames into an MP4 through ffmpeg's standard input.
-class VideoPipe {
- public:
-  VideoPipe(const fs::path& path, int width, int height, double fps) {
-    if (std::system("command -v ffmpeg > /dev/null 2>&1") != 0) return;
-    const std::string cmd = "ffmpeg -y -loglevel error -f rawvideo -pix_fmt bgr24 -s " + std::to_string(width) + "x" +
-                            std::to_string(height) + " -r " + std::to_string(fps) +
-                            " -i - -pix_fmt yuv420p -vf 'pad=ceil(iw/2)*2:ceil(ih/2)*2' '" + path.string() + "'";
-    pipe_ = ::popen(cmd.c_str(), "w");
-  }
-  ~VideoPipe() { Close(); }
-  bool open() const { return pipe_ != nullptr; }
-  void Write(const cv::Mat& frame) {
-    if (pipe_) std::fwrite(frame.data, 1, frame.total() * frame.elemSize(), pipe_);
-  }
-  bool Close() {
-    if (!pipe_) return false;
-    const int rc = ::pclose(pipe_);
-    pipe_ = nullptr;
-    return rc == 0;
-  }
-
- private:
-  FILE* pipe_ = nullptr;
-};
-
 class EvaluateStage : public Stage {
  public:
   void Run(StageContext& ctx) override {

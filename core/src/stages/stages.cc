@@ -6,7 +6,7 @@ Stage::~Stage() = default;
 
 const std::vector<StageInfo>& BuiltInStages() {
   static const std::vector<StageInfo> stages = {
-      CollectStageInfo(), TrainEstimatorStageInfo(), DemonstrateStageInfo(),
+      RecordStageInfo(), LabelStageInfo(), CollectStageInfo(), TrainEstimatorStageInfo(), DemonstrateStageInfo(),
       TrainPolicyStageInfo(), EvaluateStageInfo(), PreviewStageInfo()};
   return stages;
 }

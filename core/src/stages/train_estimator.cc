@@ -186,8 +186,8 @@ class TrainEstimatorStage : public Stage {
       WriteFileAtomic(state_file, nlohmann::json({{"epoch", epoch}, {"best", best}, {"best_epoch", best_epoch},
                                                   {"since_best", since_best}, {"learning_rate", lr}}).dump(2));
       char note[160];
-      std::snprintf(note, sizeof note, "loss %.4f  val acc %.4f (hand %.3f robot %.3f)  best %.4f @%lld",
-                    loss_sum / std::max<int64_t>(1, batches), e.accuracy, e.accuracy_hand, e.accuracy_robot, best,
+      std::snprintf(note, sizeof note, "loss %.4f  val acc %.4f (%s)  best %.4f @%lld",
+                    loss_sum / std::max<int64_t>(1, batches), e.accuracy, PerKind(e).c_str(), best,
                     static_cast<long long>(best_epoch));
       progress.Update(epoch, note);
     }
@@ -209,8 +209,19 @@ class TrainEstimatorStage : public Stage {
     if (!std::isnan(e.accuracy_hand)) ctx.result.metrics["val_accuracy_hand"] = e.accuracy_hand;
     if (!std::isnan(e.accuracy_robot)) ctx.result.metrics["val_accuracy_robot"] = e.accuracy_robot;
     if (fs::exists(weights)) ctx.result.artifacts["weights"] = fs::absolute(weights).string();
-    spdlog::info("train_estimator: validation accuracy {:.4f} (hand {:.4f}, robot {:.4f}), within one cell {:.4f}, "
-                 "soft-argmax error {:.3f} cells", e.accuracy, e.accuracy_hand, e.accuracy_robot, e.within_one, e.error_cells);
+    spdlog::info("train_estimator: validation accuracy {:.4f} ({}), within one cell {:.4f}, "
+                 "soft-argmax error {:.3f} cells", e.accuracy, PerKind(e), e.within_one, e.error_cells);
+  }
+
+  // "hand 0.991 robot 0.975", leaving out a kind the validation frames do not have.
+  static std::string PerKind(const Evaluation& e) {
+    std::string s;
+    char buf[32];
+    if (!std::isnan(e.accuracy_hand)) s += (std::snprintf(buf, sizeof buf, "hand %.3f", e.accuracy_hand), buf);
+    if (!std::isnan(e.accuracy_robot)) {
+      s += (s.empty() ? "" : " ") + (std::snprintf(buf, sizeof buf, "robot %.3f", e.accuracy_robot), std::string(buf));
+    }
+    return s;
   }
 
   static void Plots(const fs::path& metrics_path, const fs::path& out) {

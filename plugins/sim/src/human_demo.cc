@@ -28,6 +28,10 @@ ParamSchema HumanDemo::Schema() {
   s.DoubleList("random_box", {0.05, -0.3, 0.05, 0.45, 0.3, 0.4},
                "random mode: fingertip box, x y z min then x y z max")
       .Size(6).Unit("m");
+  s.DoubleList("marker", {},
+               "a coloured thimble on the index fingertip, R G B in [0, 1] (empty: none): a glove "
+               "marker that color_marker can find, for pre-labelling recordings")
+      .Range(0, 1);
   return s;
 }
 
@@ -58,6 +62,13 @@ HumanDemo::HumanDemo(const ComponentContext& ctx)
   box_lo_ = Eigen::Vector3d(b[0], b[1], b[2]);
   box_hi_ = Eigen::Vector3d(b[3], b[4], b[5]);
 
+  const auto& m = p.GetDoubles("marker");
+  if (!m.empty() && m.size() != 3) {
+    throw Error("component '" + ctx.name() + "': parameter 'marker' needs R G B (3 numbers) or nothing; got " +
+                std::to_string(m.size()));
+  }
+  if (m.size() == 3) marker_colour_ = Eigen::Vector4f(float(m[0]), float(m[1]), float(m[2]), 1.0f);
+  marker_.kind = Shape::Kind::kSphere;
   palm_.kind = Shape::Kind::kBox;
   finger_.kind = Shape::Kind::kCylinder;
   thumb_.kind = Shape::Kind::kCylinder;
@@ -132,6 +143,12 @@ void HumanDemo::Pose(const Eigen::Vector3d& tip, double yaw) {
   place(palm_, Eigen::Vector3d(0, 1.5 * spacing, finger_len + palm_.size.z() / 2), upright);
   place(thumb_, Eigen::Vector3d(0.005 * k, -0.02 * k, finger_len + 0.015 * k),
         Eigen::AngleAxisd(-0.6, Eigen::Vector3d::UnitX()).toRotationMatrix());
+  if (marker_colour_.w() > 0) {
+    // The thimble: a sphere round the fingertip, a little wider than the finger.
+    marker_.size = Eigen::Vector3d::Constant(finger_r * 1.5);
+    place(marker_, Eigen::Vector3d(0, 0, finger_r * 0.5), upright);
+    hand_.back().rgba = marker_colour_;
+  }
 }
 
 Status HumanDemo::Grab(Frame& out) {

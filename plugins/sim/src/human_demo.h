@@ -52,7 +52,8 @@ class HumanDemo : public Camera {
   std::mt19937_64 rng_;
   int64_t index_ = 0;
 
-  Shape palm_, finger_, thumb_;
+  Shape palm_, finger_, thumb_, marker_;
+  Eigen::Vector4f marker_colour_ = Eigen::Vector4f::Zero();  // alpha 0: no marker
   std::vector<Visual> hand_, visuals_;
   cv::Mat scratch_;
 };

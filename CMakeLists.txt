@@ -59,6 +59,8 @@ include(MimicPlugin)
 add_subdirectory(sdk)
 add_subdirectory(core)
 add_subdirectory(plugins)
+# The real-arm driver example ships as a plugin too (configs/real_arm.yaml uses it).
+add_subdirectory(sdk/examples/serial_arm)
 
 if(MIMIC_BUILD_TESTS)
   enable_testing()

@@ -17,6 +17,7 @@ add_library(mimic_core STATIC
   src/stages/collect.cc
   src/stages/demonstrate.cc
   src/stages/evaluate.cc
+  src/stages/exercise.cc
   src/stages/label.cc
   src/stages/preview.cc
   src/stages/record.cc

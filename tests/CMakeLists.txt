@@ -53,11 +53,19 @@ target_compile_definitions(mimic_tests PRIVATE
   MIMIC_BUILTIN_PLUGIN_DIR="${MIMIC_PLUGIN_OUTPUT_DIR}")
 gtest_discover_tests(mimic_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 120)
 
+add_executable(mimic_arm_driver_tests arm_driver_test.cc)
+target_include_directories(mimic_arm_driver_tests PRIVATE "${PROJECT_SOURCE_DIR}/sdk/examples/serial_arm")
+target_link_libraries(mimic_arm_driver_tests PRIVATE mimic_core util GTest::gtest_main GTest::gmock)
+add_dependencies(mimic_arm_driver_tests serial_arm mimic_camera)
+target_compile_definitions(mimic_arm_driver_tests PRIVATE MIMIC_BUILTIN_PLUGIN_DIR="${MIMIC_PLUGIN_OUTPUT_DIR}")
+gtest_discover_tests(mimic_arm_driver_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 120)
+
 add_executable(mimic_cli_tests cli_test.cc)
 target_link_libraries(mimic_cli_tests PRIVATE GTest::gtest_main nlohmann_json::nlohmann_json)
-add_dependencies(mimic_cli_tests mimic_test_plugins mimic mimic_camera mimic_vision mimic_highgui)
+add_dependencies(mimic_cli_tests mimic_test_plugins mimic mimic_camera mimic_vision mimic_highgui serial_arm)
 target_compile_definitions(mimic_cli_tests PRIVATE
   MIMIC_EXE="$<TARGET_FILE:mimic>"
+  MIMIC_FAKE_ARM="$<TARGET_FILE:mimic_fake_arm>"
   MIMIC_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
   MIMIC_TEST_GOOD_DIR="${good_dir}"
   MIMIC_TEST_BROKEN_DIR="${broken_dir}")

@@ -291,4 +291,44 @@ TEST(Cli, CtrlCDuringRecordKeepsEveryFrame) {
   fs::remove_all(d);
 }
 
+TEST(Cli, ArmBringUpRunsOnTheFakeArmByChangingOneComponent) {
+  const fs::path d = TempDir("bringup");
+  const int port = 20000 + ::getpid() % 20000;
+  const pid_t fake = ::fork();
+  if (fake == 0) {
+    ::freopen("/dev/null", "w", stdout);
+    const std::string p = std::to_string(port);
+    ::execl(MIMIC_FAKE_ARM, MIMIC_FAKE_ARM, "--tcp", p.c_str(), nullptr);
+    ::_exit(127);
+  }
+  // The shipped pipeline, with a free port and shorter swings.
+  std::ifstream in(std::string(MIMIC_SOURCE_DIR) + "/configs/arm_bringup.yaml");
+  std::string yaml((std::istreambuf_iterator<char>(in)), {});
+  for (size_t at; (at = yaml.find("5555")) != std::string::npos;) yaml.replace(at, 4, std::to_string(port));
+  yaml.replace(yaml.find("seconds_per_joint: 2.0"), 22, "seconds_per_joint: 0.3");
+  std::ofstream(d / "bringup.yaml") << yaml;
+  Result r;
+  for (int attempt = 0; attempt < 50; ++attempt) {  // until the fake arm listens
+    r = Mimic("run " + (d / "bringup.yaml").string() + " --run-dir " + (d / "run").string());
+    if (r.status == 0 || r.output.find("cannot connect") == std::string::npos) break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  }
+  ::kill(fake, SIGTERM);
+  ::waitpid(fake, nullptr, 0);
+  ASSERT_EQ(r.status, 0) << r.output;
+  std::ifstream summary(d / "run/summary.json");
+  const auto j = nlohmann::json::parse(summary);
+  const auto& m = j["stages"][0]["metrics"];
+  const std::vector<std::pair<std::string, double>> joints = {{"j0", 1.0}, {"j3", 1.5}, {"j5", 2.0}};
+  for (const auto& [joint, max_velocity] : joints) {
+    // The fake arm answers each command with the state before it: one control period behind,
+    // so it trails by less than one period's motion at full speed.
+    EXPECT_NEAR(m["lag_s_" + joint].get<double>(), 0.0333, 1e-3) << joint;
+    EXPECT_LT(m["error_rad_" + joint].get<double>(), max_velocity * 0.0333) << joint;
+    EXPECT_GT(m["error_rad_" + joint].get<double>(), 0.0) << joint;
+  }
+  EXPECT_TRUE(fs::exists(d / "run/01_exercise/joints.png"));
+  fs::remove_all(d);
+}
+
 }  // namespace

@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
-# Installs mimic from the build tree into a fresh prefix, builds sdk/examples/hello_plugin out of
-# tree against it with find_package(mimic), and loads the result with the installed host.
+# Installs mimic from the build tree into a fresh prefix, builds sdk/examples/hello_plugin and
+# sdk/examples/serial_arm out of tree against it with find_package(mimic), and loads the results
+# with the installed host.
 # Usage: install_test.sh BUILD_DIR SOURCE_DIR WORK_DIR
 set -euo pipefail
 build=$1 src=$2 work=$3
@@ -24,4 +25,12 @@ grep -q "$prefix/lib/mimic/plugins  (built-in)" "$work/plugins.txt"
 cp "$src/sdk/examples/hello_plugin/hello.yaml" "$work/hello.yaml"
 "$prefix/bin/mimic" --plugin-path "$plugin_dir" run "$work/hello.yaml" --runs "$work/runs"
 grep -q '"status": "ok"' "$work/runs/latest/summary.json"
+
+# The real-arm driver example builds out of tree too, and the installed host loads it.
+cmake -S "$src/sdk/examples/serial_arm" -B "$work/serial_arm" -G Ninja \
+  -DCMAKE_PREFIX_PATH="$prefix" -DCMAKE_BUILD_TYPE=Release > "$work/configure_arm.log"
+cmake --build "$work/serial_arm" > "$work/build_arm.log"
+test -f "$work/serial_arm/serial_arm.so"
+test -x "$work/serial_arm/mimic_fake_arm"
+"$prefix/bin/mimic" --plugin-path "$work/serial_arm" inspect serial_arm | grep -q "max_following_error"
 echo "install test: ok"

@@ -8,6 +8,7 @@ namespace mimic {
 StageInfo CollectStageInfo();
 StageInfo DemonstrateStageInfo();
 StageInfo EvaluateStageInfo();
+StageInfo ExerciseStageInfo();
 StageInfo LabelStageInfo();
 StageInfo RecordStageInfo();
 StageInfo PreviewStageInfo();

@@ -7,7 +7,7 @@ Stage::~Stage() = default;
 const std::vector<StageInfo>& BuiltInStages() {
   static const std::vector<StageInfo> stages = {
       RecordStageInfo(), LabelStageInfo(), CollectStageInfo(), TrainEstimatorStageInfo(), DemonstrateStageInfo(),
-      TrainPolicyStageInfo(), EvaluateStageInfo(), PreviewStageInfo()};
+      TrainPolicyStageInfo(), EvaluateStageInfo(), PreviewStageInfo(), ExerciseStageInfo()};
   return stages;
 }
 

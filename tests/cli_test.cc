@@ -123,6 +123,20 @@ TEST(Cli, InspectUnknownSuggests) {
   EXPECT_THAT(r.output, HasSubstr("did you mean 'color_marker'?"));
 }
 
+TEST(Cli, EveryShippedConfigValidates) {
+  std::string files;
+  int n = 0;
+  for (const auto& e : fs::directory_iterator(std::string(MIMIC_SOURCE_DIR) + "/configs")) {
+    if (e.path().extension() == ".yaml") files += " " + e.path().string(), ++n;
+  }
+  const Result r = Mimic("check" + files);
+  EXPECT_EQ(r.status, 0) << r.output;
+  EXPECT_GE(n, 8);
+  size_t oks = 0;
+  for (size_t at = 0; (at = r.output.find(": ok (", at)) != std::string::npos; ++at) ++oks;
+  EXPECT_EQ(oks, static_cast<size_t>(n)) << r.output;
+}
+
 TEST(Cli, CheckShippedConfigs) {
   const Result r = Mimic(std::string("check ") + MIMIC_SOURCE_DIR + "/configs/preview.yaml --build");
   EXPECT_EQ(r.status, 0) << r.output;

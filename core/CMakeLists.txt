@@ -27,6 +27,7 @@ add_library(mimic_core STATIC
   src/text.cc
   src/ui/display.cc
   src/validate.cc
+  src/watchdog.cc
 )
 target_include_directories(mimic_core PUBLIC "${CMAKE_CURRENT_SOURCE_DIR}/src")
 target_compile_definitions(mimic_core PRIVATE

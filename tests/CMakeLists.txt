@@ -28,6 +28,7 @@ add_executable(mimic_tests
   params_test.cc
   pipeline_test.cc
   preview_test.cc
+  fault_test.cc
   realworld_test.cc
   training_test.cc
   loop_test.cc

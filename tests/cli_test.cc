@@ -10,6 +10,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <random>
 #include <sstream>
 #include <thread>
 
@@ -342,6 +343,118 @@ TEST(Cli, ArmBringUpRunsOnTheFakeArmByChangingOneComponent) {
     EXPECT_GT(m["error_rad_" + joint].get<double>(), 0.0) << joint;
   }
   EXPECT_TRUE(fs::exists(d / "run/01_exercise/joints.png"));
+  fs::remove_all(d);
+}
+
+// A training run killed with SIGKILL at random moments (seeded) never corrupts its run folder or
+// its last checkpoint, and resuming finishes it with every epoch done exactly once.
+TEST(Cli, SigkillAtRandomMomentsThenResumeFinishesTheRun) {
+  const fs::path d = TempDir("sigkill");
+  std::ofstream(d / "p.yaml") << R"(name: learn
+seed: 4
+components:
+  cam:
+    interface: camera
+    plugin: pattern_camera
+    params: {width: 32, height: 32, motion: random, radius: 0.12, noise: 2}
+  cnn:
+    interface: estimator
+    plugin: imitation_cnn
+    params: {grid: 2, input: 16, channels: [4, 8, 8], hidden: 16}
+stages:
+  - stage: collect
+    params: {hand_camera: cam, robot_frames: 0, hand_frames: 600, grid: 2}
+  - stage: train_estimator
+    params: {estimator: cnn, epochs: 200, patience: 1000, learning_rate: 0.003}
+  - stage: preview
+    params: {camera: cam, estimator: cnn, frames: 50, save_frames: false}
+)";
+  const std::string pipeline = (d / "p.yaml").string(), run = (d / "run").string();
+  std::mt19937 rng(20261212);
+  std::uniform_int_distribution<int> delay_ms(100, 700);
+  int kills = 0;
+  for (int attempt = 0; attempt < 5; ++attempt) {
+    const pid_t pid = ::fork();
+    if (pid == 0) {
+      ::freopen("/dev/null", "w", stdout);
+      ::freopen("/dev/null", "w", stderr);
+      if (attempt == 0) {
+        ::execl(MIMIC_EXE, MIMIC_EXE, "run", pipeline.c_str(), "--run-dir", run.c_str(), nullptr);
+      } else {
+        ::execl(MIMIC_EXE, MIMIC_EXE, "run", pipeline.c_str(), "--resume", run.c_str(), nullptr);
+      }
+      ::_exit(127);
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(delay_ms(rng)));
+    const bool killed = ::kill(pid, SIGKILL) == 0;
+    int raw = 0;
+    ::waitpid(pid, &raw, 0);
+    if (killed && WIFSIGNALED(raw)) {
+      ++kills;
+    } else {
+      // It ended by itself before the kill: that must have been success (the run finished).
+      EXPECT_TRUE(WIFEXITED(raw) && WEXITSTATUS(raw) == 0) << "attempt " << attempt << " ended with " << raw;
+    }
+    // Whatever the moment: the files that exist are whole.
+    if (fs::exists(d / "run/summary.json")) {
+      std::ifstream in(d / "run/summary.json");
+      EXPECT_NO_THROW(nlohmann::json::parse(in)) << "after kill " << attempt;
+    }
+    const fs::path ckpt = d / "run/02_train_estimator/checkpoint";
+    if (fs::exists(ckpt)) {
+      EXPECT_TRUE(fs::exists(ckpt / "checkpoint.bin")) << "after kill " << attempt;
+      std::ifstream in(ckpt / "progress.json");
+      EXPECT_NO_THROW(nlohmann::json::parse(in)) << "after kill " << attempt;
+    }
+  }
+  EXPECT_GE(kills, 3);  // most attempts were killed mid-run
+  const Result r = Mimic("run " + pipeline + " --resume " + run);
+  ASSERT_EQ(r.status, 0) << r.output;
+  std::ifstream in(d / "run/summary.json");
+  const auto j = nlohmann::json::parse(in);
+  EXPECT_EQ(j["status"], "ok");
+  EXPECT_EQ(j["stages"][0]["metrics"]["hand_frames"], 600.0);
+  EXPECT_EQ(j["stages"][1]["metrics"]["epochs"], 200.0);
+  EXPECT_GT(j["stages"][2]["metrics"]["cell_accuracy"].get<double>(), 0.8);
+  // Every epoch exactly once in metrics.csv, in order.
+  std::ifstream metrics(d / "run/02_train_estimator/metrics.csv");
+  std::string line;
+  std::getline(metrics, line);
+  int expected = 1;
+  while (std::getline(metrics, line)) EXPECT_EQ(std::stoi(line), expected++) << line;
+  EXPECT_EQ(expected, 201);
+  // The dataset holds exactly what collect wanted, every row's image on disk (Dataset checks).
+  EXPECT_EQ(CountLines(d / "run/01_collect/dataset/labels.csv"), 601);
+  fs::remove_all(d);
+}
+
+TEST(Cli, AStalledPluginEndsTheRunWithTheRobotsStoppedAndTheSummaryWritten) {
+  const fs::path d = TempDir("stall");
+  std::ofstream(d / "p.yaml") << R"(name: stall
+components:
+  cam: {interface: camera, plugin: test_camera, params: {frames: 1000000}}
+  demo_cam: {interface: camera, plugin: test_camera, params: {frames: 12}}
+  est: {interface: estimator, plugin: brightest_cell}
+  robot: {interface: robot, plugin: test_robot}
+  explorer: {interface: explorer, plugin: constant_explorer, params: {value: 0.0}}
+  g: {interface: policy, plugin: glitch_policy, params: {fault: stall, after: 5, stall: 60}}
+stages:
+  - stage: demonstrate
+    params: {camera: demo_cam, estimator: est, save_frames: false}
+  - stage: train_policy
+    params: {robot: robot, camera: cam, estimator: est, policy: g, explorer: explorer, episodes: 2, stall_timeout: 0.5}
+)";
+  const auto start = std::chrono::steady_clock::now();
+  const Result r = Mimic(kGood + " run " + (d / "p.yaml").string() + " --run-dir " + (d / "run").string());
+  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  EXPECT_EQ(r.status, 1) << r.output;
+  EXPECT_LT(seconds, 10.0);  // not the plugin's 60 s
+  EXPECT_THAT(r.output, HasSubstr("policy 'g' (glitch_policy): Update has not returned for"));
+  std::ifstream in(d / "run/summary.json");
+  const auto j = nlohmann::json::parse(in);
+  EXPECT_EQ(j["status"], "failed");
+  EXPECT_EQ(j["stages"][1]["status"], "failed");
+  EXPECT_THAT(j["error"].get<std::string>(), HasSubstr("the plugin is stalled; the robots were stopped"));
   fs::remove_all(d);
 }
 

@@ -5,6 +5,8 @@
 #include <fstream>
 
 #include <mimic/error.h>
+#include <mimic/files.h>
+#include <unistd.h>
 #include <mimic/image_io.h>
 #include <opencv2/core.hpp>
 
@@ -74,6 +76,77 @@ TEST(ImageIo, TruncatedAndMissingFilesNameThePath) {
 TEST(ImageIo, UnsupportedTypeIsRefused) {
   cv::Mat f(4, 4, CV_32FC1, cv::Scalar(0.5));
   EXPECT_THROW(WritePng(Temp("f.png"), f), Error);
+}
+
+}  // namespace
+}  // namespace mimic
+
+namespace mimic {
+namespace {
+
+namespace fs = std::filesystem;
+
+class FilesTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = fs::temp_directory_path() / ("mimic_files_" + std::to_string(::getpid()));
+    fs::remove_all(dir_);
+    fs::create_directories(dir_);
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+  fs::path dir_;
+};
+
+std::string Version(const fs::path& dir) { return ReadFile(dir / "v.txt"); }
+
+void WriteVersion(FolderCommit& c, const std::string& v) {
+  const fs::path next = c.Begin();
+  WriteFileAtomic(next / "v.txt", v);
+  WriteFileAtomic(next / "other.txt", v + v);
+  c.Commit();
+}
+
+TEST_F(FilesTest, FolderCommitSwapsWholeFolders) {
+  FolderCommit c(dir_ / "ckpt");
+  EXPECT_FALSE(c.Recover());
+  WriteVersion(c, "1");
+  WriteVersion(c, "2");
+  EXPECT_EQ(Version(dir_ / "ckpt"), "2");
+  EXPECT_EQ(ReadFile(dir_ / "ckpt/other.txt"), "22");
+  EXPECT_FALSE(fs::exists(dir_ / "ckpt.new"));
+  EXPECT_FALSE(fs::exists(dir_ / "ckpt.old"));
+}
+
+TEST_F(FilesTest, FolderCommitRecoversFromACrashAtEachPoint) {
+  FolderCommit c(dir_ / "ckpt");
+  WriteVersion(c, "1");
+  // Killed while writing the next one: the half-written folder is dropped, the last one kept.
+  WriteFileAtomic(c.Begin() / "v.txt", "2-half");
+  ASSERT_TRUE(c.Recover());
+  EXPECT_EQ(Version(dir_ / "ckpt"), "1");
+  EXPECT_FALSE(fs::exists(dir_ / "ckpt.new"));
+  // Killed between the two renames (the old one moved aside, the new not yet in place): the
+  // old one comes back.
+  WriteFileAtomic(c.Begin() / "v.txt", "2");
+  fs::rename(dir_ / "ckpt", dir_ / "ckpt.old");
+  ASSERT_TRUE(c.Recover());
+  EXPECT_EQ(Version(dir_ / "ckpt"), "1");
+  // Killed after the new one is in place, before the old one is deleted.
+  fs::create_directories(dir_ / "ckpt.old");
+  ASSERT_TRUE(c.Recover());
+  EXPECT_FALSE(fs::exists(dir_ / "ckpt.old"));
+  EXPECT_EQ(Version(dir_ / "ckpt"), "1");
+}
+
+TEST_F(FilesTest, TruncateCsvRowsKeepsTheHeaderAndRowsUpToTheCheckpoint) {
+  const fs::path csv = dir_ / "m.csv";
+  WriteFileAtomic(csv, "epoch,loss\n1,0.5\n2,0.4\n3,0.3\n4,0.2\n5,0.1");  // the last line cut off mid-write
+  TruncateCsvRows(csv, 3);
+  EXPECT_EQ(ReadFile(csv), "epoch,loss\n1,0.5\n2,0.4\n3,0.3\n");
+  TruncateCsvRows(csv, 0);
+  EXPECT_EQ(ReadFile(csv), "epoch,loss\n");
+  TruncateCsvRows(dir_ / "absent.csv", 3);  // nothing to do
+  EXPECT_FALSE(fs::exists(dir_ / "absent.csv"));
 }
 
 }  // namespace

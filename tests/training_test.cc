@@ -73,7 +73,7 @@ TEST_F(TrainingTest, TheCnnLearnsAndTheRunFolderHasItsPictures) {
   const double accuracy = s["stages"][1]["metrics"]["val_accuracy"];
   EXPECT_GT(accuracy, 0.85) << "chance is 0.25";
   EXPECT_GT(s["stages"][2]["metrics"]["cell_accuracy"].get<double>(), 0.85);
-  for (const char* f : {"metrics.csv", "curves.png", "confusion.png", "weights.bin", "checkpoint.bin"}) {
+  for (const char* f : {"metrics.csv", "curves.png", "confusion.png", "weights.bin", "checkpoint/checkpoint.bin", "checkpoint/progress.json"}) {
     EXPECT_TRUE(fs::exists(dir_ / "run/02_train_estimator" / f)) << f;
   }
   EXPECT_EQ(MetricRows(), 6);
@@ -83,7 +83,7 @@ TEST_F(TrainingTest, TheCnnLearnsAndTheRunFolderHasItsPictures) {
 TEST_F(TrainingTest, AnInterruptedRunResumesFromItsLastCheckpoint) {
   // Stop once the second epoch's checkpoint is on disk.
   std::thread stopper([this] {
-    const fs::path state = dir_ / "run/02_train_estimator/progress.json";
+    const fs::path state = dir_ / "run/02_train_estimator/checkpoint/progress.json";
     for (int i = 0; i < 6000; ++i) {
       std::this_thread::sleep_for(std::chrono::milliseconds(5));
       try {

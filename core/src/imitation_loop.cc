@@ -4,6 +4,7 @@
 #include <cmath>
 
 #include <mimic/stop.h>
+#include <spdlog/spdlog.h>
 
 namespace mimic {
 
@@ -18,8 +19,79 @@ ImitationLoop::ImitationLoop(ComponentSet& components, const LoopComponents& nam
       estimator_(components.Get<PositionEstimator>(names.estimator)),
       policy_(components.Get<Policy>(names.policy)),
       explorer_(names.explorer.empty() ? nullptr : &components.Get<Explorer>(names.explorer)),
-      info_(robot_.Info()) {
+      info_(robot_.Info()),
+      camera_info_(camera_.Info()) {
   if (demo.size() < 2) throw Error("the demonstration is shorter than two steps");
+  auto call = [&](const char* interface, const std::string& name, const char* method) {
+    return std::string(interface) + " '" + name + "' (" + components.PluginOf(name) + "): " + method;
+  };
+  grab_ = call("camera", names.camera, "Grab");
+  locate_ = call("estimator", names.estimator, "Locate");
+  act_ = call("policy", names.policy, "Act");
+  perturb_ = names.explorer.empty() ? "" : call("explorer", names.explorer, "Perturb");
+  apply_ = call("robot", names.robot, "Apply");
+  state_ = call("robot", names.robot, "State");
+  update_ = call("policy", names.policy, "Update");
+  if (options.stall_timeout_s > 0) {
+    ComponentSet* set = &components;
+    watchdog_ = std::make_unique<Watchdog>(options.stall_timeout_s,
+                                           [set](const std::string&, double) { set->StopRobots(); });
+  }
+}
+
+std::string ImitationLoop::FrameProblem(const Status& grab, const Frame& frame) const {
+  if (!grab.ok()) return std::string("failed: ") + ToString(grab.code()) + ": " + grab.message();
+  if (frame.image.empty()) return "returned an empty image";
+  if (frame.image.type() != CV_8UC3) return "returned an image that is not 8-bit BGR (CV_8UC3)";
+  if (frame.image.cols != camera_info_.width || frame.image.rows != camera_info_.height) {
+    return "returned a " + std::to_string(frame.image.cols) + "x" + std::to_string(frame.image.rows) +
+           " image, but Info() says " + std::to_string(camera_info_.width) + "x" + std::to_string(camera_info_.height);
+  }
+  return {};
+}
+
+std::string ImitationLoop::EstimateProblem(const Status& locate, const Estimate& e) const {
+  if (!locate.ok()) return std::string("failed: ") + ToString(locate.code()) + ": " + locate.message();
+  const size_t cells = size_t(demo_.grid) * size_t(demo_.grid);
+  if (e.grid != demo_.grid || e.probs.size() != cells) {
+    return "returned " + std::to_string(e.probs.size()) + " cell probabilities on a " + std::to_string(e.grid) +
+           "x" + std::to_string(e.grid) + " grid; the demonstration's grid is " + std::to_string(demo_.grid) + "x" +
+           std::to_string(demo_.grid);
+  }
+  for (float p : e.probs) {
+    if (!std::isfinite(p) || p < 0) return "returned a cell probability that is " + std::to_string(p);
+  }
+  if (e.found() && !(e.point.u >= 0 && e.point.u <= 1 && e.point.v >= 0 && e.point.v <= 1)) {
+    return "returned a point outside the image (u " + std::to_string(e.point.u) + ", v " +
+           std::to_string(e.point.v) + ")";
+  }
+  return {};
+}
+
+void ImitationLoop::CheckJoints(const JointState& joints) const {
+  const size_t n = info_.joints.size();
+  if (joints.position.size() != n || joints.velocity.size() != n) {
+    throw Error(state_ + " returned " + std::to_string(joints.position.size()) + " positions and " +
+                std::to_string(joints.velocity.size()) + " velocities for " + std::to_string(n) + " joints");
+  }
+  for (size_t i = 0; i < n; ++i) {
+    if (!std::isfinite(joints.position[i]) || !std::isfinite(joints.velocity[i])) {
+      throw Error(state_ + " returned a joint state that is not finite: joint '" + info_.joints[i].name +
+                  "' position " + std::to_string(joints.position[i]) + ", velocity " +
+                  std::to_string(joints.velocity[i]));
+    }
+  }
+}
+
+void ImitationLoop::Glitch(const std::string& component, const std::string& problem, int& in_a_row,
+                           EpisodeResult& result) const {
+  if (!options_.skip_faults) throw Error(component + " " + problem);
+  if (++in_a_row > options_.max_skips) {
+    throw Error(component + " " + problem + " (" + std::to_string(in_a_row) + " in a row; max_skips is " +
+                std::to_string(options_.max_skips) + ")");
+  }
+  ++result.skipped;
+  spdlog::warn("{} {}; step skipped", component, problem);
 }
 
 int ImitationLoop::ObservationSize() const { return int(info_.joints.size()) + 7; }
@@ -41,6 +113,19 @@ void ImitationLoop::Observe(const JointState& joints, const ImagePoint& robot, s
                          double(t) / double(demo_.size() - 1)});
 }
 
+void ImitationLoop::CheckAction(const std::string& call, const std::vector<double>& action) const {
+  if (action.size() != info_.joints.size()) {
+    throw Error(call + " returned " + std::to_string(action.size()) + " action values for " +
+                std::to_string(info_.joints.size()) + " joints");
+  }
+  for (size_t i = 0; i < action.size(); ++i) {
+    if (!std::isfinite(action[i])) {
+      throw Error(call + " returned an action that is not finite: joint '" + info_.joints[i].name + "' " +
+                  std::to_string(action[i]) + " (a diverged network?); the robot was stopped, the last checkpoint is kept");
+    }
+  }
+}
+
 EpisodeResult ImitationLoop::Run(uint64_t seed, int64_t& total_steps, int64_t budget,
                                  const std::function<void(size_t, const Frame&, const StepRecord&)>& on_step) {
   EpisodeResult result;
@@ -49,18 +134,38 @@ EpisodeResult ImitationLoop::Run(uint64_t seed, int64_t& total_steps, int64_t bu
   if (explorer_) explorer_->Reset(seed ^ 0x27d4eb2full);
   const int grid = demo_.grid;
   Frame frame;
-  Estimate estimate;
-  components_.Check(names_.camera, camera_.Grab(frame));
-  components_.Check(names_.estimator, estimator_.Locate(frame, estimate));
+  Estimate estimate, fresh;
+  Watchdog* dog = watchdog_.get();
+  Status s;
+  {
+    WatchedCall w(dog, &grab_);
+    s = camera_.Grab(frame);
+  }
+  if (const std::string problem = FrameProblem(s, frame); !problem.empty()) throw Error(grab_ + " " + problem);
+  {
+    WatchedCall w(dog, &locate_);
+    s = estimator_.Locate(frame, estimate);
+  }
+  if (const std::string problem = EstimateProblem(s, estimate); !problem.empty()) throw Error(locate_ + " " + problem);
   ImagePoint robot_point = estimate.found() ? estimate.point : ImagePoint();
-  JointState joints = robot_.State();
+  JointState joints;
+  {
+    WatchedCall w(dog, &state_);
+    joints = robot_.State();
+  }
+  CheckJoints(joints);
+  int camera_glitches = 0, estimator_glitches = 0, robot_glitches = 0;
   Transition tr;
   std::vector<double> action;
   const size_t steps = demo_.size() - 1;
   result.has_truth = demo_.has_truth;
   for (size_t t = 0; t < steps && !StopRequested(); ++t) {
     Observe(joints, robot_point, t, tr.observation);
-    policy_.Act(tr.observation, action);
+    {
+      WatchedCall w(dog, &act_);
+      policy_.Act(tr.observation, action);
+    }
+    CheckAction(act_, action);
     if (explorer_) {
       ExploreInput in;
       in.observation = &tr.observation;
@@ -70,14 +175,49 @@ EpisodeResult ImitationLoop::Run(uint64_t seed, int64_t& total_steps, int64_t bu
       in.step = int64_t(t);
       in.total_steps = total_steps;
       in.progress = budget > 0 ? std::min(1.0, double(total_steps) / double(budget)) : 1.0;
-      explorer_->Perturb(in, action);
+      {
+        WatchedCall w(dog, &perturb_);
+        explorer_->Perturb(in, action);
+      }
+      CheckAction(perturb_, action);
     }
-    for (double& a : action) a = std::isfinite(a) ? std::clamp(a, -1.0, 1.0) : 0.0;
-    components_.Check(names_.robot, robot_.Apply(action));
-    components_.Check(names_.camera, camera_.Grab(frame));
-    components_.Check(names_.estimator, estimator_.Locate(frame, estimate));
-    if (estimate.found()) robot_point = estimate.point;  // else: where it was last seen
-    joints = robot_.State();
+    for (double& a : action) a = std::clamp(a, -1.0, 1.0);
+    {
+      WatchedCall w(dog, &apply_);
+      s = robot_.Apply(action);
+    }
+    if (s.code() == Status::Code::kTimeout) {
+      Glitch(apply_, std::string("failed: timeout: ") + s.message(), robot_glitches, result);
+    } else if (!s.ok()) {
+      throw Error(apply_ + " failed: " + ToString(s.code()) + ": " + s.message());
+    } else {
+      robot_glitches = 0;
+    }
+    {
+      WatchedCall w(dog, &grab_);
+      s = camera_.Grab(frame);
+    }
+    if (const std::string problem = FrameProblem(s, frame); !problem.empty()) {
+      Glitch(grab_, problem, camera_glitches, result);  // goes on with the last estimate
+    } else {
+      camera_glitches = 0;
+      {
+        WatchedCall w(dog, &locate_);
+        s = estimator_.Locate(frame, fresh);
+      }
+      if (const std::string problem = EstimateProblem(s, fresh); !problem.empty()) {
+        Glitch(locate_, problem, estimator_glitches, result);
+      } else {
+        estimator_glitches = 0;
+        estimate = fresh;
+        if (estimate.found()) robot_point = estimate.point;  // else: where it was last seen
+      }
+    }
+    {
+      WatchedCall w(dog, &state_);
+      joints = robot_.State();
+    }
+    CheckJoints(joints);
     const TaskStatus task = robot_.Task();
 
     StepRecord rec;
@@ -110,8 +250,19 @@ EpisodeResult ImitationLoop::Run(uint64_t seed, int64_t& total_steps, int64_t bu
       tr.terminal = false;  // episodes end on time, not in a terminal state
       policy_.Observe(tr);
       for (int u = 0; u < options_.updates_per_step; ++u) {
-        UpdateStats s = policy_.Update();
-        if (!s.empty()) result.last_update = std::move(s);
+        UpdateStats stats;
+        {
+          WatchedCall w(dog, &update_);
+          stats = policy_.Update();
+        }
+        for (const auto& [key, value] : stats) {
+          if (!std::isfinite(value)) {
+            throw Error(update_ + " reports " + key + " = " + std::to_string(value) + " at step " +
+                        std::to_string(total_steps) + ": training has diverged (try a lower learning rate); "
+                        "the last checkpoint is kept");
+          }
+        }
+        if (!stats.empty()) result.last_update = std::move(stats);
       }
     }
     ++total_steps;

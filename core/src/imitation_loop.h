@@ -5,6 +5,7 @@
 #pragma once
 
 #include <functional>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -16,6 +17,7 @@
 
 #include "component_set.h"
 #include "demonstration.h"
+#include "watchdog.h"
 
 namespace mimic {
 
@@ -27,6 +29,14 @@ struct LoopOptions {
   bool learn = true;
   int updates_per_step = 1;
   double button_bonus = 5.0;  // reward when the button is pressed
+  // What a glitch does: a camera frame that is late or malformed, an estimate that is not a
+  // probability map, a robot command the device answered late. "stop": the run fails, naming the
+  // component and its plugin. "skip": the step goes on with the last good frame or estimate (the
+  // command is not resent), up to max_skips in a row. A robot state or an action that is not
+  // finite always stops: nothing sensible can be done with it.
+  bool skip_faults = false;
+  int max_skips = 5;
+  double stall_timeout_s = 0.0;  // > 0: a plugin call that has not returned after this is fatal
 };
 
 struct StepRecord {
@@ -43,6 +53,7 @@ struct EpisodeResult {
   bool has_truth = false;
   bool pressed = false;
   int64_t press_step = -1;
+  int64_t skipped = 0;  // glitches skipped (skip_faults)
   std::vector<StepRecord> steps;
   UpdateStats last_update;
 };
@@ -63,6 +74,13 @@ class ImitationLoop {
 
  private:
   void Observe(const JointState& joints, const ImagePoint& robot, size_t t, std::vector<double>& out) const;
+  // The checks on what each plugin returns; each returns an empty string when all is well.
+  std::string FrameProblem(const Status& grab, const Frame& frame) const;
+  std::string EstimateProblem(const Status& locate, const Estimate& estimate) const;
+  void CheckJoints(const JointState& joints) const;  // throws
+  void CheckAction(const std::string& call, const std::vector<double>& action) const;  // throws
+  // A glitch of `component`: throws (stop) or counts it (skip) and returns.
+  void Glitch(const std::string& component, const std::string& problem, int& in_a_row, EpisodeResult& result) const;
 
   ComponentSet& components_;
   LoopComponents names_;
@@ -74,6 +92,10 @@ class ImitationLoop {
   Policy& policy_;
   Explorer* explorer_;
   RobotInfo info_;
+  CameraInfo camera_info_;
+  std::unique_ptr<Watchdog> watchdog_;
+  // What the watchdog calls each watched call ("camera 'cam' (sim_camera): Grab").
+  std::string grab_, locate_, act_, perturb_, apply_, state_, update_;
 };
 
 }  // namespace mimic

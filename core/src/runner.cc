@@ -9,6 +9,7 @@
 
 #include <mimic/files.h>
 #include "run_folder.h"
+#include "watchdog.h"
 
 #ifndef MIMIC_VERSION_STRING
 #include <mimic/version.h>
@@ -120,6 +121,20 @@ int RunPipeline(const ValidatedPipeline& pipeline, const RunOptions& options) {
   int status = kExitOk;
   std::string error;
   ComponentSet components;
+  // A failure no stage can catch (a stalled plugin): the watchdog's thread records it here
+  // before the process ends.
+  SetFatalHook([&](const std::string& message) {
+    for (auto& entry : summary["stages"]) {
+      if (entry.value("status", "") == "running") entry["status"] = "failed";
+    }
+    summary["status"] = "failed";
+    summary["error"] = message;
+    summary["finished"] = LocalTimestamp();
+    run.WriteSummary();
+  });
+  struct ClearHook {
+    ~ClearHook() { SetFatalHook(nullptr); }
+  } clear_hook;
   std::map<std::string, std::string> artifacts;
   try {
     BuildComponents(pipeline, components);

@@ -1,6 +1,11 @@
 // mimic_test_good: small, predictable components of every interface, for the host's tests.
 #include <algorithm>
+#include <atomic>
+#include <chrono>
 #include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <thread>
 
 #include <mimic/plugin.h>
 #include <opencv2/imgproc.hpp>
@@ -218,6 +223,124 @@ class FailingCamera : public Camera {
   Status Grab(Frame&) override { return Status::Failure("device unplugged"); }
 };
 
+
+// Glitches, for the host's fault handling: each wraps a real component (or, for the policy, acts
+// as zero_policy) and misbehaves from call `after` on, `count` times.
+ParamSchema GlitchSchema(Interface wrapped, const char* wrapped_param, std::vector<std::string> faults) {
+  ParamSchema s;
+  if (wrapped_param != nullptr) s.Component(wrapped_param, wrapped, "the component wrapped");
+  s.String("fault", faults.front(), "what goes wrong").Choices(std::move(faults));
+  s.Int("after", 5, "calls that behave before the fault").Min(0);
+  s.Int("count", 1000000, "faulty calls, then normal again").Min(0);
+  s.Double("stall", 5.0, "fault stall: seconds a call hangs").Range(0, 600).Unit("s");
+  return s;
+}
+
+class Glitch {
+ protected:
+  explicit Glitch(const ComponentContext& ctx)
+      : fault_(ctx.params().GetString("fault")), after_(ctx.params().GetInt("after")),
+        count_(ctx.params().GetInt("count")), stall_(ctx.params().GetDouble("stall")) {}
+  // True when this call is faulty.
+  bool Now() {
+    const int64_t i = calls_++;
+    return i >= after_ && i < after_ + count_;
+  }
+  void Stall() const { std::this_thread::sleep_for(std::chrono::duration<double>(stall_)); }
+  std::string fault_;
+  int64_t after_, count_, calls_ = 0;
+  double stall_;
+};
+
+class GlitchCamera : public Camera, Glitch {
+ public:
+  explicit GlitchCamera(const ComponentContext& ctx) : Glitch(ctx), inner_(ctx.Resolve<Camera>("camera")) {}
+  CameraInfo Info() const override { return inner_.Info(); }
+  void Reset(uint64_t seed) override { inner_.Reset(seed); }
+  Status Grab(Frame& out) override {
+    const Status s = inner_.Grab(out);
+    if (!s.ok() || !Now()) return s;
+    if (fault_ == "wrong_size") cv::resize(out.image, out.image, cv::Size(out.image.cols / 2, out.image.rows / 2));
+    if (fault_ == "empty") out.image.release();
+    if (fault_ == "timeout") return Status::Timeout("frame late");
+    if (fault_ == "stall") Stall();
+    return s;
+  }
+
+ private:
+  Camera& inner_;
+};
+
+class GlitchEstimator : public PositionEstimator, Glitch {
+ public:
+  explicit GlitchEstimator(const ComponentContext& ctx) : Glitch(ctx), inner_(ctx.Resolve<PositionEstimator>("estimator")) {}
+  int grid() const override { return inner_.grid(); }
+  Status Locate(const Frame& frame, Estimate& out) override {
+    const Status s = inner_.Locate(frame, out);
+    if (!s.ok() || !Now()) return s;
+    if (fault_ == "nan") std::fill(out.probs.begin(), out.probs.end(), std::nanf(""));
+    if (fault_ == "wrong_grid") out.probs.resize(3);
+    return s;
+  }
+
+ private:
+  PositionEstimator& inner_;
+};
+
+class GlitchRobot : public Robot, Glitch {
+ public:
+  explicit GlitchRobot(const ComponentContext& ctx) : Glitch(ctx), inner_(ctx.Resolve<Robot>("robot")) {}
+  RobotInfo Info() const override { return inner_.Info(); }
+  void Reset(uint64_t seed) override { inner_.Reset(seed); }
+  Status Apply(const std::vector<double>& command) override {
+    const Status s = inner_.Apply(command);
+    faulty_ = Now();
+    if (faulty_ && fault_ == "timeout") return Status::Timeout("the device answered late");
+    return s;
+  }
+  JointState State() const override {
+    JointState st = inner_.State();
+    if (faulty_ && fault_ == "nan_state") st.position.back() = std::nan("");
+    return st;
+  }
+  void Stop() override {
+    ++stops;
+    inner_.Stop();
+  }
+  static inline std::atomic<int> stops{0};
+
+ private:
+  Robot& inner_;
+  bool faulty_ = false;
+};
+
+class GlitchPolicy : public Policy, Glitch {
+ public:
+  explicit GlitchPolicy(const ComponentContext& ctx) : Glitch(ctx) {}
+  void Configure(const PolicySpec& spec) override { size_ = spec.action_size; }
+  void Act(const std::vector<double>&, std::vector<double>& action) override {
+    action.assign(size_, 0.0);
+    if (fault_ == "stall" || fault_ == "nan_loss") return;
+    if (!Now()) return;
+    if (fault_ == "nan_action") action[0] = std::nan("");
+    if (fault_ == "wrong_size") action.push_back(0.0);
+  }
+  void Observe(const Transition&) override {}
+  UpdateStats Update() override {
+    if (fault_ == "nan_loss" && Now()) return {{"critic_loss", std::nan("")}};
+    if (fault_ == "stall" && Now()) Stall();
+    return {{"critic_loss", 0.5}};
+  }
+  void Save(const std::filesystem::path& dir) const override {
+    std::filesystem::create_directories(dir);
+    std::ofstream(dir / "policy.txt") << "zero\n";
+  }
+  void Load(const std::filesystem::path&) override {}
+
+ private:
+  int size_ = 0;
+};
+
 }  // namespace mimic::test
 
 MIMIC_PLUGIN("mimic_test_good", "1.2.3") {
@@ -232,6 +355,15 @@ MIMIC_PLUGIN("mimic_test_good", "1.2.3") {
   registrar.Add<LabelOracle>("label_oracle", "the frame's own label", LabelOracle::Schema());
   registrar.Add<ThrowingCamera>("throwing_camera", "its factory throws", mimic::ParamSchema());
   registrar.Add<FailingCamera>("failing_camera", "Grab() fails", mimic::ParamSchema());
+  using mimic::Interface;
+  registrar.Add<GlitchCamera>("glitch_camera", "a camera that misbehaves",
+                              GlitchSchema(Interface::kCamera, "camera", {"wrong_size", "empty", "timeout", "stall"}));
+  registrar.Add<GlitchEstimator>("glitch_estimator", "an estimator that misbehaves",
+                                 GlitchSchema(Interface::kEstimator, "estimator", {"nan", "wrong_grid"}));
+  registrar.Add<GlitchRobot>("glitch_robot", "a robot that misbehaves",
+                             GlitchSchema(Interface::kRobot, "robot", {"nan_state", "timeout"}));
+  registrar.Add<GlitchPolicy>("glitch_policy", "a policy that misbehaves",
+                              GlitchSchema(Interface::kPolicy, nullptr, {"nan_action", "wrong_size", "nan_loss", "stall"}));
   // Registered as a robot, but the factory makes a camera.
   mimic::ComponentInfo liar;
   liar.interface = mimic::Interface::kRobot;

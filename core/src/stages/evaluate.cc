@@ -23,6 +23,7 @@ namespace mimic {
 namespace fs = std::filesystem;
 
 void AddLoopParams(ParamSchema& s);
+void ReadLoopParams(const Params& p, LoopOptions& options);
 
 namespace {
 
@@ -48,7 +49,7 @@ class EvaluateStage : public Stage {
     const Demonstration demo = Demonstration::Load(csv, estimator.grid());
     LoopOptions options;
     options.learn = false;
-    options.button_bonus = p.GetDouble("button_bonus");
+    ReadLoopParams(p, options);
     ImitationLoop loop(ctx.components, names, demo, options);
     Policy& policy = ctx.components.Get<Policy>(names.policy);
     const int actions = int(ctx.components.Get<Robot>(names.robot).Info().joints.size());

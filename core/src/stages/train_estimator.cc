@@ -112,12 +112,15 @@ class TrainEstimatorStage : public Stage {
     aug.contrast_min = p.GetDouble("contrast_min");
     aug.salt_pepper = p.GetDouble("salt_pepper");
 
-    const fs::path checkpoint = ctx.out_dir / "checkpoint.bin", state_file = ctx.out_dir / "progress.json";
+    // The checkpoint (network and optimiser, and where training is) is one folder, committed as a
+    // whole after every epoch: a SIGKILL at any moment leaves the last one intact.
+    FolderCommit checkpoint_dir(ctx.out_dir / "checkpoint");
+    const fs::path checkpoint = checkpoint_dir.dir() / "checkpoint.bin", state_file = checkpoint_dir.dir() / "progress.json";
     const fs::path weights = ctx.out_dir / "weights.bin", metrics_path = ctx.out_dir / "metrics.csv";
     int64_t epoch = 0, best_epoch = -1, since_best = 0;
     double best = -1.0;
     trainable->BeginTraining(ctx.seed, lr);
-    if (ctx.resuming && fs::exists(checkpoint) && fs::exists(state_file)) {
+    if (ctx.resuming && checkpoint_dir.Recover() && fs::exists(checkpoint) && fs::exists(state_file)) {
       trainable->LoadCheckpoint(checkpoint);
       const auto st = nlohmann::json::parse(ReadFile(state_file));
       epoch = st.at("epoch");
@@ -126,6 +129,7 @@ class TrainEstimatorStage : public Stage {
       since_best = st.at("since_best");
       lr = st.at("learning_rate");
       trainable->SetLearningRate(lr);
+      TruncateCsvRows(metrics_path, epoch);  // epochs after the checkpoint are done again
       spdlog::info("train_estimator: resuming after epoch {} (best validation accuracy {:.4f})", epoch, best);
     } else {
       std::ofstream(metrics_path) << "epoch,train_loss,val_loss,val_accuracy,val_accuracy_hand,val_accuracy_robot,"
@@ -182,9 +186,11 @@ class TrainEstimatorStage : public Stage {
           trainable->SetLearningRate(lr);
         }
       }
-      trainable->SaveCheckpoint(checkpoint);
-      WriteFileAtomic(state_file, nlohmann::json({{"epoch", epoch}, {"best", best}, {"best_epoch", best_epoch},
-                                                  {"since_best", since_best}, {"learning_rate", lr}}).dump(2));
+      const fs::path next = checkpoint_dir.Begin();
+      trainable->SaveCheckpoint(next / "checkpoint.bin");
+      WriteFileAtomic(next / "progress.json", nlohmann::json({{"epoch", epoch}, {"best", best}, {"best_epoch", best_epoch},
+                                                              {"since_best", since_best}, {"learning_rate", lr}}).dump(2));
+      checkpoint_dir.Commit();
       char note[160];
       std::snprintf(note, sizeof note, "loss %.4f  val acc %.4f (%s)  best %.4f @%lld",
                     loss_sum / std::max<int64_t>(1, batches), e.accuracy, PerKind(e).c_str(), best,
@@ -201,7 +207,7 @@ class TrainEstimatorStage : public Stage {
     WritePng(ctx.out_dir / "confusion.png",
              HeatMap(e.confusion, "validation confusion, " + std::to_string(val.size()) + " frames", "true cell", "predicted cell"));
     Plots(metrics_path, ctx.out_dir / "curves.png");
-    ctx.result.outputs = {"metrics.csv", "curves.png", "confusion.png", "weights.bin", "checkpoint.bin"};
+    ctx.result.outputs = {"metrics.csv", "curves.png", "confusion.png", "weights.bin", "checkpoint/"};
     ctx.result.metrics = {{"epochs", double(epoch)},          {"best_epoch", double(best_epoch)},
                           {"val_accuracy", e.accuracy},       {"val_within_one", e.within_one},
                           {"val_error_cells", e.error_cells}, {"val_frames", double(val.size())},

@@ -25,6 +25,12 @@ namespace fs = std::filesystem;
 
 namespace {
 
+}  // namespace
+
+void ReadLoopParams(const Params& p, LoopOptions& options);
+
+namespace {
+
 Demonstration LoadDemonstration(const StageContext& ctx, PositionEstimator& estimator) {
   fs::path csv = ctx.params.GetPath("demonstration");
   if (csv.empty()) {
@@ -46,7 +52,7 @@ class TrainPolicyStage : public Stage {
     LoopOptions options;
     options.learn = true;
     options.updates_per_step = int(p.GetInt("updates_per_step"));
-    options.button_bonus = p.GetDouble("button_bonus");
+    ReadLoopParams(p, options);
     ImitationLoop loop(ctx.components, names, demo, options);
     LoopComponents eval_names = names;
     // The evaluations are noise-free, unless the explorer is the controller (the heuristic
@@ -62,19 +68,24 @@ class TrainPolicyStage : public Stage {
 
     const int64_t episodes = p.GetInt("episodes"), every = p.GetInt("checkpoint_every");
     const int64_t budget = episodes * int64_t(demo.size() - 1);
-    const fs::path policy_dir = ctx.out_dir / "policy", state = ctx.out_dir / "progress.json";
-    const fs::path best_dir = ctx.out_dir / "best_policy";
+    // policy/ is the checkpoint: the policy's files and progress.json, committed as one folder
+    // (a SIGKILL at any moment leaves the last whole one); best_policy/ likewise.
+    FolderCommit policy_commit(ctx.out_dir / "policy"), best_commit(ctx.out_dir / "best_policy");
+    const fs::path policy_dir = policy_commit.dir(), state = policy_dir / "progress.json";
+    const fs::path best_dir = best_commit.dir();
     double best_score = INFINITY;
     int64_t best_episode = -1;
     const fs::path metrics_path = ctx.out_dir / "metrics.csv";
     int64_t episode = 0, total_steps = 0;
-    if (ctx.resuming && fs::exists(state) && fs::exists(policy_dir)) {
+    best_commit.Recover();
+    if (ctx.resuming && policy_commit.Recover() && fs::exists(state)) {
       policy.Load(policy_dir);
       const auto j = nlohmann::json::parse(ReadFile(state));
       episode = j.at("episode");
       total_steps = j.at("total_steps");
       best_score = j.value("best_score", double(INFINITY));
       best_episode = j.value("best_episode", int64_t(-1));
+      TruncateCsvRows(metrics_path, episode);  // episodes after the checkpoint are run again
       spdlog::info("train_policy: resuming after episode {} ({} steps)", episode, total_steps);
     } else {
       std::ofstream(metrics_path) << "episode,steps,return,error_cells,true_error_cells,pressed,press_step,"
@@ -84,16 +95,20 @@ class TrainPolicyStage : public Stage {
     Progress progress("train_policy", episodes);
     progress.Update(episode);
     bool stopped = false;
+    int64_t skipped = 0;
     auto checkpoint = [&] {
-      policy.Save(policy_dir);
+      const fs::path next = policy_commit.Begin();
+      policy.Save(next);
       nlohmann::json st = {{"episode", episode}, {"total_steps", total_steps}, {"best_episode", best_episode}};
       if (std::isfinite(best_score)) st["best_score"] = best_score;
-      WriteFileAtomic(state, st.dump(2));
+      WriteFileAtomic(next / "progress.json", st.dump(2));
+      policy_commit.Commit();
     };
     while (episode < episodes) {
       const auto start = std::chrono::steady_clock::now();
       const int64_t steps_before = total_steps;
       const EpisodeResult r = loop.Run(ctx.seed + uint64_t(episode) * 7919, total_steps, budget);
+      skipped += r.skipped;
       if (StopRequested()) {  // the unfinished episode's steps stay in the replay buffer only
         total_steps = steps_before;
         stopped = true;
@@ -117,7 +132,8 @@ class TrainPolicyStage : public Stage {
         if (score < best_score) {
           best_score = score;
           best_episode = episode;
-          policy.Save(best_dir);
+          policy.Save(best_commit.Begin());
+          best_commit.Commit();
         }
       } else {
         metrics << ",,";
@@ -134,7 +150,7 @@ class TrainPolicyStage : public Stage {
     ctx.result.stopped = stopped;
     Curves(metrics_path, ctx.out_dir / "curves.png");
     ctx.result.outputs = {"metrics.csv", "curves.png", "policy/"};
-    ctx.result.metrics = {{"episodes", double(episode)}, {"steps", double(total_steps)},
+    ctx.result.metrics = {{"episodes", double(episode)}, {"steps", double(total_steps)}, {"skipped_steps", double(skipped)},
                           {"best_episode", double(best_episode)}};
     if (p.GetBool("keep_best") && best_episode > 0 && fs::exists(best_dir)) {
       ctx.result.artifacts["policy"] = fs::absolute(best_dir).string();  // what evaluate loads
@@ -179,6 +195,22 @@ void AddLoopParams(ParamSchema& s) {
   s.Component("policy", Interface::kPolicy, "the policy (ddpg)");
   s.Path("demonstration", "Map_hand CSV; empty: the one the last demonstrate stage made").Optional();
   s.Double("button_bonus", 5.0, "reward when the button is pressed").Range(0, 1e6);
+  s.String("on_fault", "stop",
+           "a late or malformed camera frame, a malformed estimate, a robot that answers late: stop the run, or "
+           "skip the step (up to max_skips in a row). A non-finite joint state or action always stops")
+      .Choices({"stop", "skip"});
+  s.Int("max_skips", 5, "with on_fault: skip, this many glitches in a row stop the run").Range(1, 1000000);
+  s.Double("stall_timeout", 30.0, "a plugin call in the loop that has not returned after this ends the run "
+                                  "(robots stopped, summary written); 0 = never")
+      .Range(0, 86400)
+      .Unit("s");
+}
+
+void ReadLoopParams(const Params& p, LoopOptions& options) {
+  options.button_bonus = p.GetDouble("button_bonus");
+  options.skip_faults = p.GetString("on_fault") == "skip";
+  options.max_skips = static_cast<int>(p.GetInt("max_skips"));
+  options.stall_timeout_s = p.GetDouble("stall_timeout");
 }
 
 StageInfo TrainPolicyStageInfo() {

@@ -1,0 +1,79 @@
+#include "watchdog.h"
+
+#include <chrono>
+#include <algorithm>
+#include <cstdio>
+#include <cstdlib>
+
+#include <spdlog/spdlog.h>
+
+namespace mimic {
+
+namespace {
+
+int64_t NowNs() {
+  return std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::steady_clock::now().time_since_epoch()).count();
+}
+
+std::mutex g_hook_mutex;
+std::function<void(const std::string&)> g_hook;
+
+}  // namespace
+
+Watchdog::Watchdog(double timeout_s, std::function<void(const std::string&, double)> on_stall)
+    : timeout_s_(timeout_s), on_stall_(std::move(on_stall)), thread_([this] { Loop(); }) {}
+
+Watchdog::~Watchdog() {
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    quit_ = true;
+  }
+  wake_.notify_all();
+  thread_.join();
+}
+
+void Watchdog::Enter(const std::string* what) {
+  what_.store(what, std::memory_order_relaxed);
+  since_ns_.store(NowNs(), std::memory_order_release);
+}
+
+void Watchdog::Leave() { since_ns_.store(0, std::memory_order_release); }
+
+void Watchdog::Loop() {
+  const auto tick = std::chrono::milliseconds(std::clamp<int64_t>(static_cast<int64_t>(timeout_s_ * 250), 5, 100));
+  std::unique_lock<std::mutex> lock(mutex_);
+  while (!quit_) {
+    wake_.wait_for(lock, tick, [this] { return quit_.load(); });
+    const int64_t since = since_ns_.load(std::memory_order_acquire);
+    if (since == 0) continue;
+    const double seconds = (NowNs() - since) * 1e-9;
+    if (seconds < timeout_s_) continue;
+    const std::string* what = what_.load(std::memory_order_relaxed);
+    const std::string name = what ? *what : std::string("a plugin call");
+    lock.unlock();
+    if (on_stall_) on_stall_(name, seconds);
+    FatalExit(name + " has not returned for " + std::to_string(seconds).substr(0, 4) + " s (stall_timeout " +
+              std::to_string(timeout_s_).substr(0, 4) + " s): the plugin is stalled; the robots were stopped");
+  }
+}
+
+void SetFatalHook(std::function<void(const std::string&)> hook) {
+  std::lock_guard<std::mutex> lock(g_hook_mutex);
+  g_hook = std::move(hook);
+}
+
+void FatalExit(const std::string& message) {
+  spdlog::error("{}", message);
+  {
+    std::lock_guard<std::mutex> lock(g_hook_mutex);
+    try {
+      if (g_hook) g_hook(message);
+    } catch (...) {
+    }
+  }
+  spdlog::default_logger()->flush();
+  std::fflush(stderr);
+  std::_Exit(1);
+}
+
+}  // namespace mimic

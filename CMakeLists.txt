@@ -4,6 +4,8 @@ project(mimic VERSION 0.1.0 DESCRIPTION "A robot arm learns to imitate a human h
 option(MIMIC_BUILD_TESTS "Build the test suite (CTest + GoogleTest)" ON)
 option(MIMIC_BUILD_BENCH "Build the benchmarks in bench/ (Google Benchmark)" ON)
 option(MIMIC_SANITIZE "Build with AddressSanitizer + UndefinedBehaviorSanitizer" OFF)
+# libFuzzer targets (tests/fuzz); needs clang and libclang-rt-14-dev: tests/fuzz/run sets it up.
+option(MIMIC_FUZZ "Build the libFuzzer targets of tests/fuzz (clang only)" OFF)
 # Off: measured no faster than Eigen's own kernels on the CNN's shapes (docs/RESULTS.md); needs
 # libopenblas-dev, which scripts/setup does not install.
 option(MIMIC_USE_OPENBLAS "Let Eigen hand mimic_nn's matrix products to OpenBLAS" OFF)
@@ -43,6 +45,16 @@ if(MIMIC_SANITIZE)
   add_link_options(-fsanitize=address,undefined)
 endif()
 
+if(MIMIC_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    message(FATAL_ERROR "MIMIC_FUZZ needs clang (-DCMAKE_CXX_COMPILER=clang++)")
+  endif()
+  # Every library is instrumented for coverage and checked by ASan + UBSan; the targets link
+  # libFuzzer's main.
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer -g)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
 # Dependencies: the design card's packages and Debian's well-kept helpers (docs/DEPENDENCIES.md).
 find_package(Boost 1.74 REQUIRED)
 find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs videoio highgui)
@@ -59,13 +71,16 @@ include(MimicPlugin)
 add_subdirectory(sdk)
 add_subdirectory(core)
 add_subdirectory(plugins)
-# The real-arm driver example ships as a plugin too (configs/real_arm.yaml uses it).
+# The real-arm driver example ships as a plugin too (configs/arm_bringup.yaml uses it).
 add_subdirectory(sdk/examples/serial_arm)
 
 if(MIMIC_BUILD_TESTS)
   enable_testing()
   find_package(GTest REQUIRED)
   add_subdirectory(tests)
+endif()
+if(MIMIC_FUZZ)
+  add_subdirectory(tests/fuzz)
 endif()
 if(MIMIC_BUILD_BENCH)
   find_package(benchmark REQUIRED)

@@ -21,3 +21,9 @@ target_link_libraries(bench_ddpg PRIVATE mimic_policy_core benchmark::benchmark)
 
 add_executable(bench_plot_curves plot_curves.cc)
 target_link_libraries(bench_plot_curves PRIVATE mimic_core)
+
+add_executable(bench_loop loop_bench.cc)
+target_link_libraries(bench_loop PRIVATE mimic_core benchmark::benchmark)
+add_dependencies(bench_loop mimic_sim mimic_vision mimic_policy)
+target_compile_definitions(bench_loop PRIVATE MIMIC_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+                           MIMIC_PLUGIN_DIR="${MIMIC_PLUGIN_OUTPUT_DIR}")

@@ -20,7 +20,7 @@ function(mimic_add_plugin name)
     VISIBILITY_INLINES_HIDDEN ON)
   # Catch a missing symbol when the plugin is linked, not when a user loads it. (Not under the
   # sanitizers, whose runtime symbols a shared object leaves to the executable.)
-  if(NOT ARG_ALLOW_UNDEFINED AND NOT MIMIC_SANITIZE)
+  if(NOT ARG_ALLOW_UNDEFINED AND NOT MIMIC_SANITIZE AND NOT MIMIC_FUZZ)
     target_link_options(${name} PRIVATE "LINKER:-z,defs")
   endif()
 

@@ -23,10 +23,7 @@
 #include <mimic/robot.h>
 
 #include "fake_arm_device.h"
-#include "pipeline.h"
-#include "registry.h"
-#include "runner.h"
-#include "validate.h"
+#include "run_yaml.h"
 
 namespace mimic {
 namespace {
@@ -97,26 +94,15 @@ class ArmDriverTest : public ::testing::Test {
     components_.reset();
     fs::remove_all(dir_);
   }
+  // serial_arm with `params`, in a whole pipeline (a camera and a stage that are never used).
   Robot& Build(const std::string& params) {
-    std::ofstream(dir_ / "p.yaml") << "name: t\ncomponents:\n  arm:\n    interface: robot\n    plugin: serial_arm\n"
-                                      "    params: {"
-                                   << params << "}\nstages:\n  - stage: preview\n    params: {camera: cam}\n"
-                                   << "  # (never run)\n";
-    // A camera for the stage above, so the pipeline is whole.
-    std::ofstream(dir_ / "p.yaml", std::ios::app) << "";
-    std::string text;
-    {
-      std::ifstream in(dir_ / "p.yaml");
-      text.assign(std::istreambuf_iterator<char>(in), {});
-    }
-    text.insert(text.find("stages:"), "  cam: {interface: camera, plugin: pattern_camera}\n");
-    std::ofstream(dir_ / "p.yaml") << text;
-    std::vector<Diagnostic> d;
-    PipelineSpec spec = ParsePipelineFile(dir_ / "p.yaml", d);
-    if (d.empty()) d = Validate(spec, registry_, &pipeline_);
-    if (!d.empty()) throw Error(FormatDiagnostic(d[0]));
     components_ = std::make_unique<ComponentSet>();
-    BuildComponents(pipeline_, *components_, {"arm"});
+    test::BuildYaml(dir_,
+                    "name: t\ncomponents:\n  arm:\n    interface: robot\n    plugin: serial_arm\n    params: {" +
+                        params +
+                        "}\n  cam: {interface: camera, plugin: pattern_camera}\n"
+                        "stages:\n  - stage: preview\n    params: {camera: cam}\n",
+                    registry_, pipeline_, *components_, {"arm"});
     return components_->Get<Robot>("arm");
   }
   std::string BuildError(const std::string& params) {

@@ -16,6 +16,8 @@
 
 #include <nlohmann/json.hpp>
 
+#include "learn_pipeline.h"
+
 namespace {
 
 using ::testing::HasSubstr;
@@ -350,25 +352,7 @@ TEST(Cli, ArmBringUpRunsOnTheFakeArmByChangingOneComponent) {
 // its last checkpoint, and resuming finishes it with every epoch done exactly once.
 TEST(Cli, SigkillAtRandomMomentsThenResumeFinishesTheRun) {
   const fs::path d = TempDir("sigkill");
-  std::ofstream(d / "p.yaml") << R"(name: learn
-seed: 4
-components:
-  cam:
-    interface: camera
-    plugin: pattern_camera
-    params: {width: 32, height: 32, motion: random, radius: 0.12, noise: 2}
-  cnn:
-    interface: estimator
-    plugin: imitation_cnn
-    params: {grid: 2, input: 16, channels: [4, 8, 8], hidden: 16}
-stages:
-  - stage: collect
-    params: {hand_camera: cam, robot_frames: 0, hand_frames: 600, grid: 2}
-  - stage: train_estimator
-    params: {estimator: cnn, epochs: 200, patience: 1000, learning_rate: 0.003}
-  - stage: preview
-    params: {camera: cam, estimator: cnn, frames: 50, save_frames: false}
-)";
+  std::ofstream(d / "p.yaml") << mimic::test::LearnPipeline(200, 600);
   const std::string pipeline = (d / "p.yaml").string(), run = (d / "run").string();
   std::mt19937 rng(20261212);
   std::uniform_int_distribution<int> delay_ms(100, 700);

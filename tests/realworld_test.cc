@@ -20,11 +20,8 @@
 #include <opencv2/videoio.hpp>
 
 #include "labeling.h"
-#include "pipeline.h"
 #include "recording.h"
-#include "registry.h"
-#include "runner.h"
-#include "validate.h"
+#include "run_yaml.h"
 
 namespace mimic {
 namespace {
@@ -49,15 +46,10 @@ class RealWorldTest : public ::testing::Test {
   // Builds the components of a pipeline given as YAML (with a trivial stage list).
   // (A stage that is never run makes it a whole pipeline; it previews `camera`.)
   void Build(const std::string& components_yaml, const std::string& camera = "cam") {
-    std::ofstream(dir_ / "p.yaml") << "name: t\ncomponents:\n"
-                                   << components_yaml << "stages:\n  - stage: preview\n    params: {camera: " << camera
-                                   << "}\n";
-    std::vector<Diagnostic> d;
-    PipelineSpec spec = ParsePipelineFile(dir_ / "p.yaml", d);
-    if (d.empty()) d = Validate(spec, registry_, &pipeline_);
-    ASSERT_TRUE(d.empty()) << FormatDiagnostic(d[0]);
     components_ = std::make_unique<ComponentSet>();
-    BuildComponents(pipeline_, *components_);
+    test::BuildYaml(dir_, "name: t\ncomponents:\n" + components_yaml + "stages:\n  - stage: preview\n    params: {camera: " +
+                              camera + "}\n",
+                    registry_, pipeline_, *components_);
   }
   std::string BuildError(const std::string& components_yaml) {
     try {
@@ -79,6 +71,16 @@ class RealWorldTest : public ::testing::Test {
     EXPECT_TRUE(writer.isOpened());
     for (int i = 0; i < frames; ++i) writer.write(cv::Mat(size, CV_8UC3, cv::Scalar::all(4 * i + 10)));
     return path;
+  }
+  // Records `frames` frames of the component "cam" (Reset with `seed`) into dir_/rec.
+  RecordOptions RecordCam(int64_t frames, uint64_t seed) {
+    RecordOptions o;
+    o.out = dir_ / "rec";
+    o.frames = frames;
+    o.source = "cam";
+    Get<Camera>("cam").Reset(seed);
+    Record(Get<Camera>("cam"), "cam", o);
+    return o;
   }
   static int FrameNumber(const cv::Mat& image) { return static_cast<int>(std::lround((cv::mean(image)[0] - 10) / 4)); }
 
@@ -241,12 +243,7 @@ void DropLabels(const fs::path& dir) { WriteFileAtomic(dir / "labels.csv", "file
 TEST_F(RealWorldTest, AutoLabelWithColorMarkerMatchesTheTruth) {
   Build("  cam: {interface: camera, plugin: pattern_camera, params: {motion: random, background: plain, noise: 2}}\n"
         "  marker: {interface: estimator, plugin: color_marker}\n");
-  RecordOptions o;
-  o.out = dir_ / "rec";
-  o.frames = 60;
-  o.source = "cam";
-  Get<Camera>("cam").Reset(5);
-  Record(Get<Camera>("cam"), "cam", o);
+  const RecordOptions o = RecordCam(60, 5);
   const Dataset truth = Dataset::Load(o.out);
   DropLabels(o.out);
   const AutoLabelResult r = AutoLabel(o.out, Get<PositionEstimator>("marker"), "marker", LabelKind::kHand, 0.5, false);
@@ -283,12 +280,7 @@ fs::path WriteEvents(const fs::path& dir, const std::string& text) {
 
 TEST_F(RealWorldTest, LabelSessionByScriptedClicksAndResume) {
   Build("  cam: {interface: camera, plugin: pattern_camera}\n");
-  RecordOptions o;
-  o.out = dir_ / "rec";
-  o.frames = 6;
-  o.source = "cam";
-  Get<Camera>("cam").Reset(1);
-  Record(Get<Camera>("cam"), "cam", o);
+  const RecordOptions o = RecordCam(6, 1);
   DropLabels(o.out);
   {
     LabelSession session(o.out, {});

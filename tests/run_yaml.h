@@ -17,15 +17,36 @@
 
 namespace mimic::test {
 
+// Writes `yaml` to dir/p.yaml and validates it into `out`; the diagnostics (empty: valid).
+inline std::vector<Diagnostic> ValidateYaml(const std::filesystem::path& dir, const std::string& yaml,
+                                            const Registry& registry, ValidatedPipeline& out) {
+  std::ofstream(dir / "p.yaml") << yaml;
+  std::vector<Diagnostic> d;
+  PipelineSpec spec = ParsePipelineFile(dir / "p.yaml", d);
+  if (d.empty()) d = Validate(spec, registry, &out);
+  return d;
+}
+
+// Validates `yaml` and builds its components (only those of `only` and what they need, if
+// given) into `components`; throws mimic::Error with the first diagnostic or the build error.
+inline void BuildYaml(const std::filesystem::path& dir, const std::string& yaml, const Registry& registry,
+                      ValidatedPipeline& pipeline, ComponentSet& components,
+                      const std::vector<std::string>& only = {}) {
+  const std::vector<Diagnostic> d = ValidateYaml(dir, yaml, registry, pipeline);
+  if (!d.empty()) throw Error(FormatDiagnostic(d[0]));
+  if (only.empty()) {
+    BuildComponents(pipeline, components);
+  } else {
+    BuildComponents(pipeline, components, only);
+  }
+}
+
 // Writes `yaml` to dir/p.yaml, validates it (a test failure names the first error) and runs it
 // into dir/run; returns the exit status.
 inline int RunYaml(const std::filesystem::path& dir, const std::string& yaml, const Registry& registry,
                    bool resume = false) {
-  std::ofstream(dir / "p.yaml") << yaml;
-  std::vector<Diagnostic> d;
-  PipelineSpec spec = ParsePipelineFile(dir / "p.yaml", d);
   ValidatedPipeline p;
-  if (d.empty()) d = Validate(spec, registry, &p);
+  const std::vector<Diagnostic> d = ValidateYaml(dir, yaml, registry, p);
   EXPECT_TRUE(d.empty()) << FormatDiagnostic(d[0]);
   if (!d.empty()) return kExitInvalid;
   RunOptions o;

@@ -11,6 +11,7 @@
 #include <mimic/stop.h>
 #include <nlohmann/json.hpp>
 
+#include "learn_pipeline.h"
 #include "run_yaml.h"
 
 namespace mimic {
@@ -19,27 +20,7 @@ namespace {
 namespace fs = std::filesystem;
 
 // A 2x2 grid and a small CNN keep this quick; the marker moves at random.
-std::string Pipeline(int epochs) {
-  return R"(name: learn
-seed: 4
-components:
-  cam:
-    interface: camera
-    plugin: pattern_camera
-    params: {width: 32, height: 32, motion: random, radius: 0.12, noise: 2}
-  cnn:
-    interface: estimator
-    plugin: imitation_cnn
-    params: {grid: 2, input: 16, channels: [4, 8, 8], hidden: 16}
-stages:
-  - stage: collect
-    params: {hand_camera: cam, robot_frames: 0, hand_frames: 300, grid: 2}
-  - stage: train_estimator
-    params: {estimator: cnn, epochs: )" + std::to_string(epochs) + R"(, patience: 100, learning_rate: 0.003}
-  - stage: preview
-    params: {camera: cam, estimator: cnn, frames: 50, save_frames: false}
-)";
-}
+std::string Pipeline(int epochs) { return test::LearnPipeline(epochs); }
 
 class TrainingTest : public ::testing::Test {
  protected:

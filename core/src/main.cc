@@ -100,6 +100,18 @@ std::string PickComponent(const ValidatedPipeline& pipeline, Interface interface
                                                            option));
 }
 
+// Loads `file` and builds only the component of `interface` called `name` (or the only one),
+// with what it depends on; the component's name, or empty if the pipeline is invalid (the
+// errors are printed).
+std::string BuildOne(const Globals& g, const fs::path& file, Interface interface, const std::string& name,
+                     const std::string& option, ValidatedPipeline& pipeline, ComponentSet& components) {
+  Registry registry;
+  if (!Load(g, file, registry, pipeline)) return "";
+  const std::string picked = PickComponent(pipeline, interface, name, option, file);
+  BuildComponents(pipeline, components, {picked});
+  return picked;
+}
+
 struct RecordArgs {
   fs::path pipeline;
   std::string camera;
@@ -109,12 +121,10 @@ struct RecordArgs {
 };
 
 int RunRecord(const Globals& g, RecordArgs& a) {
-  Registry registry;
   ValidatedPipeline pipeline;
-  if (!Load(g, a.pipeline, registry, pipeline)) return kExitInvalid;
-  const std::string camera_name = PickComponent(pipeline, Interface::kCamera, a.camera, "--camera", a.pipeline);
   ComponentSet components;
-  BuildComponents(pipeline, components, {camera_name});
+  const std::string camera_name = BuildOne(g, a.pipeline, Interface::kCamera, a.camera, "--camera", pipeline, components);
+  if (camera_name.empty()) return kExitInvalid;
   Camera& camera = components.Get<Camera>(camera_name);
   std::unique_ptr<ui::Display> window;
   if (a.preview) window = ui::OpenWindow("mimic record: " + camera_name);
@@ -150,12 +160,11 @@ int RunLabel(const Globals& g, const LabelArgs& a) {
   const LabelKind kind = a.kind == "robot" ? LabelKind::kRobot : LabelKind::kHand;
   if (!a.auto_estimator.empty() || !a.pipeline.empty()) {
     if (a.pipeline.empty()) throw UsageError("--auto needs --pipeline FILE, the pipeline that declares the estimator");
-    Registry registry;
     ValidatedPipeline pipeline;
-    if (!Load(g, a.pipeline, registry, pipeline)) return kExitInvalid;
-    const std::string name = PickComponent(pipeline, Interface::kEstimator, a.auto_estimator, "--auto", a.pipeline);
     ComponentSet components;
-    BuildComponents(pipeline, components, {name});
+    const std::string name =
+        BuildOne(g, a.pipeline, Interface::kEstimator, a.auto_estimator, "--auto", pipeline, components);
+    if (name.empty()) return kExitInvalid;
     const AutoLabelResult r =
         AutoLabel(a.dir, components.Get<PositionEstimator>(name), name, kind, a.min_confidence, a.overwrite);
     std::cout << a.dir.string() << ": " << r.labelled << " frames labelled by '" << name << "', " << r.kept

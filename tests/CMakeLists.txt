@@ -29,6 +29,7 @@ add_executable(mimic_tests
   pipeline_test.cc
   preview_test.cc
   fault_test.cc
+  fuzz_regressions_test.cc
   realworld_test.cc
   training_test.cc
   loop_test.cc

@@ -96,9 +96,15 @@ TEST_F(DatasetTest, BadRowsNameFileLineAndField) {
 TEST_F(DatasetTest, BadManifestIsNamed) {
   Write(1);
   std::ofstream(dir_ / "manifest.json") << "{\"format\": \"mimic-dataset\", \"grid\": 0}";
-  EXPECT_THAT(LoadError(), HasSubstr("manifest.json: field 'grid' must be a positive integer"));
+  EXPECT_THAT(LoadError(), HasSubstr("manifest.json: field 'grid' must be an integer from 1 to 64"));
   std::ofstream(dir_ / "manifest.json") << "{oops";
   EXPECT_THAT(LoadError(), HasSubstr("manifest.json: not valid JSON"));
+  // Found by fuzz_dataset: valid JSON of the wrong shape was nlohmann's type_error, not a
+  // mimic::Error naming the file.
+  std::ofstream(dir_ / "manifest.json") << "0";
+  EXPECT_THAT(LoadError(), HasSubstr("manifest.json: must be a JSON object"));
+  std::ofstream(dir_ / "manifest.json") << "{\"format\": 1, \"grid\": 5}";
+  EXPECT_THAT(LoadError(), HasSubstr("manifest.json: field 'format' must be \"mimic-dataset\""));
 }
 
 TEST(Augment, NeverMovesAnythingAndRepeatsWithTheSeed) {

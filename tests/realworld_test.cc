@@ -164,7 +164,7 @@ TEST_F(RealWorldTest, BadSourcesAreClearErrors) {
   EXPECT_THAT(BuildError("  cam: {interface: camera, plugin: opencv_camera, params: {source: no_such.mp4}}\n"),
               HasSubstr("parameter 'source': " + (dir_ / "no_such.mp4").string() + " is not a video file"));
   std::ofstream(dir_ / "junk.mp4") << "not a video";
-  EXPECT_THAT(BuildError("  cam: {interface: camera, plugin: opencv_camera, params: {source: junk.mp4}}\n"),
+  EXPECT_THAT(BuildError("  cam: {interface: camera, plugin: opencv_camera, params: {source: junk.mp4, backend: ffmpeg}}\n"),
               HasSubstr("cannot open '" + std::string("junk.mp4") + "'"));
   EXPECT_THAT(BuildError("  cam: {interface: camera, plugin: opencv_camera, params: {source: '0', crop: [0.5, 0, 0.8, 1]}}\n"),
               HasSubstr("parameter 'crop'"));

@@ -1,6 +1,7 @@
 #include "mimic/dataset.h"
 
 #include <algorithm>
+#include <cmath>
 #include <ctime>
 #include <sstream>
 
@@ -51,20 +52,26 @@ Dataset Dataset::Load(const fs::path& dir) {
   } catch (const nlohmann::json::exception& e) {
     throw Error(manifest_path.string() + ": not valid JSON: " + e.what());
   }
-  if (manifest.value("format", "") != "mimic-dataset") {
+  if (!manifest.is_object()) {
+    throw Error(manifest_path.string() + ": must be a JSON object ({\"format\": \"mimic-dataset\", ...}), not " +
+                std::string(manifest.type_name()));
+  }
+  if (!manifest.contains("format") || !manifest["format"].is_string() || manifest["format"] != "mimic-dataset") {
     throw Error(manifest_path.string() + ": field 'format' must be \"mimic-dataset\"");
   }
-  if (!manifest.contains("grid") || !manifest["grid"].is_number_integer() || manifest["grid"].get<int>() < 1) {
-    throw Error(manifest_path.string() + ": field 'grid' must be a positive integer");
+  if (!manifest.contains("grid") || !manifest["grid"].is_number_integer() || manifest["grid"].get<int64_t>() < 1 ||
+      manifest["grid"].get<int64_t>() > 64) {
+    throw Error(manifest_path.string() + ": field 'grid' must be an integer from 1 to 64");
   }
-  d.grid_ = manifest["grid"].get<int>();
+  d.grid_ = static_cast<int>(manifest["grid"].get<int64_t>());
   for (const char* key : {"width", "height"}) {
-    if (manifest.contains(key) && (!manifest[key].is_number_integer() || manifest[key].get<int>() < 0)) {
-      throw Error(manifest_path.string() + ": field '" + key + "' must be a non-negative integer");
+    if (manifest.contains(key) && (!manifest[key].is_number_integer() || manifest[key].get<int64_t>() < 0 ||
+                                   manifest[key].get<int64_t>() > 65536)) {
+      throw Error(manifest_path.string() + ": field '" + key + "' must be an integer from 0 to 65536");
     }
   }
-  d.width_ = manifest.value("width", 0);
-  d.height_ = manifest.value("height", 0);
+  d.width_ = manifest.contains("width") ? static_cast<int>(manifest["width"].get<int64_t>()) : 0;
+  d.height_ = manifest.contains("height") ? static_cast<int>(manifest["height"].get<int64_t>()) : 0;
 
   const fs::path csv_path = dir / "labels.csv";
   std::ifstream csv(csv_path);
@@ -90,8 +97,8 @@ Dataset Dataset::Load(const fs::path& dir) {
     if (!fs::is_regular_file(dir / item.file)) throw Error(where + ": field 'file': " + (dir / item.file).string() + " does not exist");
     item.point.u = ParseNumber(f[1], where, "u");
     item.point.v = ParseNumber(f[2], where, "v");
-    if (item.point.u < 0 || item.point.u > 1) throw Error(where + ": field 'u' must be in [0, 1], got " + f[1]);
-    if (item.point.v < 0 || item.point.v > 1) throw Error(where + ": field 'v' must be in [0, 1], got " + f[2]);
+    if (!(item.point.u >= 0 && item.point.u <= 1)) throw Error(where + ": field 'u' must be in [0, 1], got " + f[1]);
+    if (!(item.point.v >= 0 && item.point.v <= 1)) throw Error(where + ": field 'v' must be in [0, 1], got " + f[2]);
     const double cell = ParseNumber(f[3], where, "cell");
     const int expected = CellOf(item.point.u, item.point.v, d.grid_);
     if (cell != expected) {
@@ -130,11 +137,12 @@ Dataset Dataset::Load(const fs::path& dir) {
       frame.file = f[0];
       if (!fs::is_regular_file(dir / frame.file)) throw Error(where + ": field 'file': " + (dir / frame.file).string() + " does not exist");
       const double index = ParseNumber(f[1], where, "index");
-      if (index < 0 || index != static_cast<double>(static_cast<int64_t>(index))) {
+      if (!(index >= 0 && index < 9e15) || index != std::floor(index)) {
         throw Error(where + ": field 'index' must be a non-negative integer, got " + f[1]);
       }
       frame.index = static_cast<int64_t>(index);
       frame.stamp_s = ParseNumber(f[2], where, "stamp_s");
+      if (!std::isfinite(frame.stamp_s)) throw Error(where + ": field 'stamp_s' must be a finite number, got " + f[2]);
       d.frames_.push_back(std::move(frame));
     }
   } else {

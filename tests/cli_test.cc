@@ -442,4 +442,65 @@ stages:
   fs::remove_all(d);
 }
 
+// The same for train_policy: its checkpoint (policy/ with progress.json) is committed whole, and
+// the episodes after it are dropped from metrics.csv on resume.
+TEST(Cli, SigkillDuringTrainPolicyThenResumeRunsEveryEpisodeOnce) {
+  const fs::path d = TempDir("sigkill_policy");
+  std::ofstream(d / "p.yaml") << R"(name: policy_kill
+seed: 5
+components:
+  cam: {interface: camera, plugin: test_camera, params: {frames: 100000000}}
+  demo_cam: {interface: camera, plugin: test_camera, params: {frames: 40}}
+  est: {interface: estimator, plugin: brightest_cell}
+  robot: {interface: robot, plugin: test_robot}
+  policy: {interface: policy, plugin: zero_policy}
+  explorer: {interface: explorer, plugin: constant_explorer, params: {value: 0.1}}
+stages:
+  - stage: demonstrate
+    params: {camera: demo_cam, estimator: est, save_frames: false}
+  - stage: train_policy
+    params: {robot: robot, camera: cam, estimator: est, policy: policy, explorer: explorer, episodes: 3000,
+             eval_every: 0, checkpoint_every: 7}
+)";
+  const std::string pipeline = (d / "p.yaml").string(), run = (d / "run").string();
+  std::mt19937 rng(7);
+  std::uniform_int_distribution<int> delay_ms(150, 600);
+  int kills = 0;
+  for (int attempt = 0; attempt < 4; ++attempt) {
+    const pid_t pid = ::fork();
+    if (pid == 0) {
+      ::freopen("/dev/null", "w", stdout);
+      ::freopen("/dev/null", "w", stderr);
+      const std::string good = MIMIC_TEST_GOOD_DIR;
+      if (attempt == 0) {
+        ::execl(MIMIC_EXE, MIMIC_EXE, "--plugin-path", good.c_str(), "run", pipeline.c_str(), "--run-dir", run.c_str(), nullptr);
+      } else {
+        ::execl(MIMIC_EXE, MIMIC_EXE, "--plugin-path", good.c_str(), "run", pipeline.c_str(), "--resume", run.c_str(), nullptr);
+      }
+      ::_exit(127);
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(delay_ms(rng)));
+    ::kill(pid, SIGKILL);
+    int raw = 0;
+    ::waitpid(pid, &raw, 0);
+    kills += WIFSIGNALED(raw);
+    const fs::path progress = d / "run/02_train_policy/policy/progress.json";
+    if (fs::exists(d / "run/02_train_policy/policy.old") && !fs::exists(d / "run/02_train_policy/policy")) continue;
+    if (fs::exists(progress)) {
+      std::ifstream in(progress);
+      EXPECT_NO_THROW(nlohmann::json::parse(in)) << "after kill " << attempt;
+    }
+  }
+  EXPECT_GE(kills, 3);
+  const Result r = Mimic(kGood + " run " + pipeline + " --resume " + run);
+  ASSERT_EQ(r.status, 0) << r.output;
+  std::ifstream metrics(d / "run/02_train_policy/metrics.csv");
+  std::string line;
+  std::getline(metrics, line);
+  int expected = 1;
+  while (std::getline(metrics, line)) EXPECT_EQ(std::stoi(line), expected++) << line;
+  EXPECT_EQ(expected, 3001);
+  fs::remove_all(d);
+}
+
 }  // namespace

@@ -38,7 +38,7 @@ class DemonstrateStage : public Stage {
     const bool save_frames = p.GetBool("save_frames");
     const std::filesystem::path frames_dir = ctx.out_dir / "frames";
     if (save_frames) std::filesystem::create_directories(frames_dir);
-    Progress progress("demonstrate", max_frames);
+    Progress progress("demonstrate", 0);  // the stream's length is not known ahead; `frames` is only a cap
     for (int64_t i = 0; i < max_frames && !StopRequested(); ++i) {
       const Status s = camera.Grab(frame);
       if (s.code() == Status::Code::kEndOfStream) break;

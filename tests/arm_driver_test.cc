@@ -84,10 +84,7 @@ class TcpFakeArm {
 class ArmDriverTest : public ::testing::Test {
  protected:
   void SetUp() override {
-    dir_ = fs::temp_directory_path() /
-           ("mimic_arm_" + std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()));
-    fs::remove_all(dir_);
-    fs::create_directories(dir_);
+    dir_ = test::FreshTestDir("mimic_arm");
     registry_.Scan({{MIMIC_BUILTIN_PLUGIN_DIR, "built-in"}});
   }
   void TearDown() override {

@@ -10,6 +10,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <random>
 #include <sstream>
 #include <thread>
@@ -348,25 +349,26 @@ TEST(Cli, ArmBringUpRunsOnTheFakeArmByChangingOneComponent) {
   fs::remove_all(d);
 }
 
-// A training run killed with SIGKILL at random moments (seeded) never corrupts its run folder or
-// its last checkpoint, and resuming finishes it with every epoch done exactly once.
-TEST(Cli, SigkillAtRandomMomentsThenResumeFinishesTheRun) {
-  const fs::path d = TempDir("sigkill");
-  std::ofstream(d / "p.yaml") << mimic::test::LearnPipeline(200, 600);
-  const std::string pipeline = (d / "p.yaml").string(), run = (d / "run").string();
-  std::mt19937 rng(20261212);
-  std::uniform_int_distribution<int> delay_ms(100, 700);
+// Runs `mimic [--plugin-path P] run PIPELINE --run-dir RUN` (then `--resume RUN`) `attempts`
+// times, each killed with SIGKILL after a random delay from `rng`; `check(attempt)` looks at the
+// folder after each kill. A run that ends by itself must have succeeded. Returns the kills that
+// landed mid-run.
+int KillRepeatedly(const std::string& plugin_path, const std::string& pipeline, const std::string& run, int attempts,
+                   std::mt19937& rng, std::uniform_int_distribution<int> delay_ms,
+                   const std::function<void(int)>& check) {
   int kills = 0;
-  for (int attempt = 0; attempt < 5; ++attempt) {
+  for (int attempt = 0; attempt < attempts; ++attempt) {
     const pid_t pid = ::fork();
     if (pid == 0) {
       ::freopen("/dev/null", "w", stdout);
       ::freopen("/dev/null", "w", stderr);
-      if (attempt == 0) {
-        ::execl(MIMIC_EXE, MIMIC_EXE, "run", pipeline.c_str(), "--run-dir", run.c_str(), nullptr);
-      } else {
-        ::execl(MIMIC_EXE, MIMIC_EXE, "run", pipeline.c_str(), "--resume", run.c_str(), nullptr);
-      }
+      std::vector<std::string> args = {MIMIC_EXE};
+      if (!plugin_path.empty()) args.insert(args.end(), {"--plugin-path", plugin_path});
+      args.insert(args.end(), {"run", pipeline, attempt == 0 ? "--run-dir" : "--resume", run});
+      std::vector<char*> argv;
+      for (std::string& a : args) argv.push_back(a.data());
+      argv.push_back(nullptr);
+      ::execv(MIMIC_EXE, argv.data());
       ::_exit(127);
     }
     std::this_thread::sleep_for(std::chrono::milliseconds(delay_ms(rng)));
@@ -376,9 +378,21 @@ TEST(Cli, SigkillAtRandomMomentsThenResumeFinishesTheRun) {
     if (killed && WIFSIGNALED(raw)) {
       ++kills;
     } else {
-      // It ended by itself before the kill: that must have been success (the run finished).
       EXPECT_TRUE(WIFEXITED(raw) && WEXITSTATUS(raw) == 0) << "attempt " << attempt << " ended with " << raw;
     }
+    check(attempt);
+  }
+  return kills;
+}
+
+// A training run killed with SIGKILL at random moments (seeded) never corrupts its run folder or
+// its last checkpoint, and resuming finishes it with every epoch done exactly once.
+TEST(Cli, SigkillAtRandomMomentsThenResumeFinishesTheRun) {
+  const fs::path d = TempDir("sigkill");
+  std::ofstream(d / "p.yaml") << mimic::test::LearnPipeline(200, 600);
+  const std::string pipeline = (d / "p.yaml").string(), run = (d / "run").string();
+  std::mt19937 rng(20261212);
+  const int kills = KillRepeatedly("", pipeline, run, 5, rng, std::uniform_int_distribution<int>(100, 700), [&](int attempt) {
     // Whatever the moment: the files that exist are whole.
     if (fs::exists(d / "run/summary.json")) {
       std::ifstream in(d / "run/summary.json");
@@ -390,7 +404,7 @@ TEST(Cli, SigkillAtRandomMomentsThenResumeFinishesTheRun) {
       std::ifstream in(ckpt / "progress.json");
       EXPECT_NO_THROW(nlohmann::json::parse(in)) << "after kill " << attempt;
     }
-  }
+  });
   EXPECT_GE(kills, 3);  // most attempts were killed mid-run
   const Result r = Mimic("run " + pipeline + " --resume " + run);
   ASSERT_EQ(r.status, 0) << r.output;
@@ -464,33 +478,14 @@ stages:
 )";
   const std::string pipeline = (d / "p.yaml").string(), run = (d / "run").string();
   std::mt19937 rng(7);
-  std::uniform_int_distribution<int> delay_ms(150, 600);
-  int kills = 0;
-  for (int attempt = 0; attempt < 4; ++attempt) {
-    const pid_t pid = ::fork();
-    if (pid == 0) {
-      ::freopen("/dev/null", "w", stdout);
-      ::freopen("/dev/null", "w", stderr);
-      const std::string good = MIMIC_TEST_GOOD_DIR;
-      if (attempt == 0) {
-        ::execl(MIMIC_EXE, MIMIC_EXE, "--plugin-path", good.c_str(), "run", pipeline.c_str(), "--run-dir", run.c_str(), nullptr);
-      } else {
-        ::execl(MIMIC_EXE, MIMIC_EXE, "--plugin-path", good.c_str(), "run", pipeline.c_str(), "--resume", run.c_str(), nullptr);
-      }
-      ::_exit(127);
-    }
-    std::this_thread::sleep_for(std::chrono::milliseconds(delay_ms(rng)));
-    ::kill(pid, SIGKILL);
-    int raw = 0;
-    ::waitpid(pid, &raw, 0);
-    kills += WIFSIGNALED(raw);
+  const int kills = KillRepeatedly(MIMIC_TEST_GOOD_DIR, pipeline, run, 4, rng, std::uniform_int_distribution<int>(150, 600),
+                                   [&](int attempt) {
     const fs::path progress = d / "run/02_train_policy/policy/progress.json";
-    if (fs::exists(d / "run/02_train_policy/policy.old") && !fs::exists(d / "run/02_train_policy/policy")) continue;
     if (fs::exists(progress)) {
       std::ifstream in(progress);
       EXPECT_NO_THROW(nlohmann::json::parse(in)) << "after kill " << attempt;
     }
-  }
+  });
   EXPECT_GE(kills, 3);
   const Result r = Mimic(kGood + " run " + pipeline + " --resume " + run);
   ASSERT_EQ(r.status, 0) << r.output;

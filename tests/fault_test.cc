@@ -20,10 +20,7 @@ namespace fs = std::filesystem;
 class FaultTest : public ::testing::Test {
  protected:
   void SetUp() override {
-    dir_ = fs::temp_directory_path() /
-           ("mimic_fault_" + std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()));
-    fs::remove_all(dir_);
-    fs::create_directories(dir_);
+    dir_ = test::FreshTestDir("mimic_fault");
     registry_.Scan({{MIMIC_TEST_GOOD_DIR, "test"}});
   }
   void TearDown() override { fs::remove_all(dir_); }

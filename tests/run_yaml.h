@@ -17,6 +17,16 @@
 
 namespace mimic::test {
 
+// An empty folder in the temporary directory named after the running test ("PREFIX_TestName").
+inline std::filesystem::path FreshTestDir(const std::string& prefix) {
+  const std::filesystem::path dir =
+      std::filesystem::temp_directory_path() /
+      (prefix + "_" + ::testing::UnitTest::GetInstance()->current_test_info()->name());
+  std::filesystem::remove_all(dir);
+  std::filesystem::create_directories(dir);
+  return dir;
+}
+
 // Writes `yaml` to dir/p.yaml and validates it into `out`; the diagnostics (empty: valid).
 inline std::vector<Diagnostic> ValidateYaml(const std::filesystem::path& dir, const std::string& yaml,
                                             const Registry& registry, ValidatedPipeline& out) {

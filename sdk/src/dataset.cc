@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <ctime>
+#include <functional>
 #include <sstream>
 
 #include <nlohmann/json.hpp>
@@ -40,6 +41,33 @@ std::string Now() {
   return buf;
 }
 
+// Calls `row(where, fields)` for every non-empty line after the header of `path`, which must be
+// `header`; each row must have as many fields as the header. `where` is "path:line".
+void ForEachRow(const fs::path& path, const char* header,
+                const std::function<void(const std::string&, const std::vector<std::string>&)>& row) {
+  std::ifstream in(path);
+  if (!in) throw Error(path.string() + ": cannot open");
+  const size_t fields = SplitCsvLine(header).size();
+  std::string line;
+  int line_no = 0;
+  while (std::getline(in, line)) {
+    ++line_no;
+    const std::string where = path.string() + ":" + std::to_string(line_no);
+    if (!line.empty() && line.back() == '\r') line.pop_back();
+    if (line_no == 1) {
+      if (line != header) throw Error(where + ": the header must be '" + std::string(header) + "'");
+      continue;
+    }
+    if (line.empty()) continue;
+    const std::vector<std::string> f = SplitCsvLine(line);
+    if (f.size() != fields) {
+      throw Error(where + ": expected " + std::to_string(fields) + " fields (" + header + "), got " +
+                  std::to_string(f.size()));
+    }
+    row(where, f);
+  }
+}
+
 }  // namespace
 
 Dataset Dataset::Load(const fs::path& dir) {
@@ -73,24 +101,7 @@ Dataset Dataset::Load(const fs::path& dir) {
   d.width_ = manifest.contains("width") ? static_cast<int>(manifest["width"].get<int64_t>()) : 0;
   d.height_ = manifest.contains("height") ? static_cast<int>(manifest["height"].get<int64_t>()) : 0;
 
-  const fs::path csv_path = dir / "labels.csv";
-  std::ifstream csv(csv_path);
-  if (!csv) throw Error(csv_path.string() + ": cannot open");
-  std::string line;
-  int line_no = 0;
-  while (std::getline(csv, line)) {
-    ++line_no;
-    const std::string where = csv_path.string() + ":" + std::to_string(line_no);
-    if (!line.empty() && line.back() == '\r') line.pop_back();
-    if (line_no == 1) {
-      if (line != kHeader) throw Error(where + ": the header must be '" + std::string(kHeader) + "'");
-      continue;
-    }
-    if (line.empty()) continue;
-    const std::vector<std::string> f = SplitCsvLine(line);
-    if (f.size() != 6) {
-      throw Error(where + ": expected 6 fields (" + kHeader + "), got " + std::to_string(f.size()));
-    }
+  ForEachRow(dir / "labels.csv", kHeader, [&](const std::string& where, const std::vector<std::string>& f) {
     DatasetItem item;
     item.file = f[0];
     if (item.file.empty()) throw Error(where + ": field 'file' is empty");
@@ -115,24 +126,11 @@ Dataset Dataset::Load(const fs::path& dir) {
     }
     item.source = f[5];
     d.items_.push_back(std::move(item));
-  }
+  });
 
   const fs::path frames_path = dir / "frames.csv";
   if (fs::exists(frames_path)) {
-    std::ifstream in(frames_path);
-    if (!in) throw Error(frames_path.string() + ": cannot open");
-    line_no = 0;
-    while (std::getline(in, line)) {
-      ++line_no;
-      const std::string where = frames_path.string() + ":" + std::to_string(line_no);
-      if (!line.empty() && line.back() == '\r') line.pop_back();
-      if (line_no == 1) {
-        if (line != kFramesHeader) throw Error(where + ": the header must be '" + std::string(kFramesHeader) + "'");
-        continue;
-      }
-      if (line.empty()) continue;
-      const std::vector<std::string> f = SplitCsvLine(line);
-      if (f.size() != 3) throw Error(where + ": expected 3 fields (" + kFramesHeader + "), got " + std::to_string(f.size()));
+    ForEachRow(frames_path, kFramesHeader, [&](const std::string& where, const std::vector<std::string>& f) {
       DatasetFrame frame;
       frame.file = f[0];
       if (!fs::is_regular_file(dir / frame.file)) throw Error(where + ": field 'file': " + (dir / frame.file).string() + " does not exist");
@@ -144,7 +142,7 @@ Dataset Dataset::Load(const fs::path& dir) {
       frame.stamp_s = ParseNumber(f[2], where, "stamp_s");
       if (!std::isfinite(frame.stamp_s)) throw Error(where + ": field 'stamp_s' must be a finite number, got " + f[2]);
       d.frames_.push_back(std::move(frame));
-    }
+    });
   } else {
     for (const DatasetItem& item : d.items_) {
       if (d.frames_.empty() || d.frames_.back().file != item.file) {

@@ -93,6 +93,14 @@ TEST_F(TrainingTest, AnInterruptedRunResumesFromItsLastCheckpoint) {
   EXPECT_EQ(s["stages"][0]["metrics"]["hand_frames"], 300.0);  // collect was not run again
 }
 
+TEST_F(TrainingTest, ResumingARunKilledBeforeItsFirstSummaryStartsIt) {
+  // What a SIGKILL right after `mimic run` created the folder leaves: the folder, nothing else.
+  fs::create_directories(dir_ / "run");
+  ASSERT_EQ(Run(Pipeline(1), /*resume=*/true), kExitOk);
+  EXPECT_EQ(Summary()["status"], "ok");
+  EXPECT_EQ(MetricRows(), 1);
+}
+
 TEST_F(TrainingTest, ResumeRefusesAChangedPipeline) {
   ASSERT_EQ(Run(Pipeline(1)), kExitOk);
   std::ofstream(dir_ / "p.yaml") << Pipeline(2);

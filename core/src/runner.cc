@@ -84,7 +84,15 @@ int RunPipeline(const ValidatedPipeline& pipeline, const RunOptions& options) {
   if (options.resume && options.run_dir.empty()) throw Error("--resume needs the run folder");
   RunFolder run(options.runs_root, pipeline.spec.name, options.run_dir);
   nlohmann::json& summary = run.summary();
-  if (options.resume) {
+  // A run killed before it wrote its first summary has nothing to resume: it starts afresh in
+  // its folder (whatever a stage left there is picked up by that stage, as on any resume).
+  bool resume = options.resume;
+  if (resume && !fs::exists(run.dir() / "summary.json")) {
+    spdlog::warn("{}: no summary.json (the run stopped before writing one): starting it in this folder",
+                 run.dir().string());
+    resume = false;
+  }
+  if (resume) {
     run.LoadSummary();
     const std::string before = ReadFile(run.dir() / "pipeline.yaml");
     if (before != pipeline.spec.text) {
@@ -96,15 +104,15 @@ int RunPipeline(const ValidatedPipeline& pipeline, const RunOptions& options) {
   }
   WriteFileAtomic(run.dir() / "resolved.yaml", ResolvedYaml(pipeline));
   RunLog log(run.dir() / "log.txt");
-  spdlog::info("run folder: {}{}", run.dir().string(), options.resume ? " (resuming)" : "");
+  spdlog::info("run folder: {}{}", run.dir().string(), resume ? " (resuming)" : "");
 
-  const nlohmann::json previous = options.resume ? summary.value("stages", nlohmann::json::array())
+  const nlohmann::json previous = resume ? summary.value("stages", nlohmann::json::array())
                                                  : nlohmann::json::array();
   summary["mimic_version"] = MIMIC_VERSION_STRING;
   summary["pipeline"] = pipeline.spec.name;
   summary["pipeline_file"] = fs::absolute(pipeline.spec.file).string();
   summary["seed"] = pipeline.spec.seed;
-  if (!options.resume) summary["started"] = LocalTimestamp();
+  if (!resume) summary["started"] = LocalTimestamp();
   summary["status"] = "running";
   summary.erase("error");
   summary["stages"] = nlohmann::json::array();
@@ -146,13 +154,13 @@ int RunPipeline(const ValidatedPipeline& pipeline, const RunOptions& options) {
       }
       const ResolvedStage& s = pipeline.stages[i];
       nlohmann::json& entry = summary["stages"][i];
-      if (options.resume && entry.value("status", "") == "ok") {
+      if (resume && entry.value("status", "") == "ok") {
         const nlohmann::json kept = entry.value("artifacts", nlohmann::json::object());
         for (const auto& item : kept.items()) artifacts[item.key()] = item.value().get<std::string>();
         spdlog::info("stage {}/{}: {} finished before; skipped", i + 1, pipeline.stages.size(), s.name);
         continue;
       }
-      const bool resuming = options.resume && entry.value("status", "pending") != "pending";
+      const bool resuming = resume && entry.value("status", "pending") != "pending";
       StageResult result;
       StageContext context{s.name,     s.params, s.seed,   run.StageDir(i, s.name), components,
                            result,     artifacts, resuming};

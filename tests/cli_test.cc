@@ -473,7 +473,7 @@ stages:
   - stage: demonstrate
     params: {camera: demo_cam, estimator: est, save_frames: false}
   - stage: train_policy
-    params: {robot: robot, camera: cam, estimator: est, policy: policy, explorer: explorer, episodes: 3000,
+    params: {robot: robot, camera: cam, estimator: est, policy: policy, explorer: explorer, episodes: 12000,
              eval_every: 0, checkpoint_every: 7}
 )";
   const std::string pipeline = (d / "p.yaml").string(), run = (d / "run").string();
@@ -494,7 +494,7 @@ stages:
   std::getline(metrics, line);
   int expected = 1;
   while (std::getline(metrics, line)) EXPECT_EQ(std::stoi(line), expected++) << line;
-  EXPECT_EQ(expected, 3001);
+  EXPECT_EQ(expected, 12001);
   fs::remove_all(d);
 }
 

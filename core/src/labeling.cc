@@ -105,8 +105,7 @@ bool LabelSession::Key(int key) {
     case 's':
       if (book_.Remove(file, options_.kind)) book_.Save();
       skipped_[options_.kind].insert(file);
-      SaveState();
-      return Key('n');
+      return Key('n');  // saves the state
     case 'x': case 127: case 8:
       if (book_.Remove(file, options_.kind)) book_.Save();
       skipped_[options_.kind].erase(file);

@@ -1,6 +1,5 @@
 // mimic_test_good: small, predictable components of every interface, for the host's tests.
 #include <algorithm>
-#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <filesystem>
@@ -263,7 +262,6 @@ class GlitchCamera : public Camera, Glitch {
     if (fault_ == "wrong_size") cv::resize(out.image, out.image, cv::Size(out.image.cols / 2, out.image.rows / 2));
     if (fault_ == "empty") out.image.release();
     if (fault_ == "timeout") return Status::Timeout("frame late");
-    if (fault_ == "stall") Stall();
     return s;
   }
 
@@ -303,11 +301,7 @@ class GlitchRobot : public Robot, Glitch {
     if (faulty_ && fault_ == "nan_state") st.position.back() = std::nan("");
     return st;
   }
-  void Stop() override {
-    ++stops;
-    inner_.Stop();
-  }
-  static inline std::atomic<int> stops{0};
+  void Stop() override { inner_.Stop(); }
 
  private:
   Robot& inner_;
@@ -357,7 +351,7 @@ MIMIC_PLUGIN("mimic_test_good", "1.2.3") {
   registrar.Add<FailingCamera>("failing_camera", "Grab() fails", mimic::ParamSchema());
   using mimic::Interface;
   registrar.Add<GlitchCamera>("glitch_camera", "a camera that misbehaves",
-                              GlitchSchema(Interface::kCamera, "camera", {"wrong_size", "empty", "timeout", "stall"}));
+                              GlitchSchema(Interface::kCamera, "camera", {"wrong_size", "empty", "timeout"}));
   registrar.Add<GlitchEstimator>("glitch_estimator", "an estimator that misbehaves",
                                  GlitchSchema(Interface::kEstimator, "estimator", {"nan", "wrong_grid"}));
   registrar.Add<GlitchRobot>("glitch_robot", "a robot that misbehaves",

@@ -203,7 +203,7 @@ Status OpenCvCamera::Grab(Frame& out) {
   out.labels.clear();
   if (live_) {
     std::unique_lock<std::mutex> lock(mutex_);
-    const bool got = fresh_.wait_for(lock, std::chrono::duration<double>(timeout_s_), [&] {
+    fresh_.wait_for(lock, std::chrono::duration<double>(timeout_s_), [&] {
       return latest_seq_ > taken_seq_ || ended_ || !failure_.empty();
     });
     if (latest_seq_ > taken_seq_) {
@@ -215,7 +215,6 @@ Status OpenCvCamera::Grab(Frame& out) {
     }
     if (ended_) return Status::EndOfStream("end of " + source_);
     if (!failure_.empty()) return Status::Failure(failure_);
-    (void)got;
     return Status::Timeout("no frame from '" + source_ + "' within " + std::to_string(timeout_s_) + " s");
   }
   cv::Mat image;

@@ -249,7 +249,6 @@ class SerialArm : public Robot {
       std::this_thread::sleep_for(std::chrono::duration<double>(reconnect_delay_));
       try {
         Connect();
-        ++reconnects_;
       } catch (const std::exception&) {
         continue;
       }
@@ -290,7 +289,7 @@ class SerialArm : public Robot {
   JointState state_;
   std::chrono::milliseconds timeout_{200};
   int max_timeouts_ = 3, timeouts_ = 0;
-  int reconnect_attempts_ = 3, reconnects_ = 0;
+  int reconnect_attempts_ = 3;
   double reconnect_delay_ = 0.2;
   bool clamp_ = false;
   bool stopped_ = false;  // STOP sent, and no MOVE since

@@ -3,6 +3,7 @@
 // training images/s at batch 32 and single-image inference latency.
 #include <benchmark/benchmark.h>
 
+#include <memory>
 #include <random>
 
 #include <mimic/nn/network.h>
@@ -60,7 +61,9 @@ void BM_CnnTrainStep(benchmark::State& state) {
   state.counters["GFLOP/s"] = benchmark::Counter(3.0 * 2.0 * net.ForwardMacs() * n * 1e-9,
                                                  benchmark::Counter::kIsIterationInvariantRate);
 }
-BENCHMARK(BM_CnnTrainStep)->Arg(32)->Unit(benchmark::kMillisecond)->Repetitions(3)->ReportAggregatesOnly(true);
+// Steady state: the first steps of a new network touch ~100 MB of fresh activations (page
+// faults, ~30% of a 0.5 s measurement here), which training pays once.
+BENCHMARK(BM_CnnTrainStep)->Arg(32)->MinWarmUpTime(1)->MinTime(3)->Unit(benchmark::kMillisecond)->Repetitions(3)->ReportAggregatesOnly(true);
 
 void BM_CnnInference(benchmark::State& state) {
   Network net;
@@ -73,6 +76,57 @@ void BM_CnnInference(benchmark::State& state) {
                                                  benchmark::Counter::kIsIterationInvariantRate);
 }
 BENCHMARK(BM_CnnInference)->Arg(1)->Arg(32)->Unit(benchmark::kMillisecond)->Repetitions(3)->ReportAggregatesOnly(true);
+
+
+// ---- Per layer: where one training step's and one inference's time goes -------------------
+
+struct LayerCase {
+  const char* name;
+  std::unique_ptr<Layer> (*make)();
+  Shape in;
+};
+
+const LayerCase kLayers[] = {
+    {"conv1_5x5_3to16", [] { return std::unique_ptr<Layer>(new Conv2d(3, 16, 5, 1, 2)); }, {3, 64, 64}},
+    {"relu1", [] { return std::unique_ptr<Layer>(new ReLU()); }, {16, 64, 64}},
+    {"pool1", [] { return std::unique_ptr<Layer>(new MaxPool2d(2)); }, {16, 64, 64}},
+    {"conv2_5x5_16to32", [] { return std::unique_ptr<Layer>(new Conv2d(16, 32, 5, 1, 2)); }, {16, 32, 32}},
+    {"relu2", [] { return std::unique_ptr<Layer>(new ReLU()); }, {32, 32, 32}},
+    {"pool2", [] { return std::unique_ptr<Layer>(new MaxPool2d(2)); }, {32, 32, 32}},
+    {"conv3_3x3_32to64", [] { return std::unique_ptr<Layer>(new Conv2d(32, 64, 3, 1, 1)); }, {32, 16, 16}},
+    {"relu3", [] { return std::unique_ptr<Layer>(new ReLU()); }, {64, 16, 16}},
+    {"flatten", [] { return std::unique_ptr<Layer>(new Flatten()); }, {64, 16, 16}},
+    {"fc1_16384to128", [] { return std::unique_ptr<Layer>(new Linear(64 * 16 * 16, 128)); }, {16384, 1, 1}},
+    {"fc2_128to25", [] { return std::unique_ptr<Layer>(new Linear(128, 25)); }, {128, 1, 1}},
+};
+
+// range(0): layer index, range(1): batch, range(2): 0 forward only, 1 forward + backward.
+void BM_Layer(benchmark::State& state) {
+  const LayerCase& c = kLayers[state.range(0)];
+  const int n = static_cast<int>(state.range(1));
+  const bool backward = state.range(2) != 0;
+  std::unique_ptr<Layer> layer = c.make();
+  std::mt19937_64 rng(1);
+  layer->Initialize(rng);
+  Tensor x, y, gy, gx;
+  x.Resize(n, c.in);
+  std::uniform_real_distribution<float> u(-1, 1);
+  for (Eigen::Index i = 0; i < x.m.size(); ++i) x.m.data()[i] = u(rng);
+  layer->Forward(x, y);
+  gy.Resize(n, y.shape);
+  for (Eigen::Index i = 0; i < gy.m.size(); ++i) gy.m.data()[i] = u(rng);
+  for (auto _ : state) {
+    layer->Forward(x, y);
+    if (backward) layer->Backward(x, y, gy, state.range(0) == 0 ? nullptr : &gx);  // the first layer needs no input gradient
+    benchmark::DoNotOptimize(y.m.data());
+  }
+  state.SetLabel(c.name);
+  state.SetItemsProcessed(state.iterations() * n);
+}
+BENCHMARK(BM_Layer)
+    ->ArgsProduct({benchmark::CreateDenseRange(0, 10, 1), {1, 32}, {0, 1}})
+    ->ArgNames({"layer", "batch", "backward"})
+    ->Unit(benchmark::kMicrosecond);
 
 }  // namespace
 }  // namespace mimic::nn

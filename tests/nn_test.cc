@@ -105,22 +105,81 @@ TEST(Gradients, TanhMlp) {
 // d loss / d input: the first layer's grad_in, checked by perturbing the input of a network
 // whose second layer reads it (so the first layer's Backward computes it).
 TEST(Gradients, InputGradientsOfEveryLayerKind) {
-  for (int kind = 0; kind < 5; ++kind) {
+  for (int kind = 0; kind < 7; ++kind) {
     Network net;
-    Shape in{2, 4, 4};
+    Shape in{2, 5, 5};
     net.Add<Conv2d>(2, 2, 1, 1, 0);  // a probe in front, so the layer under test gets grad_out
     switch (kind) {
       case 0: net.Add<Conv2d>(2, 3, 3, 1, 1); break;
       case 1: net.Add<MaxPool2d>(2); break;
       case 2: net.Add<ReLU>(); break;
       case 3: net.Add<Tanh>(); break;
-      case 4: net.Add<Flatten>(); net.Add<Linear>(32, 3); break;
+      case 4: net.Add<Flatten>(); net.Add<Linear>(50, 3); break;
+      case 5: net.Add<Conv2d>(2, 3, 5, 2, 2); break;
+      case 6: net.Add<MaxPool2d>(3); break;
     }
     net.Build(in);
     net.Initialize(9);
     // The probe's weight gradient is sum over positions of input x grad_in(layer under test):
     // checking it checks the layer's input gradient.
     CheckGradients(net, RandomInput(2, in, 10 + kind), 2e-2, 1e-3f);
+  }
+}
+
+// The layers' fast paths (im2col by valid ranges, the 2x2 pool) against nested loops that
+// follow the definitions, on odd sizes, strides and paddings.
+TEST(Layers, ConvolutionAndPoolingMatchTheirDefinitions) {
+  struct Case { int in_c, out_c, k, stride, pad, h, w; };
+  const Case cases[] = {{3, 4, 5, 1, 2, 9, 7}, {2, 3, 3, 2, 1, 8, 5}, {1, 2, 5, 2, 0, 11, 11},
+                        {2, 2, 3, 3, 2, 7, 10}, {3, 5, 1, 1, 0, 4, 6}};
+  for (const Case& c : cases) {
+    Conv2d conv(c.in_c, c.out_c, c.k, c.stride, c.pad);
+    std::mt19937_64 rng(c.k * 10 + c.stride);
+    conv.Initialize(rng);
+    conv.Parameters()[1]->value.setRandom();
+    const Tensor x = RandomInput(2, {c.in_c, c.h, c.w}, 3);
+    Tensor y;
+    conv.Forward(x, y);
+    const Matrix& wt = conv.Parameters()[0]->value;
+    for (int s = 0; s < 2; ++s) {
+      for (int o = 0; o < c.out_c; ++o) {
+        for (int oy = 0; oy < y.shape.h; ++oy) {
+          for (int ox = 0; ox < y.shape.w; ++ox) {
+            double want = conv.Parameters()[1]->value(0, o);
+            for (int ic = 0; ic < c.in_c; ++ic) {
+              for (int ky = 0; ky < c.k; ++ky) {
+                for (int kx = 0; kx < c.k; ++kx) {
+                  const int iy = oy * c.stride - c.pad + ky, ix = ox * c.stride - c.pad + kx;
+                  if (iy < 0 || iy >= c.h || ix < 0 || ix >= c.w) continue;
+                  want += wt((ic * c.k + ky) * c.k + kx, o) * x.at(s, ic, iy, ix);
+                }
+              }
+            }
+            ASSERT_NEAR(y.at(s, o, oy, ox), want, 1e-4) << "k" << c.k << " s" << c.stride << " p" << c.pad;
+          }
+        }
+      }
+    }
+  }
+  for (int k : {2, 3}) {
+    MaxPool2d pool(k);
+    const Tensor x = RandomInput(2, {3, 7, 9}, 4 + k);
+    Tensor y;
+    pool.Forward(x, y);
+    ASSERT_EQ(y.shape, (Shape{3, 7 / k, 9 / k}));
+    for (int s = 0; s < 2; ++s) {
+      for (int ch = 0; ch < 3; ++ch) {
+        for (int oy = 0; oy < y.shape.h; ++oy) {
+          for (int ox = 0; ox < y.shape.w; ++ox) {
+            float want = -1e30f;
+            for (int dy = 0; dy < k; ++dy) {
+              for (int dx = 0; dx < k; ++dx) want = std::max(want, x.at(s, ch, oy * k + dy, ox * k + dx));
+            }
+            ASSERT_EQ(y.at(s, ch, oy, ox), want) << "pool " << k;
+          }
+        }
+      }
+    }
   }
 }
 

@@ -42,7 +42,7 @@ void BM_TorchCnnTrainStep(benchmark::State& state) {
   }
   state.SetItemsProcessed(state.iterations() * n);
 }
-BENCHMARK(BM_TorchCnnTrainStep)->Args({32, 1})->Args({32, 2})->Unit(benchmark::kMillisecond)->UseRealTime()
+BENCHMARK(BM_TorchCnnTrainStep)->Args({32, 1})->Args({32, 2})->MinWarmUpTime(1)->MinTime(3)->Unit(benchmark::kMillisecond)->UseRealTime()
     ->Repetitions(3)->ReportAggregatesOnly(true);
 
 void BM_TorchCnnInference(benchmark::State& state) {

@@ -1,5 +1,6 @@
 #include "mimic/nn/layers.h"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 
@@ -64,6 +65,20 @@ void Conv2d::Initialize(std::mt19937_64& rng) {
   bias_.value.setZero();
 }
 
+namespace {
+
+// The output columns [lo, hi) whose input pixel for kernel tap `k` lies inside the image
+// (0 <= o*stride - pad + k < size): outside it is zero padding.
+void ValidRange(int size, int out, int k, int stride, int pad, int* lo, int* hi) {
+  const int first = pad - k;  // o*stride >= first
+  *lo = first <= 0 ? 0 : (first + stride - 1) / stride;
+  const int last = size - 1 + pad - k;  // o*stride <= last
+  *hi = last < 0 ? 0 : std::min(out, last / stride + 1);
+  if (*lo > *hi) *lo = *hi;
+}
+
+}  // namespace
+
 // cols_ is (oh*ow) x (in_c*k*k) for one sample: column (c, ky, kx) holds, for every output
 // position, the input pixel that the kernel's tap (ky, kx) of channel c sees. One sample at a
 // time keeps it in cache (a whole batch's columns are tens of MB and made training 6x slower).
@@ -75,18 +90,22 @@ void Conv2d::Im2Col(const Tensor& in, int sample, int oh, int ow) {
     for (int ky = 0; ky < k_; ++ky) {
       for (int kx = 0; kx < k_; ++kx) {
         float* dst = cols_.col((c * k_ + ky) * k_ + kx).data();
-        for (int oy = 0; oy < oh; ++oy) {
+        int lo, hi;
+        ValidRange(iw, ow, kx, stride_, pad_, &lo, &hi);
+        for (int oy = 0; oy < oh; ++oy, dst += ow) {
           const int iy = oy * stride_ - pad_ + ky;
           if (iy < 0 || iy >= ih) {
             std::fill(dst, dst + ow, 0.0f);
-            dst += ow;
             continue;
           }
-          const float* row = src + iy * iw;
-          for (int ox = 0; ox < ow; ++ox) {
-            const int ix = ox * stride_ - pad_ + kx;
-            *dst++ = (ix >= 0 && ix < iw) ? row[ix] : 0.0f;
+          const int base = iy * iw - pad_ + kx;  // src[base + ox * stride] is the tap's pixel
+          std::fill(dst, dst + lo, 0.0f);
+          if (stride_ == 1) {
+            std::copy(src + base + lo, src + base + hi, dst + lo);
+          } else {
+            for (int ox = lo; ox < hi; ++ox) dst[ox] = src[base + ox * stride_];
           }
+          std::fill(dst + hi, dst + ow, 0.0f);
         }
       }
     }
@@ -118,21 +137,22 @@ void Conv2d::Backward(const Tensor& in, const Tensor& out, const Tensor& grad_ou
     weight_.grad.noalias() += cols_.transpose() * g;
     if (grad_in == nullptr) continue;
     grad_cols_.noalias() = g * weight_.value.transpose();
+    // col2im: every column's gradient goes back to the input pixel its tap saw.
     for (int c = 0; c < in_c_; ++c) {
       float* dst = grad_in->m.col(c).data() + static_cast<Eigen::Index>(s) * ih * iw;
       for (int ky = 0; ky < k_; ++ky) {
         for (int kx = 0; kx < k_; ++kx) {
           const float* src = grad_cols_.col((c * k_ + ky) * k_ + kx).data();
-          for (int oy = 0; oy < oh; ++oy) {
+          int lo, hi;
+          ValidRange(iw, ow, kx, stride_, pad_, &lo, &hi);
+          for (int oy = 0; oy < oh; ++oy, src += ow) {
             const int iy = oy * stride_ - pad_ + ky;
-            if (iy < 0 || iy >= ih) {
-              src += ow;
-              continue;
-            }
-            float* row = dst + iy * iw;
-            for (int ox = 0; ox < ow; ++ox, ++src) {
-              const int ix = ox * stride_ - pad_ + kx;
-              if (ix >= 0 && ix < iw) row[ix] += *src;
+            if (iy < 0 || iy >= ih) continue;
+            float* row = dst + (iy * iw - pad_ + kx + lo * stride_);  // the pixel of column lo
+            if (stride_ == 1) {
+              for (int ox = lo; ox < hi; ++ox) row[ox - lo] += src[ox];
+            } else {
+              for (int ox = lo; ox < hi; ++ox) row[(ox - lo) * stride_] += src[ox];
             }
           }
         }
@@ -160,6 +180,28 @@ void MaxPool2d::Forward(const Tensor& in, Tensor& out) {
   argmax_.resize(static_cast<size_t>(out.m.size()));
   const int ih = in.shape.h, iw = in.shape.w;
   int* arg = argmax_.data();
+  if (k_ == 2) {  // the CNN's pools: four reads, selects instead of branches
+    for (int c = 0; c < in.shape.c; ++c) {
+      const float* src = in.m.col(c).data();
+      float* dst = out.m.col(c).data();
+      for (int s = 0; s < in.n; ++s) {
+        for (int oy = 0; oy < os.h; ++oy) {
+          const int r0 = static_cast<int>(static_cast<Eigen::Index>(s) * ih * iw) + 2 * oy * iw;
+          for (int ox = 0; ox < os.w; ++ox) {
+            const int i = r0 + 2 * ox;  // first max in scan order, like the general case
+            float best = src[i];
+            int at = i;
+            if (src[i + 1] > best) best = src[i + 1], at = i + 1;
+            if (src[i + iw] > best) best = src[i + iw], at = i + iw;
+            if (src[i + iw + 1] > best) best = src[i + iw + 1], at = i + iw + 1;
+            *dst++ = best;
+            *arg++ = at;
+          }
+        }
+      }
+    }
+    return;
+  }
   for (int c = 0; c < in.shape.c; ++c) {
     const float* src = in.m.col(c).data();
     float* dst = out.m.col(c).data();
@@ -272,6 +314,10 @@ void Tanh::Backward(const Tensor& in, const Tensor& out, const Tensor& grad_out,
 void Flatten::Forward(const Tensor& in, Tensor& out) {
   const int hw = in.shape.h * in.shape.w;
   out.Resize(in.n, {in.shape.size(), 1, 1});
+  if (in.n == 1) {  // one sample: channel-major planes are already the flat order
+    std::copy(in.m.data(), in.m.data() + in.m.size(), out.m.data());
+    return;
+  }
   for (int c = 0; c < in.shape.c; ++c) {
     const float* src = in.m.col(c).data();
     for (int p = 0; p < hw; ++p) {
@@ -285,6 +331,10 @@ void Flatten::Backward(const Tensor& in, const Tensor& out, const Tensor& grad_o
   if (grad_in == nullptr) return;
   const int hw = in.shape.h * in.shape.w;
   grad_in->Resize(in.n, in.shape);
+  if (in.n == 1) {
+    std::copy(grad_out.m.data(), grad_out.m.data() + grad_out.m.size(), grad_in->m.data());
+    return;
+  }
   for (int c = 0; c < in.shape.c; ++c) {
     float* dst = grad_in->m.col(c).data();
     for (int p = 0; p < hw; ++p) {

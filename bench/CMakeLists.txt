@@ -14,7 +14,7 @@ target_link_libraries(bench_sim PRIVATE mimic_sim_core benchmark::benchmark)
 target_compile_definitions(bench_sim PRIVATE MIMIC_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
 add_executable(bench_nn nn_bench.cc)
-target_link_libraries(bench_nn PRIVATE mimic::nn benchmark::benchmark)
+target_link_libraries(bench_nn PRIVATE mimic::nn opencv_core opencv_dnn benchmark::benchmark)
 
 add_executable(bench_ddpg ddpg_bench.cc)
 target_link_libraries(bench_ddpg PRIVATE mimic_policy_core benchmark::benchmark)

@@ -3,10 +3,14 @@
 // training images/s at batch 32 and single-image inference latency.
 #include <benchmark/benchmark.h>
 
+#include <filesystem>
 #include <memory>
 #include <random>
 
 #include <mimic/nn/network.h>
+#include <mimic/nn/onnx.h>
+#include <opencv2/core/utility.hpp>
+#include <opencv2/dnn.hpp>
 #include <mimic/nn/train.h>
 
 namespace mimic::nn {
@@ -77,6 +81,30 @@ void BM_CnnInference(benchmark::State& state) {
 }
 BENCHMARK(BM_CnnInference)->Arg(1)->Arg(32)->Unit(benchmark::kMillisecond)->Repetitions(3)->ReportAggregatesOnly(true);
 
+
+// A peer on the same machine with no extra install: the same network exported to ONNX and run by
+// OpenCV DNN (what onnx_estimator does), one thread, one image.
+void BM_OpenCvDnnInference(benchmark::State& state) {
+  Network net;
+  BuildReference(net);
+  const std::filesystem::path path = std::filesystem::temp_directory_path() / "mimic_bench_reference.onnx";
+  ExportOnnx(net, path);
+  cv::setNumThreads(static_cast<int>(state.range(0)));
+  cv::dnn::Net dnn = cv::dnn::readNetFromONNX(path.string());
+  std::filesystem::remove(path);
+  dnn.setPreferableBackend(cv::dnn::DNN_BACKEND_OPENCV);
+  const int size[] = {1, 3, 64, 64};
+  cv::Mat blob(4, size, CV_32F);
+  cv::randu(blob, 0.0f, 1.0f);
+  for (auto _ : state) {
+    dnn.setInput(blob);
+    cv::Mat out = dnn.forward();
+    benchmark::DoNotOptimize(out.data);
+  }
+  state.SetItemsProcessed(state.iterations());
+  state.counters["GFLOP/s"] = benchmark::Counter(2.0 * net.ForwardMacs() * 1e-9, benchmark::Counter::kIsIterationInvariantRate);
+}
+BENCHMARK(BM_OpenCvDnnInference)->Arg(1)->ArgName("threads")->Unit(benchmark::kMillisecond)->Repetitions(3)->ReportAggregatesOnly(true);
 
 // ---- Per layer: where one training step's and one inference's time goes -------------------
 

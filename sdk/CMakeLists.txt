@@ -33,6 +33,7 @@ add_library(mimic_nn SHARED
   src/nn/blob_file.cc
   src/nn/layers.cc
   src/nn/network.cc
+  src/nn/onnx.cc
   src/nn/train.cc
 )
 add_library(mimic::nn ALIAS mimic_nn)

@@ -33,10 +33,11 @@ add_executable(mimic_tests
   realworld_test.cc
   training_test.cc
   loop_test.cc
+  onnx_test.cc
   types_test.cc
 )
-target_link_libraries(mimic_tests PRIVATE mimic_core opencv_videoio GTest::gtest_main GTest::gmock)
-add_dependencies(mimic_tests mimic_test_plugins mimic mimic_camera mimic_opencv_camera mimic_vision mimic_sim
+target_link_libraries(mimic_tests PRIVATE mimic_core mimic::nn opencv_videoio GTest::gtest_main GTest::gmock)
+add_dependencies(mimic_tests mimic_test_plugins mimic mimic_camera mimic_opencv_camera mimic_vision mimic_onnx mimic_sim
                  mimic_policy)
 target_compile_definitions(mimic_tests PRIVATE
   MIMIC_TEST_GOOD_PLUGIN="$<TARGET_FILE:mimic_test_good>"
@@ -64,7 +65,7 @@ gtest_discover_tests(mimic_arm_driver_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIME
 
 add_executable(mimic_cli_tests cli_test.cc)
 target_link_libraries(mimic_cli_tests PRIVATE GTest::gtest_main nlohmann_json::nlohmann_json)
-add_dependencies(mimic_cli_tests mimic_test_plugins mimic mimic_camera mimic_vision mimic_highgui serial_arm)
+add_dependencies(mimic_cli_tests mimic_test_plugins mimic mimic_camera mimic_vision mimic_onnx mimic_highgui serial_arm)
 target_compile_definitions(mimic_cli_tests PRIVATE
   MIMIC_EXE="$<TARGET_FILE:mimic>"
   MIMIC_FAKE_ARM="$<TARGET_FILE:mimic_fake_arm>"

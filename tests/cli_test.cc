@@ -47,6 +47,11 @@ Result Mimic(const std::string& args) { return Shell(std::string(MIMIC_EXE) + " 
 const std::string kGood = std::string("--plugin-path ") + MIMIC_TEST_GOOD_DIR;
 const std::string kBroken = std::string("--plugin-path ") + MIMIC_TEST_BROKEN_DIR;
 
+std::string ReadText(const fs::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  return std::string((std::istreambuf_iterator<char>(in)), {});
+}
+
 fs::path TempDir(const std::string& name) {
   const fs::path d = fs::temp_directory_path() / ("mimic_cli_" + name + std::to_string(::getpid()));
   fs::remove_all(d);
@@ -275,6 +280,77 @@ TEST(Cli, RecordThenLabelAutomaticallyAndByScript) {
   r = Shell("env -u DISPLAY -u WAYLAND_DISPLAY " + std::string(MIMIC_EXE) + " label " + rec + " 2>&1");
   EXPECT_EQ(r.status, 1);
   EXPECT_THAT(r.output, HasSubstr("xvfb-run"));
+  fs::remove_all(d);
+}
+
+// The issue's proof that the estimator is replaceable: one preview pipeline, run with each of the
+// three estimators by changing only the estimator's plugin line (and its params). The CNN is
+// trained first; the ONNX model train_estimator wrote gives the CNN's estimates, frame by frame.
+TEST(Cli, TheSamePipelineRunsWithEachEstimatorChangingOnlyItsPlugin) {
+  const fs::path d = TempDir("three_estimators");
+  std::ofstream(d / "train.yaml") << R"(name: train
+seed: 2
+components:
+  arm: {interface: robot, plugin: bullet_arm, params: {urdf: )" << MIMIC_SOURCE_DIR << R"(/configs/urdf/mimic_arm.urdf, init_noise: 0.6}}
+  camera: {interface: camera, plugin: sim_camera, params: {scene: arm}}
+  hands: {interface: camera, plugin: human_demo, params: {scene: arm, mode: random, marker: [0.1, 0.85, 0.2]}}
+  cnn: {interface: estimator, plugin: imitation_cnn}
+stages:
+  - stage: collect
+    params: {robot: arm, robot_camera: camera, hand_camera: hands, robot_frames: 60, hand_frames: 60}
+  - stage: train_estimator
+    params: {estimator: cnn, epochs: 2}
+)";
+  Result r = Mimic("run " + (d / "train.yaml").string() + " --run-dir " + (d / "train").string());
+  ASSERT_EQ(r.status, 0) << r.output;
+  const fs::path trained = d / "train/02_train_estimator";
+  ASSERT_TRUE(fs::exists(trained / "model.onnx"));
+  EXPECT_THAT(ReadText(trained / "model.onnx.yaml"),
+              HasSubstr("plugin: onnx_estimator\nparams: {width: 64, height: 64, channels: rgb, normalize: per_image, "
+                        "output: logits, grid: 5, model: model.onnx}"));
+  const std::string lines[] = {
+      "{interface: estimator, plugin: imitation_cnn, params: {weights: train/02_train_estimator/weights.bin}}",
+      "{interface: estimator, plugin: onnx_estimator, params: {model: train/02_train_estimator/model.onnx}}",
+      "{interface: estimator, plugin: color_marker, params: {hue_min: 45, hue_max: 75}}",
+  };
+  std::vector<std::string> estimates;
+  for (const std::string& line : lines) {
+    std::ofstream(d / "preview.yaml") << R"(name: preview
+components:
+  arm: {interface: robot, plugin: bullet_arm, params: {urdf: )" << MIMIC_SOURCE_DIR << R"(/configs/urdf/mimic_arm.urdf}}
+  demo: {interface: camera, plugin: human_demo, params: {scene: arm, mode: scripted, marker: [0.1, 0.85, 0.2]}}
+  est: )" << line << R"(
+stages:
+  - stage: preview
+    params: {camera: demo, estimator: est, frames: 40}
+)";
+    fs::remove_all(d / "preview");
+    r = Mimic("run " + (d / "preview.yaml").string() + " --run-dir " + (d / "preview").string());
+    ASSERT_EQ(r.status, 0) << line << "\n" << r.output;
+    estimates.push_back(ReadText(d / "preview/01_preview/estimates.csv"));
+    EXPECT_EQ(std::count(estimates.back().begin(), estimates.back().end(), '\n'), 41) << line;
+  }
+  // The CNN and its ONNX export: the same cells, the same points and confidences (to float
+  // rounding: the two runtimes sum in different orders).
+  auto rows = [](const std::string& csv) {
+    std::vector<std::vector<std::string>> out;
+    std::istringstream in(csv);
+    std::string line, field;
+    std::getline(in, line);  // header
+    while (std::getline(in, line)) {
+      std::istringstream fields(line);
+      out.emplace_back();
+      while (std::getline(fields, field, ',')) out.back().push_back(field);
+    }
+    return out;
+  };
+  const auto cnn = rows(estimates[0]), onnx = rows(estimates[1]);
+  ASSERT_EQ(cnn.size(), onnx.size());
+  for (size_t i = 0; i < cnn.size(); ++i) {
+    EXPECT_EQ(cnn[i][2], onnx[i][2]) << "frame " << i << ": cell";
+    for (int col : {3, 4, 5}) EXPECT_NEAR(std::stod(cnn[i][col]), std::stod(onnx[i][col]), 1e-5) << "frame " << i << " column " << col;
+  }
+  EXPECT_NE(estimates[0], estimates[2]);
   fs::remove_all(d);
 }
 

@@ -22,6 +22,7 @@ Component::~Component() = default;
 Camera::~Camera() = default;
 PositionEstimator::~PositionEstimator() = default;
 TrainableEstimator::~TrainableEstimator() = default;
+ExportableEstimator::~ExportableEstimator() = default;
 Robot::~Robot() = default;
 Policy::~Policy() = default;
 Explorer::~Explorer() = default;

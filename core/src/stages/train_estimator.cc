@@ -208,6 +208,15 @@ class TrainEstimatorStage : public Stage {
              HeatMap(e.confusion, "validation confusion, " + std::to_string(val.size()) + " frames", "true cell", "predicted cell"));
     Plots(metrics_path, ctx.out_dir / "curves.png");
     ctx.result.outputs = {"metrics.csv", "curves.png", "confusion.png", "weights.bin", "checkpoint/"};
+    if (const auto* exportable = dynamic_cast<const ExportableEstimator*>(&estimator); exportable && p.GetBool("onnx")) {
+      const std::string params = exportable->ExportOnnx(ctx.out_dir / "model.onnx");
+      WriteFileAtomic(ctx.out_dir / "model.onnx.yaml",
+                      "# onnx_estimator parameters that run model.onnx as '" + name + "' runs it:\n"
+                      "plugin: onnx_estimator\nparams: " + params.substr(0, params.size() - 1) + ", model: model.onnx}\n");
+      ctx.result.outputs.push_back("model.onnx");
+      ctx.result.outputs.push_back("model.onnx.yaml");
+      spdlog::info("train_estimator: model.onnx written; onnx_estimator runs it with params {}", params);
+    }
     ctx.result.metrics = {{"epochs", double(epoch)},          {"best_epoch", double(best_epoch)},
                           {"val_accuracy", e.accuracy},       {"val_within_one", e.within_one},
                           {"val_error_cells", e.error_cells}, {"val_frames", double(val.size())},
@@ -269,6 +278,7 @@ StageInfo TrainEstimatorStageInfo() {
   s.Double("brightness", 0.25, "brightness increase, up to this fraction of full scale").Range(0, 1);
   s.Double("contrast_min", 0.6, "contrast scaled by a factor in [contrast_min, 1]").Range(0.05, 1);
   s.Double("salt_pepper", 0.02, "up to this fraction of pixels set to black or white").Range(0, 0.5);
+  s.Bool("onnx", true, "also write the best model as model.onnx (and model.onnx.yaml: the onnx_estimator parameters that run it), if the estimator can export itself");
   info.factory = [] { return std::make_unique<TrainEstimatorStage>(); };
   return info;
 }

@@ -3,6 +3,7 @@
 #include <cmath>
 
 #include <mimic/nn/blob_file.h>
+#include <mimic/nn/onnx.h>
 #include <opencv2/imgproc.hpp>
 
 namespace mimic::vision {
@@ -143,6 +144,22 @@ void ImitationCnn::SetLearningRate(double learning_rate) {
 
 void ImitationCnn::SaveWeights(const std::filesystem::path& path) const { net_->Save(path); }
 void ImitationCnn::LoadWeights(const std::filesystem::path& path) { net_->Load(path); }
+
+std::string ImitationCnn::ExportOnnx(const std::filesystem::path& path) const {
+  nn::OnnxExportOptions o;
+  o.input_name = "image";
+  o.output_name = "logits";
+  o.graph_name = "imitation_cnn";
+  const std::string size = std::to_string(input_), cells = std::to_string(grid_ * grid_);
+  o.doc = "mimic imitation_cnn: input 1x3x" + size + "x" + size + " RGB, each image scaled to [0, 1] then standardised " +
+          "(minus its mean, over its standard deviation, both over all pixels and channels); output " + cells +
+          " logits, one per cell of a " + std::to_string(grid_) + "x" + std::to_string(grid_) + " grid, row-major from the top left";
+  o.metadata = {{"mimic.estimator", "imitation_cnn"}, {"mimic.grid", std::to_string(grid_)},
+                {"mimic.input", size}, {"mimic.normalize", "per_image"}, {"mimic.channels", "rgb"}};
+  nn::ExportOnnx(*net_, path, o);
+  return "{width: " + size + ", height: " + size + ", channels: rgb, normalize: per_image, output: logits, grid: " +
+         std::to_string(grid_) + "}";
+}
 
 void ImitationCnn::SaveCheckpoint(const std::filesystem::path& path) const {
   if (!adam_) throw Error("imitation_cnn: no training state to checkpoint");

@@ -11,7 +11,7 @@
 
 namespace mimic::vision {
 
-class ImitationCnn : public PositionEstimator, public TrainableEstimator {
+class ImitationCnn : public PositionEstimator, public TrainableEstimator, public ExportableEstimator {
  public:
   explicit ImitationCnn(const ComponentContext& context);
   static ParamSchema Schema();
@@ -28,6 +28,7 @@ class ImitationCnn : public PositionEstimator, public TrainableEstimator {
   void LoadWeights(const std::filesystem::path& path) override;
   void SaveCheckpoint(const std::filesystem::path& path) const override;
   void LoadCheckpoint(const std::filesystem::path& path) override;
+  std::string ExportOnnx(const std::filesystem::path& path) const override;
 
   nn::Network& network() { return *net_; }
 

@@ -52,4 +52,17 @@ class TrainableEstimator {
   virtual void LoadCheckpoint(const std::filesystem::path& path) = 0;
 };
 
+// What an estimator whose model other runtimes can run implements (imitation_cnn: ONNX); the
+// train_estimator stage finds it with a dynamic_cast and writes model.onnx beside weights.bin.
+class ExportableEstimator {
+ public:
+  virtual ~ExportableEstimator();
+  // Writes the model (with its current weights) as ONNX to `path`, atomically, and returns the
+  // onnx_estimator parameters that run it as this estimator runs it (input size, channel order,
+  // normalisation, output), as a YAML flow map without the model path, e.g.
+  // "{width: 64, height: 64, channels: rgb, normalize: per_image, output: logits, grid: 5}".
+  // Throws mimic::Error.
+  virtual std::string ExportOnnx(const std::filesystem::path& path) const = 0;
+};
+
 }  // namespace mimic

@@ -48,6 +48,13 @@ class Conv2d : public Layer {
   void Backward(const Tensor& in, const Tensor& out, const Tensor& grad_out, Tensor* grad_in) override;
   std::vector<Parameter*> Parameters() override { return {&weight_, &bias_}; }
   void Initialize(std::mt19937_64& rng) override;
+  int in_channels() const { return in_c_; }
+  int out_channels() const { return out_c_; }
+  int kernel() const { return k_; }
+  int stride() const { return stride_; }
+  int padding() const { return pad_; }
+  const Matrix& weight() const { return weight_.value; }  // (in_c*k*k) x out_c
+  const Matrix& bias() const { return bias_.value; }      // 1 x out_c
 
  private:
   void Im2Col(const Tensor& in, int sample, int out_h, int out_w);
@@ -66,6 +73,7 @@ class MaxPool2d : public Layer {
   Shape OutputShape(const Shape& input) const override;
   void Forward(const Tensor& in, Tensor& out) override;
   void Backward(const Tensor& in, const Tensor& out, const Tensor& grad_out, Tensor* grad_in) override;
+  int window() const { return k_; }
 
  private:
   int k_;
@@ -84,6 +92,10 @@ class Linear : public Layer {
   void Initialize(std::mt19937_64& rng) override;
   // Scales the initial weights (e.g. 1e-3 for DDPG's last layers, as Lillicrap et al.).
   void ScaleInit(float scale) { init_scale_ = scale; }
+  int in_features() const { return in_; }
+  int out_features() const { return out_; }
+  const Matrix& weight() const { return weight_.value; }  // in x out
+  const Matrix& bias() const { return bias_.value; }      // 1 x out
 
  private:
   int in_, out_;

@@ -38,6 +38,10 @@ class Network {
   void ZeroGrad();
 
   std::vector<Parameter*> Parameters();
+  size_t layer_count() const { return layers_.size(); }
+  const Layer& layer(size_t i) const { return *layers_.at(i); }
+  // The input shape of layer i; layer_shape(layer_count()) is the output shape.
+  const Shape& layer_shape(size_t i) const { return shapes_.at(i); }
   int64_t ParameterCount();
   const Shape& input_shape() const { return input_shape_; }
   const Shape& output_shape() const { return output_shape_; }

@@ -1,0 +1,184 @@
+// The ONNX path: mimic::nn's exporter, and onnx_estimator (OpenCV DNN) running what it wrote.
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+#include <random>
+
+#include <mimic/files.h>
+#include <mimic/nn/network.h>
+#include <mimic/nn/onnx.h>
+#include <opencv2/imgproc.hpp>
+
+#include "component_set.h"
+#include "run_yaml.h"
+
+namespace mimic {
+namespace {
+
+using ::testing::HasSubstr;
+namespace fs = std::filesystem;
+
+class OnnxTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = test::FreshTestDir("mimic_onnx");
+    registry_.Scan({{MIMIC_BUILTIN_PLUGIN_DIR, "built-in"}});
+  }
+  void TearDown() override {
+    components_.reset();
+    fs::remove_all(dir_);
+  }
+  void Build(const std::string& components_yaml) {
+    components_ = std::make_unique<ComponentSet>();
+    test::BuildYaml(dir_, "name: t\ncomponents:\n  cam: {interface: camera, plugin: pattern_camera}\n" + components_yaml +
+                              "stages:\n  - stage: preview\n    params: {camera: cam}\n",
+                    registry_, pipeline_, *components_);
+  }
+  std::string BuildError(const std::string& components_yaml) {
+    try {
+      Build(components_yaml);
+    } catch (const std::exception& e) {
+      return e.what();
+    }
+    return "";
+  }
+  PositionEstimator& Estimator(const std::string& name) { return components_->Get<PositionEstimator>(name); }
+
+  fs::path dir_;
+  Registry registry_;
+  ValidatedPipeline pipeline_;
+  std::unique_ptr<ComponentSet> components_;
+};
+
+// A frame with a bright square at (x, y) on noise, w x h.
+cv::Mat SquareFrame(int w, int h, int x, int y) {
+  cv::Mat f(h, w, CV_8UC3);
+  cv::randu(f, 0, 60);
+  cv::rectangle(f, cv::Rect(x, y, w / 8, h / 8), cv::Scalar(40, 90, 230), cv::FILLED);
+  return f;
+}
+
+// The trained imitation CNN, exported, gives the same estimates through OpenCV DNN: the same
+// preprocessing, the same weights, the same output, on frames of other sizes too.
+TEST_F(OnnxTest, AnExportedImitationCnnGivesTheSameEstimatesThroughOpenCvDnn) {
+  Build("  cnn: {interface: estimator, plugin: imitation_cnn, params: {input: 32}}\n");
+  auto& cnn = Estimator("cnn");
+  auto* trainable = dynamic_cast<TrainableEstimator*>(&cnn);
+  auto* exportable = dynamic_cast<ExportableEstimator*>(&cnn);
+  ASSERT_NE(trainable, nullptr);
+  ASSERT_NE(exportable, nullptr);
+  // A few steps on squares, so that the outputs are far from uniform.
+  std::mt19937_64 rng(3);
+  std::uniform_int_distribution<int> pos(0, 27);
+  trainable->BeginTraining(1, 3e-3);
+  for (int step = 0; step < 25; ++step) {
+    std::vector<cv::Mat> images;
+    std::vector<ImagePoint> points;
+    std::vector<int> cells;
+    for (int i = 0; i < 8; ++i) {
+      const int x = pos(rng), y = pos(rng);
+      images.push_back(SquareFrame(32, 32, x, y));
+      points.push_back({(x + 2) / 32.0, (y + 2) / 32.0});
+      cells.push_back(CellOf(points.back().u, points.back().v, 5));
+    }
+    trainable->TrainBatch(images, points, cells);
+  }
+  const std::string params = exportable->ExportOnnx(dir_ / "model.onnx");
+  EXPECT_EQ(params, "{width: 32, height: 32, channels: rgb, normalize: per_image, output: logits, grid: 5}");
+  ASSERT_TRUE(fs::exists(dir_ / "model.onnx"));
+
+  // onnx_estimator reads the model when it is built: a second component set, the trained CNN
+  // kept alive in the first.
+  const std::unique_ptr<ComponentSet> trained = std::move(components_);
+  Build("  onnx: {interface: estimator, plugin: onnx_estimator, params: " + params.substr(0, params.size() - 1) +
+        ", model: model.onnx}}\n");
+  auto& onnx = Estimator("onnx");
+  EXPECT_EQ(onnx.grid(), 5);
+
+  double spread = 0;
+  for (int i = 0; i < 12; ++i) {
+    const int w = i % 3 == 0 ? 32 : 48 + 8 * i, h = i % 3 == 0 ? 32 : 40 + 4 * i;  // resized inside both
+    Frame frame;
+    frame.image = SquareFrame(w, h, pos(rng) * w / 32, pos(rng) * h / 32);
+    Estimate a, b;
+    ASSERT_TRUE(cnn.Locate(frame, a).ok());
+    ASSERT_TRUE(onnx.Locate(frame, b).ok());
+    ASSERT_EQ(a.probs.size(), b.probs.size());
+    for (size_t c = 0; c < a.probs.size(); ++c) ASSERT_NEAR(a.probs[c], b.probs[c], 2e-5) << "frame " << i << " cell " << c;
+    EXPECT_EQ(a.cell, b.cell);
+    EXPECT_NEAR(a.point.u, b.point.u, 1e-5);
+    EXPECT_NEAR(a.point.v, b.point.v, 1e-5);
+    spread = std::max(spread, double(*std::max_element(a.probs.begin(), a.probs.end()) -
+                                     *std::min_element(a.probs.begin(), a.probs.end())));
+  }
+  EXPECT_GT(spread, 0.2) << "the outputs compared are nearly uniform: the comparison would prove little";
+}
+
+// A heat-map model (one 1x1 convolution that scores red) through the heatmap adapter: the
+// point is the map's expected position, the cell where the red square is.
+TEST_F(OnnxTest, TheHeatmapAdapterFindsTheHotSpot) {
+  nn::Network net;
+  net.Add<nn::Conv2d>(3, 1, 1, 1, 0);
+  net.Build({3, 64, 64});
+  net.Initialize(1);
+  auto* w = net.Parameters()[0];
+  w->value << 12.0f, -6.0f, -6.0f;  // R - (G + B) / 2, channels in the model's order (rgb)
+  nn::OnnxExportOptions o;
+  o.output_name = "heat";
+  nn::ExportOnnx(net, dir_ / "heat.onnx", o);
+  Build("  heat: {interface: estimator, plugin: onnx_estimator, params: {model: heat.onnx, output: heatmap, "
+        "normalize: fixed, scale: 0.00392156862745098}}\n");
+  Frame frame;
+  frame.image = cv::Mat(64, 64, CV_8UC3, cv::Scalar(20, 20, 20));
+  cv::rectangle(frame.image, cv::Rect(40, 16, 8, 8), cv::Scalar(0, 0, 255), cv::FILLED);  // BGR red
+  Estimate e;
+  ASSERT_TRUE(Estimator("heat").Locate(frame, e).ok());
+  EXPECT_EQ(e.cell, 1 * 5 + 3);
+  EXPECT_NEAR(e.point.u, 44.0 / 64, 0.01);
+  EXPECT_NEAR(e.point.v, 20.0 / 64, 0.01);
+  EXPECT_GT(e.confidence, 0.95);
+}
+
+TEST_F(OnnxTest, BadModelsAndMismatchedParametersAreClearErrors) {
+  EXPECT_THAT(BuildError("  e: {interface: estimator, plugin: onnx_estimator, params: {model: none.onnx}}\n"),
+              HasSubstr("none.onnx): parameter 'model': no such file"));
+  WriteFileAtomic(dir_ / "junk.onnx", "this is not a protobuf");
+  EXPECT_THAT(BuildError("  e: {interface: estimator, plugin: onnx_estimator, params: {model: junk.onnx}}\n"),
+              HasSubstr("junk.onnx): OpenCV DNN cannot read the model"));
+  nn::Network net;
+  net.Add<nn::Conv2d>(3, 1, 1, 1, 0);
+  net.Build({3, 64, 64});
+  net.Initialize(1);
+  nn::ExportOnnx(net, dir_ / "heat.onnx");
+  EXPECT_THAT(BuildError("  e: {interface: estimator, plugin: onnx_estimator, params: {model: heat.onnx}}\n"),
+              HasSubstr("output: logits needs grid*grid = 25 values, the model gives 1x1x64x64 (set grid, or output: heatmap)"));
+  EXPECT_THAT(BuildError("  e: {interface: estimator, plugin: onnx_estimator, params: {model: heat.onnx, output: heatmap, "
+                         "output_name: probs}}\n"),
+              HasSubstr("parameter 'output_name': the model has no output 'probs' (it has: logits)"));
+  EXPECT_THAT(BuildError("  e: {interface: estimator, plugin: onnx_estimator, params: {model: heat.onnx, output: heatmap, "
+                         "normalize: sometimes}}\n"),
+              HasSubstr("sometimes"));
+}
+
+// The exporter writes standard ONNX: the bytes begin with ir_version 7 and name their producer;
+// a layer without an ONNX form is refused by name.
+TEST(OnnxExport, WritesAModelProtoAndRefusesUnknownLayers) {
+  nn::Network net;
+  net.Add<nn::Linear>(4, 3);
+  net.Add<nn::Tanh>();
+  net.Build({4, 1, 1});
+  net.Initialize(1);
+  const std::string bytes = nn::OnnxModelBytes(net);
+  ASSERT_GT(bytes.size(), 48u);
+  EXPECT_EQ(bytes.substr(0, 2), std::string("\x08\x07", 2));  // field 1 (varint) = 7
+  EXPECT_THAT(bytes, HasSubstr("mimic"));
+  EXPECT_THAT(bytes, HasSubstr("Gemm"));
+  EXPECT_THAT(bytes, HasSubstr("Tanh"));
+  nn::Network empty;
+  EXPECT_THROW(nn::OnnxModelBytes(empty), Error);
+}
+
+}  // namespace
+}  // namespace mimic

@@ -1,7 +1,15 @@
 # The paper end to end, in simulation: the imitation CNN learns to find the hand and the gripper,
-# the synthetic human demonstrates (up to down, left to right, onto the button), and the arm
-# learns with Heuristic DDPG (a_t = mu(s_t) + H_t) to move as the hand did.
+# the synthetic human demonstrates (down, left to right, onto the button and pressing it), and
+# the arm learns with Heuristic DDPG (a_t = mu(s_t) + H_t) to move as the hand did.
 #   build/bin/mimic run configs/push_button.yaml        (what scripts/demo runs)
+#
+# One camera sees two coordinates, so the arm is given two joints to imitate with: the base yaw
+# and the shoulder pitch (the elbow and wrist are held). Every image point then names one arm
+# pose, and the button lies on the surface the tool sweeps: following the hand's image path to
+# its end presses the button. (With all six joints, configs/push_button_6dof.yaml, the depth
+# along the line of sight is free and the arm can hover over the button.) The tool point is the
+# gripper's palm face (tool_offset), where it touches the button; the arm starts where the
+# hand's path starts.
 name: push_button
 seed: 1
 components:
@@ -10,12 +18,29 @@ components:
     plugin: bullet_arm
     params:
       urdf: urdf/mimic_arm.urdf
-      initial: [0.0, 0.5, 1.2, 0.0, 0.9, 0.0]
+      joints: [shoulder_yaw, shoulder_pitch]
+      hold: [1.87, 0.0, 0.70, 0.0]          # elbow, wrist_roll, wrist_pitch, tool_roll (rad)
+      tool_offset: [0.0, 0.0, 0.01]          # the palm face, in the gripper's frame (m)
+      initial: [-0.78, -0.43]               # the tool where the hand's path starts
       init_noise: 0.05
+  arm_anywhere:                   # the same arm, started anywhere: the CNN's gripper frames
+    interface: robot
+    plugin: bullet_arm
+    params:
+      urdf: urdf/mimic_arm.urdf
+      joints: [shoulder_yaw, shoulder_pitch]
+      hold: [1.87, 0.0, 0.70, 0.0]
+      tool_offset: [0.0, 0.0, 0.01]
+      initial: [0.0, 0.2]
+      init_noise: 0.9
   camera:                         # what the policy sees: 64x64, as the CNN
     interface: camera
     plugin: sim_camera
     params: {scene: arm, noise: 3.0}
+  camera_anywhere:
+    interface: camera
+    plugin: sim_camera
+    params: {scene: arm_anywhere, noise: 3.0}
   video:                          # for the overlay video only
     interface: camera
     plugin: sim_camera
@@ -24,10 +49,19 @@ components:
     interface: camera
     plugin: human_demo
     params: {scene: arm, mode: random, noise: 3.0}
-  demo:                           # the demonstration
+  demo:                           # the demonstration: 6 s of motion, then 1.5 s pressing
     interface: camera
     plugin: human_demo
-    params: {scene: arm, mode: scripted, duration: 6.0, noise: 3.0}
+    params:
+      scene: arm
+      mode: scripted
+      duration: 6.0
+      hold: 1.5
+      noise: 3.0
+      waypoints: [0.16, -0.16, 0.28,     # upper left
+                  0.20, -0.18, 0.12,     # down
+                  0.20, 0.18, 0.12,      # to the right
+                  0.25, 0.0, 0.012]      # onto the button, pushing its cap down
   cnn:
     interface: estimator
     plugin: imitation_cnn
@@ -41,7 +75,7 @@ components:
     plugin: heuristic
 stages:
   - stage: collect
-    params: {robot: arm, robot_camera: camera, hand_camera: hands, robot_frames: 1500, hand_frames: 1500}
+    params: {robot: arm_anywhere, robot_camera: camera_anywhere, hand_camera: hands, robot_frames: 1500, hand_frames: 1500}
   - stage: train_estimator
     params: {estimator: cnn, epochs: 20}
   - stage: demonstrate

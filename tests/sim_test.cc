@@ -170,6 +170,48 @@ TEST(Physics, TheButtonDoesNotPressWhenNotPushed) {
   EXPECT_LT(arm->Task().values.at("button_travel_m"), 1e-4);
 }
 
+// configs/push_button.yaml's arm: two joints controlled, the others held where `hold` says, the
+// tool point on the palm face. Pitched down at yaw 0 it presses the button: the button lies on
+// the surface the tool sweeps.
+TEST(Physics, TheTwoJointArmOfPushButtonPressesTheButtonWhenPitchedDown) {
+  auto arm = MakeArm(kArm, {{"joints", std::vector<std::string>{"shoulder_yaw", "shoulder_pitch"}},
+                            {"hold", std::vector<double>{1.87, 0.0, 0.70, 0.0}},
+                            {"tool_offset", std::vector<double>{0.0, 0.0, 0.01}},
+                            {"initial", std::vector<double>{0.0, 0.2}}});
+  ASSERT_EQ(arm->Info().joints.size(), 2u);
+  const Eigen::Vector3d start = arm->EndEffectorPosition();
+  Hold(*arm, {0.0, 0.0}, 20);  // gravity does not move the held joints
+  EXPECT_LT((arm->EndEffectorPosition() - start).norm(), 2e-3);
+  for (int i = 0; i < 120 && !arm->Task().success; ++i) ASSERT_TRUE(arm->Apply({0.0, 0.15}).ok());
+  EXPECT_TRUE(arm->Task().success);
+  const Eigen::Vector3d tool = arm->EndEffectorPosition();
+  EXPECT_NEAR(tool.x(), 0.25, 0.02);  // on the button
+  EXPECT_NEAR(tool.y(), 0.0, 1e-3);
+  EXPECT_LT(tool.z(), 0.035);  // below the cap's top at rest
+}
+
+TEST(Physics, ToolOffsetAndHoldAreCheckedAndApplied) {
+  const std::vector<std::string> two = {"shoulder_yaw", "shoulder_pitch"};
+  auto plain = MakeArm(kArm, {{"joints", two}, {"hold", std::vector<double>{1.0, 0.0, 0.5, 0.0}}});
+  auto offset = MakeArm(kArm, {{"joints", two}, {"hold", std::vector<double>{1.0, 0.0, 0.5, 0.0}},
+                               {"tool_offset", std::vector<double>{0.0, 0.0, 0.05}}});
+  EXPECT_NEAR((offset->EndEffectorPosition() - plain->EndEffectorPosition()).norm(), 0.05, 1e-9);
+  auto straight = MakeArm(kArm, {{"joints", two}});
+  EXPECT_GT((straight->EndEffectorPosition() - plain->EndEffectorPosition()).norm(), 0.05);  // the hold bent it
+  auto error = [&](std::map<std::string, ParamValue> set) {
+    try {
+      MakeArm(kArm, std::move(set));
+    } catch (const Error& e) {
+      return std::string(e.what());
+    }
+    return std::string("(built)");
+  };
+  EXPECT_THAT(error({{"joints", two}, {"hold", std::vector<double>{1.0}}}),
+              HasSubstr("parameter 'hold' has 1 values for the 4 joints that are not controlled (elbow, wrist_roll, wrist_pitch, tool_roll)"));
+  EXPECT_THAT(error({{"joints", two}, {"hold", std::vector<double>{9.0, 0.0, 0.0, 0.0}}}),
+              HasSubstr("parameter 'hold': 9.000000 for joint 'elbow' is outside its limits [-2.500000, 2.500000]"));
+}
+
 TEST(Physics, TheSameSeedAndCommandsGiveTheSameTrajectoryBitForBit) {
   auto run = [](uint64_t seed) {
     auto arm = MakeArm(kArm, {{"init_noise", 0.3}}, seed);
@@ -311,6 +353,19 @@ TEST(HumanDemo, TheScriptedDemoEndsOnItsLastWaypoint) {
   ASSERT_TRUE(view.Project({0.25, 0.0, 0.045}, button));
   EXPECT_NEAR(last.u, button.u, 0.02);
   EXPECT_NEAR(last.v, button.v, 0.02);
+}
+
+TEST(HumanDemo, HoldKeepsTheHandAtTheLastWaypoint) {
+  auto human = MakeHuman({{"duration", 1.0}, {"hold", 0.5}, {"fps", 10.0}, {"tremor", 0.0}});
+  Frame f;
+  std::vector<ImagePoint> points;
+  while (human->Grab(f).ok()) points.push_back(f.Find(LabelKind::kHand)->point);
+  ASSERT_EQ(points.size(), 16u);  // 1.5 s at 10 Hz, both ends
+  for (size_t i = 11; i < points.size(); ++i) {
+    EXPECT_DOUBLE_EQ(points[i].u, points[10].u) << i;
+    EXPECT_DOUBLE_EQ(points[i].v, points[10].v) << i;
+  }
+  EXPECT_GT(std::hypot(points[10].u - points[5].u, points[10].v - points[5].v), 0.05);  // it did move before
 }
 
 TEST(HumanDemo, SeedsGiveRepeatableButDifferentHands) {

@@ -13,6 +13,11 @@ ParamSchema BulletArm::Schema() {
   s.StringList("package_dirs", {}, "folders that package:// mesh URIs are looked up in");
   s.StringList("joints", {}, "movable joints to control, by name; empty: all, in URDF tree order");
   s.String("end_effector", "", "link whose origin is the tool point; empty: the deepest link");
+  s.DoubleList("tool_offset", {0.0, 0.0, 0.0}, "the tool point in the end-effector link's frame (e.g. between the fingertips)")
+      .Size(3).Unit("m");
+  s.DoubleList("hold", {}, "positions of the movable joints that are not controlled, in URDF tree order; "
+                           "they are held there (empty: 0 clipped to limits)")
+      .Unit("rad or m");
   s.Double("control_period", 1.0 / 30.0, "how long one command is held").Range(1e-3, 1.0).Unit("s");
   s.Int("substeps", 8, "physics steps per control period (8 at 1/30 s is 240 Hz)").Range(1, 1000);
   s.DoubleList("initial", {}, "initial position per controlled joint; empty: 0 clipped to limits")
@@ -95,6 +100,30 @@ BulletArm::BulletArm(const ComponentContext& ctx) {
       initial_[j] = std::clamp(0.0, m.joints[j].lower, m.joints[j].upper);
     }
   }
+  const auto& hold = p.GetDoubles("hold");
+  if (!hold.empty()) {
+    std::vector<int> held;
+    std::string names_held;
+    for (int j : m.MovableJoints()) {
+      if (std::find(controlled_.begin(), controlled_.end(), j) != controlled_.end()) continue;
+      held.push_back(j);
+      names_held += (names_held.empty() ? "" : ", ") + m.joints[j].name;
+    }
+    if (hold.size() != held.size()) {
+      throw Error(where + ": parameter 'hold' has " + std::to_string(hold.size()) + " values for the " + std::to_string(held.size()) +
+                  " joints that are not controlled" + (held.empty() ? "" : " (" + names_held + ")"));
+    }
+    for (size_t i = 0; i < held.size(); ++i) {
+      const JointModel& jm = m.joints[held[i]];
+      if (jm.kind != JointKind::kContinuous && (hold[i] < jm.lower || hold[i] > jm.upper)) {
+        throw Error(where + ": parameter 'hold': " + std::to_string(hold[i]) + " for joint '" + jm.name + "' is outside its limits [" +
+                    std::to_string(jm.lower) + ", " + std::to_string(jm.upper) + "]");
+      }
+      initial_[held[i]] = hold[i];
+    }
+  }
+  const auto& offset = p.GetDoubles("tool_offset");
+  tool_offset_ = Eigen::Vector3d(offset[0], offset[1], offset[2]);
   const auto& init = p.GetDoubles("initial");
   if (!init.empty()) {
     if (init.size() != controlled_.size()) {
@@ -182,7 +211,7 @@ void BulletArm::Stop() {
 }
 
 Eigen::Vector3d BulletArm::EndEffectorPosition() const {
-  return world_->LinkPose(end_effector_).translation();
+  return world_->LinkPose(end_effector_) * tool_offset_;
 }
 
 }  // namespace mimic::sim

@@ -44,6 +44,7 @@ class BulletArm : public Robot {
   Eigen::Vector3d button_nominal_;
   int substeps_;
   int end_effector_;
+  Eigen::Vector3d tool_offset_ = Eigen::Vector3d::Zero();  // in the end-effector link's frame
   double elapsed_s_ = 0.0;
   TaskStatus task_;
   std::vector<double> targets_;  // per RobotModel joint, rad/s or m/s

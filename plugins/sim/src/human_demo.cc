@@ -21,6 +21,7 @@ ParamSchema HumanDemo::Schema() {
                "fingertip path, x y z per waypoint, in the world")
       .Unit("m");
   s.Double("duration", 6.0, "time to follow the whole path").Range(0.1, 600).Unit("s");
+  s.Double("hold", 0.0, "time the hand then stays at the last waypoint (pressing the button)").Range(0, 600).Unit("s");
   s.Double("fps", 30.0, "frame rate").Range(1, 1000).Unit("Hz");
   s.Bool("loop", false, "start again at the end instead of ending the stream");
   s.Double("timing_jitter", 0.15, "how unevenly a human moves: relative speed variation").Range(0, 0.9);
@@ -54,6 +55,7 @@ HumanDemo::HumanDemo(const ComponentContext& ctx)
   for (size_t i = 1; i < waypoints_.size(); ++i) arc_.push_back(arc_.back() + (waypoints_[i] - waypoints_[i - 1]).norm());
   if (arc_.back() <= 0) throw Error("component '" + ctx.name() + "': the waypoints do not move");
   duration_s_ = p.GetDouble("duration");
+  hold_s_ = p.GetDouble("hold");
   fps_ = p.GetDouble("fps");
   loop_ = p.GetBool("loop");
   jitter_ = p.GetDouble("timing_jitter");
@@ -152,7 +154,7 @@ void HumanDemo::Pose(const Eigen::Vector3d& tip, double yaw) {
 }
 
 Status HumanDemo::Grab(Frame& out) {
-  const int64_t total = std::max<int64_t>(1, static_cast<int64_t>(std::lround(duration_s_ * fps_)));
+  const int64_t total = std::max<int64_t>(1, static_cast<int64_t>(std::lround((duration_s_ + hold_s_) * fps_)));
   if (mode_ == "scripted" && !loop_ && index_ > total) return Status::EndOfStream();
   const double t = (mode_ == "scripted" && loop_ ? index_ % (total + 1) : index_) / fps_;
   Eigen::Vector3d tip;

@@ -41,6 +41,7 @@ class HumanDemo : public Camera {
   std::string mode_;
   std::vector<Eigen::Vector3d> waypoints_;
   std::vector<double> arc_;  // cumulative path length at each waypoint
+  double hold_s_ = 0.0;
   double duration_s_, fps_, jitter_, tremor_;
   Eigen::Vector3d box_lo_, box_hi_;
   bool loop_;

@@ -5,7 +5,12 @@
 # learning differs).
 #
 #   bench/compare_explorers.sh RUN_DIR [SEEDS] [EPISODES] [OUT]
-#   e.g. bench/compare_explorers.sh runs/latest 5 40 bench/results/explorers
+#   e.g. bench/compare_explorers.sh runs/latest 5 100 bench/results/explorers
+#
+# The robot, camera and DDPG settings are RUN_DIR's own (its pipeline.yaml's `arm`, `camera` and
+# `ddpg` components), so the comparison runs on the task that run trained for. VARIANTS (env)
+# chooses what to compare; a variant may carry its noise scale after a colon, for tuning the
+# baselines: VARIANTS="gaussian_ddpg:0.1 gaussian_ddpg:0.3 ou_ddpg:0.1 ou_ddpg:0.3" ...
 #
 # Writes OUT/<variant>-<seed>/ run folders, OUT/table.md (steps until the noise-free evaluation
 # error stays <= 0.5 cell with the button pressed, final errors; medians over seeds) and
@@ -23,73 +28,98 @@ for f in "$weights" "$demo"; do
   [ -f "$f" ] || { echo "compare_explorers: $f not found: RUN_DIR must be a finished push_button run" >&2; exit 2; }
 done
 mkdir -p "$out"
-urdf=$(realpath configs/urdf/mimic_arm.urdf)
+# A top-level component of RUN_DIR's pipeline, as YAML lines (block style, two-space names).
+component() {
+  awk -v name="$1" '
+    /^components:/ { inside = 1; next }
+    /^[^ #]/ { inside = 0; grab = 0 }
+    inside && $0 ~ "^  " name ":" { grab = 1; print; next }
+    grab && /^  [^ #]/ { grab = 0 }
+    grab { print }' "$run/pipeline.yaml"
+}
+arm=$(component arm)
+camera=$(component camera)
+ddpg=$(component ddpg)
+for c in arm camera ddpg; do
+  [ -n "${!c}" ] || { echo "compare_explorers: $run/pipeline.yaml has no '$c' component" >&2; exit 2; }
+done
+# The run's pipeline.yaml names files relative to its own folder (urdf/...); point at configs/.
+arm=$(printf '%s\n' "$arm" | sed "s#urdf: urdf/#urdf: $(realpath configs/urdf)/#")
 
-variants="heuristic_ddpg gaussian_ddpg ou_ddpg heuristic_alone"
+variants=${VARIANTS:-heuristic_ddpg gaussian_ddpg ou_ddpg heuristic_alone}
 jobs=()
 for variant in $variants; do
-  case $variant in
+  name=${variant%%:*}
+  scale=""; [ "$name" != "$variant" ] && scale=${variant#*:}
+  case $name in
     heuristic_ddpg)  policy=ddpg; explorer=heuristic; with=false ;;
     gaussian_ddpg)   policy=ddpg; explorer=gaussian; with=false ;;
     ou_ddpg)         policy=ddpg; explorer=ou; with=false ;;
     heuristic_alone) policy=zero; explorer=heuristic_steady; with=true ;;  # H_t is the controller: no fade
+    *) echo "compare_explorers: unknown variant '$name'" >&2; exit 2 ;;
   esac
+  gaussian_sigma=0.2; ou_sigma=0.2
+  [ -n "$scale" ] && { gaussian_sigma=$scale; ou_sigma=$scale; }
+  tag=${variant/:/_s}
   for seed in $(seq 1 "$seeds"); do
-    dir="$out/$variant-$seed"
+    dir="$out/$tag-$seed"
     [ -f "$dir/summary.json" ] && grep -q '"status": "ok"' "$dir/summary.json" && continue
     rm -rf "$dir"
     mkdir -p "$dir"
-    cat > "$out/$variant-$seed.yaml" <<YAML
-name: $variant-$seed
+    cat > "$out/$tag-$seed.yaml" <<YAML
+name: $tag-$seed
 seed: $seed
 components:
-  arm:
-    interface: robot
-    plugin: bullet_arm
-    params: {urdf: $urdf, initial: [0.0, 0.5, 1.2, 0.0, 0.9, 0.0], init_noise: 0.05}
-  camera: {interface: camera, plugin: sim_camera, params: {scene: arm, noise: 3.0}}
+$arm
+$camera
+$ddpg
   cnn: {interface: estimator, plugin: imitation_cnn, params: {grid: 5, weights: $weights}}
-  ddpg:
-    interface: policy
-    plugin: ddpg
-    params: {actor_hidden: [128, 128], critic_hidden: [128, 128], batch: 128, warmup: 500, actor_lr: 0.0003}
   zero: {interface: policy, plugin: zero}
   heuristic: {interface: explorer, plugin: heuristic}
   heuristic_steady: {interface: explorer, plugin: heuristic, params: {fade: false}}
-  gaussian: {interface: explorer, plugin: gaussian, params: {sigma: 0.2}}
-  ou: {interface: explorer, plugin: ou}
+  gaussian: {interface: explorer, plugin: gaussian, params: {sigma: $gaussian_sigma}}
+  ou: {interface: explorer, plugin: ou, params: {sigma: $ou_sigma}}
 stages:
   - stage: train_policy
     params: {robot: arm, camera: camera, estimator: cnn, policy: $policy, explorer: $explorer,
              demonstration: $demo, episodes: $episodes, eval_every: 2, evaluate_with_explorer: $with}
 YAML
-    jobs+=("$out/$variant-$seed.yaml|$dir")
+    jobs+=("$out/$tag-$seed.yaml|$dir")
   done
 done
 echo "compare_explorers: ${#jobs[@]} runs to do in $out"
 printf '%s\n' "${jobs[@]}" | xargs -P "$(nproc)" -I{} bash -c \
   'yaml=${1%%|*}; dir=${1##*|}; '"$mimic"' -q run "$yaml" --run-dir "$dir" > "$dir.log" 2>&1 || echo "failed: $dir (see $dir.log)"' _ {}
 
-# The table: per run, the first evaluation after which every evaluation has error <= 0.5 cell
-# and the button pressed; the final evaluation error.
+# The table: per run, the environment steps before the first evaluation from which on the
+# evaluation error stays <= 0.5 cell with the button pressed in >= 90% of the evaluations; the
+# final evaluation error.
 {
   echo "| variant | runs | steps to <= 0.5 cell + button (median) | reached | final eval error, cells (median) |"
   echo "|---|---|---|---|---|"
   for variant in $variants; do
-    stats=$(for d in "$out/$variant"-*/; do
+    tag=${variant/:/_s}
+    stats=$(for d in "$out/$tag"-*/; do
       m="$d/01_train_policy/metrics.csv"
       [ -f "$m" ] || continue
-      awk -F, 'NR > 1 && $11 != "" { n++; step[n] = $2; err[n] = $11; ok[n] = ($11 <= 0.5 && $13 == 1) }
-               END { reach = "never"; for (i = n; i >= 1 && ok[i]; i--) reach = step[i];
+      # The earliest evaluation from which on every evaluation error is <= 0.5 cell and the
+      # button was pressed in >= 90% of the evaluations.
+      awk -F, 'NR > 1 && $11 != "" { n++; step[n] = $2; err[n] = $11; press[n] = ($13 == 1) }
+               END { reach = "never"; presses = 0; good = 1
+                     for (i = n; i >= 1; i--) {
+                       if (err[i] > 0.5) good = 0
+                       presses += press[i]
+                       if (good && presses >= 0.9 * (n - i + 1)) reach = step[i]
+                     }
                      printf "%s %s\n", reach, (n ? err[n] : "nan") }' "$m"
     done)
     runs=$(echo "$stats" | grep -c . || true)
     reached=$(echo "$stats" | awk '$1 != "never"' | grep -c . || true)
     med_steps=$(echo "$stats" | awk '{ print ($1 == "never" ? 1e18 : $1) }' | sort -g | awk '{ a[NR] = $1 } END { m = a[int((NR + 1) / 2)]; print (m >= 1e18 ? "never" : m) }')
     med_err=$(echo "$stats" | awk '{ print $2 }' | sort -g | awk '{ a[NR] = $1 } END { print a[int((NR + 1) / 2)] }')
-    echo "| $variant | $runs | $med_steps | $reached/$runs | $med_err |"
+    echo "| $tag | $runs | $med_steps | $reached/$runs | $med_err |"
   done
 } > "$out/table.md"
 cat "$out/table.md"
-build/bin/bench_plot_curves "$out/curves.png" $(for v in $variants; do echo "$v=$out/$v-*/01_train_policy/metrics.csv"; done) || true
+build/bin/bench_plot_curves "$out/curves.png" $(for v in $variants; do t=${v/:/_s}; echo "$t=$out/$t-*/01_train_policy/metrics.csv"; done) || true
 echo "compare_explorers: $out/table.md, $out/curves.png"

@@ -28,7 +28,8 @@ struct World {
   Demonstration demo;
 };
 
-// The components of configs/push_button.yaml (the policy's camera and networks), and a straight
+// The components of configs/push_button_6dof.yaml (six joints: the heavier case; push_button.yaml
+// controls two), the policy's camera and networks, and a straight
 // 150-step demonstration.
 std::unique_ptr<World> MakeWorld() {
   auto w = std::make_unique<World>();

@@ -83,4 +83,4 @@ stages:
   - stage: train_policy
     params: {robot: arm, camera: camera, estimator: cnn, policy: ddpg, explorer: heuristic, episodes: 120}
   - stage: evaluate
-    params: {robot: arm, camera: camera, estimator: cnn, policy: ddpg, video_camera: video, episodes: 3}
+    params: {robot: arm, camera: camera, estimator: cnn, policy: ddpg, video_camera: video, episodes: 10}

@@ -61,7 +61,7 @@ components:
       waypoints: [0.16, -0.16, 0.28,     # upper left
                   0.20, -0.18, 0.12,     # down
                   0.20, 0.18, 0.12,      # to the right
-                  0.25, 0.0, 0.012]      # onto the button, pushing its cap down
+                  0.25, 0.0, 0.005]      # onto the button, pushing its cap down
   cnn:
     interface: estimator
     plugin: imitation_cnn

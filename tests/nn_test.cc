@@ -79,6 +79,18 @@ TEST(Gradients, Conv2dWithPaddingAndStride) {
   CheckGradients(net, RandomInput(3, {2, 7, 7}, 2), 2e-2);
 }
 
+// A layer big enough for im2col to work in several row blocks (the CNN's second layer): its
+// weight and input gradients, through a probe, against central differences.
+TEST(Gradients, Conv2dInRowBlocks) {
+  Network net;
+  net.Add<Conv2d>(16, 16, 1, 1, 0);  // the probe: its weight gradient checks the next layer's input gradient
+  net.Add<Conv2d>(16, 2, 5, 1, 2);   // 32 wide: 12,800 floats of columns per output row, blocks of 5 rows
+  net.Build({16, 12, 32});           // 5 + 5 + 2 rows
+  net.Initialize(4);
+  // Both layers are linear, so a large step has no kink to cross and keeps float rounding small.
+  CheckGradients(net, RandomInput(2, {16, 12, 32}, 5), 1e-2, 0.1f);
+}
+
 TEST(Gradients, MaxPoolReluFlattenLinear) {
   Network net;
   net.Add<Conv2d>(1, 2, 3, 1, 1);
@@ -131,7 +143,8 @@ TEST(Gradients, InputGradientsOfEveryLayerKind) {
 TEST(Layers, ConvolutionAndPoolingMatchTheirDefinitions) {
   struct Case { int in_c, out_c, k, stride, pad, h, w; };
   const Case cases[] = {{3, 4, 5, 1, 2, 9, 7}, {2, 3, 3, 2, 1, 8, 5}, {1, 2, 5, 2, 0, 11, 11},
-                        {2, 2, 3, 3, 2, 7, 10}, {3, 5, 1, 1, 0, 4, 6}};
+                        {2, 2, 3, 3, 2, 7, 10}, {3, 5, 1, 1, 0, 4, 6},
+                        {16, 3, 5, 1, 2, 30, 32}};  // im2col in blocks of 5 output rows, the last short
   for (const Case& c : cases) {
     Conv2d conv(c.in_c, c.out_c, c.k, c.stride, c.pad);
     std::mt19937_64 rng(c.k * 10 + c.stride);

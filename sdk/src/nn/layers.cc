@@ -79,12 +79,21 @@ void ValidRange(int size, int out, int k, int stride, int pad, int* lo, int* hi)
 
 }  // namespace
 
-// cols_ is (oh*ow) x (in_c*k*k) for one sample: column (c, ky, kx) holds, for every output
-// position, the input pixel that the kernel's tap (ky, kx) of channel c sees. One sample at a
-// time keeps it in cache (a whole batch's columns are tens of MB and made training 6x slower).
-void Conv2d::Im2Col(const Tensor& in, int sample, int oh, int ow) {
+// Output rows per block of im2col columns: a block of (rows*ow) x (in_c*k*k) floats is kept near
+// 256 KB, so that it stays in L2 between being written and being read by the product (a whole
+// sample's columns are 1.2-1.6 MB for the CNN's first two layers; a whole batch's, tens of MB,
+// made training 6x slower in session 1).
+int Conv2d::BlockRows(int oh, int ow) const {
+  const int per_row = ow * in_c_ * k_ * k_;
+  return std::clamp(65536 / std::max(1, per_row), 1, oh);
+}
+
+// cols_ is (rows*ow) x (in_c*k*k) for output rows [oy0, oy0 + rows) of one sample: column
+// (c, ky, kx) holds, for every output position, the input pixel that the kernel's tap (ky, kx)
+// of channel c sees.
+void Conv2d::Im2Col(const Tensor& in, int sample, int oy0, int rows, int ow) {
   const int ih = in.shape.h, iw = in.shape.w;
-  cols_.resize(static_cast<Eigen::Index>(oh) * ow, in_c_ * k_ * k_);
+  cols_.resize(static_cast<Eigen::Index>(rows) * ow, in_c_ * k_ * k_);
   for (int c = 0; c < in_c_; ++c) {
     const float* src = in.m.col(c).data() + static_cast<Eigen::Index>(sample) * ih * iw;
     for (int ky = 0; ky < k_; ++ky) {
@@ -92,7 +101,7 @@ void Conv2d::Im2Col(const Tensor& in, int sample, int oh, int ow) {
         float* dst = cols_.col((c * k_ + ky) * k_ + kx).data();
         int lo, hi;
         ValidRange(iw, ow, kx, stride_, pad_, &lo, &hi);
-        for (int oy = 0; oy < oh; ++oy, dst += ow) {
+        for (int oy = oy0; oy < oy0 + rows; ++oy, dst += ow) {
           const int iy = oy * stride_ - pad_ + ky;
           if (iy < 0 || iy >= ih) {
             std::fill(dst, dst + ow, 0.0f);
@@ -116,9 +125,13 @@ void Conv2d::Forward(const Tensor& in, Tensor& out) {
   const Shape os = OutputShape(in.shape);
   out.Resize(in.n, os);
   const Eigen::Index positions = static_cast<Eigen::Index>(os.h) * os.w;
+  const int block = BlockRows(os.h, os.w);
   for (int s = 0; s < in.n; ++s) {
-    Im2Col(in, s, os.h, os.w);
-    out.m.middleRows(s * positions, positions).noalias() = cols_ * weight_.value;
+    for (int oy0 = 0; oy0 < os.h; oy0 += block) {
+      const int rows = std::min(block, os.h - oy0);
+      Im2Col(in, s, oy0, rows, os.w);
+      out.m.middleRows(s * positions + Eigen::Index(oy0) * os.w, Eigen::Index(rows) * os.w).noalias() = cols_ * weight_.value;
+    }
   }
   out.m.rowwise() += bias_.value.row(0);
 }
@@ -131,28 +144,32 @@ void Conv2d::Backward(const Tensor& in, const Tensor& out, const Tensor& grad_ou
     grad_in->Resize(in.n, in.shape);
     grad_in->m.setZero();
   }
+  const int block = BlockRows(oh, ow);
   for (int s = 0; s < in.n; ++s) {
-    Im2Col(in, s, oh, ow);
-    const auto g = grad_out.m.middleRows(s * positions, positions);
-    weight_.grad.noalias() += cols_.transpose() * g;
-    if (grad_in == nullptr) continue;
-    grad_cols_.noalias() = g * weight_.value.transpose();
-    // col2im: every column's gradient goes back to the input pixel its tap saw.
-    for (int c = 0; c < in_c_; ++c) {
-      float* dst = grad_in->m.col(c).data() + static_cast<Eigen::Index>(s) * ih * iw;
-      for (int ky = 0; ky < k_; ++ky) {
-        for (int kx = 0; kx < k_; ++kx) {
-          const float* src = grad_cols_.col((c * k_ + ky) * k_ + kx).data();
-          int lo, hi;
-          ValidRange(iw, ow, kx, stride_, pad_, &lo, &hi);
-          for (int oy = 0; oy < oh; ++oy, src += ow) {
-            const int iy = oy * stride_ - pad_ + ky;
-            if (iy < 0 || iy >= ih) continue;
-            float* row = dst + (iy * iw - pad_ + kx + lo * stride_);  // the pixel of column lo
-            if (stride_ == 1) {
-              for (int ox = lo; ox < hi; ++ox) row[ox - lo] += src[ox];
-            } else {
-              for (int ox = lo; ox < hi; ++ox) row[(ox - lo) * stride_] += src[ox];
+    for (int oy0 = 0; oy0 < oh; oy0 += block) {
+      const int rows = std::min(block, oh - oy0);
+      Im2Col(in, s, oy0, rows, ow);
+      const auto g = grad_out.m.middleRows(s * positions + Eigen::Index(oy0) * ow, Eigen::Index(rows) * ow);
+      weight_.grad.noalias() += cols_.transpose() * g;
+      if (grad_in == nullptr) continue;
+      grad_cols_.noalias() = g * weight_.value.transpose();
+      // col2im: every column's gradient goes back to the input pixel its tap saw.
+      for (int c = 0; c < in_c_; ++c) {
+        float* dst = grad_in->m.col(c).data() + static_cast<Eigen::Index>(s) * ih * iw;
+        for (int ky = 0; ky < k_; ++ky) {
+          for (int kx = 0; kx < k_; ++kx) {
+            const float* src = grad_cols_.col((c * k_ + ky) * k_ + kx).data();
+            int lo, hi;
+            ValidRange(iw, ow, kx, stride_, pad_, &lo, &hi);
+            for (int oy = oy0; oy < oy0 + rows; ++oy, src += ow) {
+              const int iy = oy * stride_ - pad_ + ky;
+              if (iy < 0 || iy >= ih) continue;
+              float* row = dst + (iy * iw - pad_ + kx + lo * stride_);  // the pixel of column lo
+              if (stride_ == 1) {
+                for (int ox = lo; ox < hi; ++ox) row[ox - lo] += src[ox];
+              } else {
+                for (int ox = lo; ox < hi; ++ox) row[(ox - lo) * stride_] += src[ox];
+              }
             }
           }
         }

@@ -57,7 +57,8 @@ class Conv2d : public Layer {
   const Matrix& bias() const { return bias_.value; }      // 1 x out_c
 
  private:
-  void Im2Col(const Tensor& in, int sample, int out_h, int out_w);
+  int BlockRows(int out_h, int out_w) const;
+  void Im2Col(const Tensor& in, int sample, int first_row, int rows, int out_w);
   int in_c_, out_c_, k_, stride_, pad_;
   Init init_;
   Parameter weight_;  // (in_c*k*k) x out_c

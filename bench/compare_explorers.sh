@@ -10,7 +10,8 @@
 # The robot, camera and DDPG settings are RUN_DIR's own (its pipeline.yaml's `arm`, `camera` and
 # `ddpg` components), so the comparison runs on the task that run trained for. VARIANTS (env)
 # chooses what to compare; a variant may carry its noise scale after a colon, for tuning the
-# baselines: VARIANTS="gaussian_ddpg:0.1 gaussian_ddpg:0.3 ou_ddpg:0.1 ou_ddpg:0.3" ...
+# baselines: VARIANTS="gaussian_ddpg:0.1 gaussian_ddpg:0.3 ou_ddpg:0.1 ou_ddpg:0.3" ..., or one
+# explorer parameter: "heuristic_ddpg:fade_power=3".
 #
 # Writes OUT/<variant>-<seed>/ run folders, OUT/table.md (steps until the noise-free evaluation
 # error stays <= 0.5 cell with the button pressed, final errors; medians over seeds) and
@@ -58,9 +59,13 @@ for variant in $variants; do
     heuristic_alone) policy=zero; explorer=heuristic_steady; with=true ;;  # H_t is the controller: no fade
     *) echo "compare_explorers: unknown variant '$name'" >&2; exit 2 ;;
   esac
-  gaussian_sigma=0.2; ou_sigma=0.2
-  [ -n "$scale" ] && { gaussian_sigma=$scale; ou_sigma=$scale; }
-  tag=${variant/:/_s}
+  gaussian_sigma=0.2; ou_sigma=0.2; extra=""
+  if [[ "$scale" == *=* ]]; then
+    extra=", ${scale%%=*}: ${scale#*=}"
+  elif [ -n "$scale" ]; then
+    gaussian_sigma=$scale; ou_sigma=$scale
+  fi
+  tag=${variant/:/_s}; tag=${tag/=/}
   for seed in $(seq 1 "$seeds"); do
     dir="$out/$tag-$seed"
     [ -f "$dir/summary.json" ] && grep -q '"status": "ok"' "$dir/summary.json" && continue
@@ -75,10 +80,10 @@ $camera
 $ddpg
   cnn: {interface: estimator, plugin: imitation_cnn, params: {grid: 5, weights: $weights}}
   zero: {interface: policy, plugin: zero}
-  heuristic: {interface: explorer, plugin: heuristic}
-  heuristic_steady: {interface: explorer, plugin: heuristic, params: {fade: false}}
-  gaussian: {interface: explorer, plugin: gaussian, params: {sigma: $gaussian_sigma}}
-  ou: {interface: explorer, plugin: ou, params: {sigma: $ou_sigma}}
+  heuristic: {interface: explorer, plugin: heuristic, params: {fade: true$extra}}
+  heuristic_steady: {interface: explorer, plugin: heuristic, params: {fade: false$extra}}
+  gaussian: {interface: explorer, plugin: gaussian, params: {sigma: $gaussian_sigma$extra}}
+  ou: {interface: explorer, plugin: ou, params: {sigma: $ou_sigma$extra}}
 stages:
   - stage: train_policy
     params: {robot: arm, camera: camera, estimator: cnn, policy: $policy, explorer: $explorer,
@@ -98,7 +103,7 @@ printf '%s\n' "${jobs[@]}" | xargs -P "$(nproc)" -I{} bash -c \
   echo "| variant | runs | steps to <= 0.5 cell + button (median) | reached | final eval error, cells (median) |"
   echo "|---|---|---|---|---|"
   for variant in $variants; do
-    tag=${variant/:/_s}
+    tag=${variant/:/_s}; tag=${tag/=/}
     stats=$(for d in "$out/$tag"-*/; do
       m="$d/01_train_policy/metrics.csv"
       [ -f "$m" ] || continue
@@ -121,5 +126,5 @@ printf '%s\n' "${jobs[@]}" | xargs -P "$(nproc)" -I{} bash -c \
   done
 } > "$out/table.md"
 cat "$out/table.md"
-build/bin/bench_plot_curves "$out/curves.png" $(for v in $variants; do t=${v/:/_s}; echo "$t=$out/$t-*/01_train_policy/metrics.csv"; done) || true
+build/bin/bench_plot_curves "$out/curves.png" $(for v in $variants; do t=${v/:/_s}; t=${t/=/}; echo "$t=$out/$t-*/01_train_policy/metrics.csv"; done) || true
 echo "compare_explorers: $out/table.md, $out/curves.png"

@@ -61,10 +61,16 @@ for variant in $variants; do
   esac
   gaussian_sigma=0.2; ou_sigma=0.2; extra=""
   if [[ "$scale" == *=* ]]; then
-    extra=", ${scale%%=*}: ${scale#*=}"
+    extra=", ${scale%%=*}: ${scale#*=}"  # for this variant's explorer only
   elif [ -n "$scale" ]; then
     gaussian_sigma=$scale; ou_sigma=$scale
   fi
+  heuristic_extra=""; gaussian_extra=""; ou_extra=""
+  case $explorer in
+    heuristic|heuristic_steady) heuristic_extra=$extra ;;
+    gaussian) gaussian_extra=$extra ;;
+    ou) ou_extra=$extra ;;
+  esac
   tag=${variant/:/_s}; tag=${tag/=/}
   for seed in $(seq 1 "$seeds"); do
     dir="$out/$tag-$seed"
@@ -80,10 +86,10 @@ $camera
 $ddpg
   cnn: {interface: estimator, plugin: imitation_cnn, params: {grid: 5, weights: $weights}}
   zero: {interface: policy, plugin: zero}
-  heuristic: {interface: explorer, plugin: heuristic, params: {fade: true$extra}}
-  heuristic_steady: {interface: explorer, plugin: heuristic, params: {fade: false$extra}}
-  gaussian: {interface: explorer, plugin: gaussian, params: {sigma: $gaussian_sigma$extra}}
-  ou: {interface: explorer, plugin: ou, params: {sigma: $ou_sigma$extra}}
+  heuristic: {interface: explorer, plugin: heuristic, params: {fade: true$heuristic_extra}}
+  heuristic_steady: {interface: explorer, plugin: heuristic, params: {fade: false$heuristic_extra}}
+  gaussian: {interface: explorer, plugin: gaussian, params: {sigma: $gaussian_sigma$gaussian_extra}}
+  ou: {interface: explorer, plugin: ou, params: {sigma: $ou_sigma$ou_extra}}
 stages:
   - stage: train_policy
     params: {robot: arm, camera: camera, estimator: cnn, policy: $policy, explorer: $explorer,

@@ -4,7 +4,9 @@
 #include <gtest/gtest.h>
 
 #include <filesystem>
+#include <algorithm>
 #include <fstream>
+#include <sstream>
 #include <thread>
 
 #include <mimic/files.h>
@@ -59,6 +61,30 @@ TEST_F(TrainingTest, TheCnnLearnsAndTheRunFolderHasItsPictures) {
   }
   EXPECT_EQ(MetricRows(), 6);
   EXPECT_TRUE(fs::exists(dir_ / "run/01_collect/dataset/manifest.json"));
+  EXPECT_TRUE(fs::exists(dir_ / "run/02_train_estimator/model.onnx"));
+  EXPECT_TRUE(fs::exists(dir_ / "run/02_train_estimator/model.onnx.yaml"));
+
+  // The preview's accuracy away from the cell borders, recomputed from its estimates.csv.
+  std::ifstream csv(dir_ / "run/03_preview/estimates.csv");
+  std::string line;
+  std::getline(csv, line);
+  int off = 0, off_hit = 0;
+  while (std::getline(csv, line)) {
+    std::vector<std::string> f;
+    std::stringstream ss(line);
+    for (std::string x; std::getline(ss, x, ',');) f.push_back(x);
+    ASSERT_GE(f.size(), 11u) << line;
+    const double u = std::stod(f[7]) * 2, v = std::stod(f[8]) * 2;  // the 2x2 grid of learn_pipeline.h
+    const double fu = u - std::floor(u), fv = v - std::floor(v);
+    if (std::min({fu, 1 - fu, fv, 1 - fv}) < 0.05) continue;
+    ++off;
+    off_hit += f[10] == "1";
+  }
+  const auto& preview = s["stages"][2]["metrics"];
+  ASSERT_GT(off, 0);
+  EXPECT_EQ(preview["frames_off_borders"].get<double>(), off);
+  EXPECT_DOUBLE_EQ(preview["cell_accuracy_off_borders"].get<double>(), double(off_hit) / off);
+  EXPECT_TRUE(preview.contains("cell_accuracy_hand"));
 }
 
 TEST_F(TrainingTest, AnInterruptedRunResumesFromItsLastCheckpoint) {

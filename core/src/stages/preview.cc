@@ -16,6 +16,10 @@
 #include "builtin_stages.h"
 
 namespace mimic {
+namespace {
+// Labels at least this far (in cells) from every cell border count towards cell_accuracy_off_borders.
+constexpr double kBorderMargin = 0.05;
+}  // namespace
 
 namespace {
 
@@ -43,6 +47,7 @@ class PreviewStage : public Stage {
     Frame frame;
     Estimate estimate;
     int64_t grabbed = 0, labelled = 0, correct = 0;
+    int64_t kind_count[2] = {0, 0}, kind_correct[2] = {0, 0}, off_border = 0, off_border_correct = 0;
     double error_sum = 0.0, locate_ms = 0.0;
     Progress progress("preview", frames);
     for (int64_t i = 0; i < frames && !StopRequested(); ++i) {
@@ -78,6 +83,17 @@ class PreviewStage : public Stage {
           ++labelled;
           const bool hit = estimate.cell == truth_cell;
           correct += hit;
+          const int k = truth->kind == LabelKind::kHand ? 0 : 1;
+          ++kind_count[k];
+          kind_correct[k] += hit;
+          // Distance to the nearest cell border, in cells: a miss within a few hundredths of a
+          // cell of a border is a sub-pixel disagreement, not a wrong place.
+          const double fu = truth->point.u * grid - std::floor(truth->point.u * grid);
+          const double fv = truth->point.v * grid - std::floor(truth->point.v * grid);
+          if (std::min({fu, 1.0 - fu, fv, 1.0 - fv}) >= kBorderMargin) {
+            ++off_border;
+            off_border_correct += hit;
+          }
           const double err = estimate.found()
                                  ? std::hypot(estimate.point.u - truth->point.u,
                                               estimate.point.v - truth->point.v) * grid
@@ -119,6 +135,12 @@ class PreviewStage : public Stage {
     if (labelled > 0) {
       ctx.result.metrics["cell_accuracy"] = double(correct) / labelled;
       ctx.result.metrics["error_cells_mean"] = error_sum / labelled;
+      if (kind_count[0] > 0) ctx.result.metrics["cell_accuracy_hand"] = double(kind_correct[0]) / kind_count[0];
+      if (kind_count[1] > 0) ctx.result.metrics["cell_accuracy_robot"] = double(kind_correct[1]) / kind_count[1];
+      if (off_border > 0) {
+        ctx.result.metrics["cell_accuracy_off_borders"] = double(off_border_correct) / off_border;
+        ctx.result.metrics["frames_off_borders"] = double(off_border);
+      }
       spdlog::info("preview: {} frames, cell accuracy {:.3f}, mean error {:.3f} cells", grabbed,
                    double(correct) / labelled, error_sum / labelled);
     } else {

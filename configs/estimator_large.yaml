@@ -1,0 +1,39 @@
+# Trains the imitation CNN on simulated frames: the robot's gripper (sim_camera, the arm moving
+# at random) and the synthetic human's hand (human_demo in random mode), then looks at a
+# scripted demonstration with it.
+#   build/bin/mimic run configs/estimator_large.yaml     (8,000 + 8,000 frames: ~17 min on one core)
+name: estimator_large
+seed: 1
+components:
+  arm:
+    interface: robot
+    plugin: bullet_arm
+    params:
+      urdf: urdf/mimic_arm.urdf
+      initial: [0.0, 0.5, 1.2, 0.0, 0.9, 0.0]
+      init_noise: 0.6
+      button_jitter: [0.04, 0.08]
+  camera:
+    interface: camera
+    plugin: sim_camera
+    params: {scene: arm, noise: 3.0}
+  hands:
+    interface: camera
+    plugin: human_demo
+    params: {scene: arm, mode: random, noise: 3.0}
+  demo:
+    interface: camera
+    plugin: human_demo
+    params: {scene: arm, mode: scripted, noise: 3.0}
+  cnn:
+    interface: estimator
+    plugin: imitation_cnn
+    params: {grid: 5}
+stages:
+  - stage: collect
+    params: {robot: arm, robot_camera: camera, hand_camera: hands, robot_frames: 8000, hand_frames: 8000}
+  - stage: train_estimator
+    params: {estimator: cnn, epochs: 30, patience: 6}
+  - stage: preview
+    name: demo_view
+    params: {camera: demo, estimator: cnn, frames: 181}

@@ -46,6 +46,14 @@ if(MIMIC_NATIVE)
   target_compile_options(mimic_nn PUBLIC -march=native)
 endif()
 target_compile_options(mimic_nn PRIVATE -Wno-maybe-uninitialized)  # GCC 12 on Eigen's AVX-512
+# Eigen packs the operands of every matrix product into scratch blocks, on the stack up to this
+# size and from malloc beyond it. The CNN's blocks are 150-400 KB: from malloc, glibc serves them
+# by mmap and munmap each product (page faults every time) until its adaptive threshold has
+# risen, which made a convolution 3-4x slower in a process that had not yet freed a large block
+# (measured with bench_nn's BM_Layer: 48,000 page faults against 1,000). 2 MB stays far below
+# any thread's stack (8 MB here). PUBLIC for the same reason as -march: one definition of Eigen's
+# templates in every translation unit that shares them.
+target_compile_definitions(mimic_nn PUBLIC EIGEN_STACK_ALLOCATION_LIMIT=2097152)
 if(MIMIC_USE_OPENBLAS)
   # Eigen hands its large matrix products to OpenBLAS (measured: docs/RESULTS.md).
   find_library(OPENBLAS_LIBRARY NAMES openblas REQUIRED)

@@ -81,40 +81,19 @@ class TcpFakeArm {
   std::thread thread_;
 };
 
-class ArmDriverTest : public ::testing::Test {
+class ArmDriverTest : public test::ComponentsTest {
  protected:
-  void SetUp() override {
-    dir_ = test::FreshTestDir("mimic_arm");
-    registry_.Scan({{MIMIC_BUILTIN_PLUGIN_DIR, "built-in"}});
-  }
-  void TearDown() override {
-    components_.reset();
-    fs::remove_all(dir_);
-  }
+  ArmDriverTest() : ComponentsTest("mimic_arm", MIMIC_BUILTIN_PLUGIN_DIR) {}
   // serial_arm with `params`, in a whole pipeline (a camera and a stage that are never used).
   Robot& Build(const std::string& params) {
-    components_ = std::make_unique<ComponentSet>();
-    test::BuildYaml(dir_,
-                    "name: t\ncomponents:\n  arm:\n    interface: robot\n    plugin: serial_arm\n    params: {" +
-                        params +
-                        "}\n  cam: {interface: camera, plugin: pattern_camera}\n"
-                        "stages:\n  - stage: preview\n    params: {camera: cam}\n",
-                    registry_, pipeline_, *components_, {"arm"});
-    return components_->Get<Robot>("arm");
+    ComponentsTest::Build("  arm:\n    interface: robot\n    plugin: serial_arm\n    params: {" + params +
+                              "}\n  cam: {interface: camera, plugin: pattern_camera}\n",
+                          "cam", {"arm"});
+    return Get<Robot>("arm");
   }
   std::string BuildError(const std::string& params) {
-    try {
-      Build(params);
-    } catch (const std::exception& e) {
-      return e.what();
-    }
-    return "";
+    return ErrorOf([&] { Build(params); });
   }
-
-  fs::path dir_;
-  Registry registry_;
-  ValidatedPipeline pipeline_;
-  std::unique_ptr<ComponentSet> components_;
 };
 
 std::vector<double> Cmd(double first, size_t n = 6) {

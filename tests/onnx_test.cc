@@ -20,36 +20,17 @@ namespace {
 using ::testing::HasSubstr;
 namespace fs = std::filesystem;
 
-class OnnxTest : public ::testing::Test {
+// Pipelines with a camera the tests never use, and the estimators under test.
+class OnnxTest : public test::ComponentsTest {
  protected:
-  void SetUp() override {
-    dir_ = test::FreshTestDir("mimic_onnx");
-    registry_.Scan({{MIMIC_BUILTIN_PLUGIN_DIR, "built-in"}});
+  OnnxTest() : ComponentsTest("mimic_onnx", MIMIC_BUILTIN_PLUGIN_DIR) {}
+  void Build(const std::string& estimators_yaml) {
+    ComponentsTest::Build("  cam: {interface: camera, plugin: pattern_camera}\n" + estimators_yaml);
   }
-  void TearDown() override {
-    components_.reset();
-    fs::remove_all(dir_);
+  std::string BuildError(const std::string& estimators_yaml) {
+    return ErrorOf([&] { Build(estimators_yaml); });
   }
-  void Build(const std::string& components_yaml) {
-    components_ = std::make_unique<ComponentSet>();
-    test::BuildYaml(dir_, "name: t\ncomponents:\n  cam: {interface: camera, plugin: pattern_camera}\n" + components_yaml +
-                              "stages:\n  - stage: preview\n    params: {camera: cam}\n",
-                    registry_, pipeline_, *components_);
-  }
-  std::string BuildError(const std::string& components_yaml) {
-    try {
-      Build(components_yaml);
-    } catch (const std::exception& e) {
-      return e.what();
-    }
-    return "";
-  }
-  PositionEstimator& Estimator(const std::string& name) { return components_->Get<PositionEstimator>(name); }
-
-  fs::path dir_;
-  Registry registry_;
-  ValidatedPipeline pipeline_;
-  std::unique_ptr<ComponentSet> components_;
+  PositionEstimator& Estimator(const std::string& name) { return Get<PositionEstimator>(name); }
 };
 
 // A frame with a bright square at (x, y) on noise, w x h.

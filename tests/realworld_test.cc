@@ -29,37 +29,9 @@ namespace {
 using ::testing::HasSubstr;
 namespace fs = std::filesystem;
 
-class RealWorldTest : public ::testing::Test {
+class RealWorldTest : public test::ComponentsTest {
  protected:
-  void SetUp() override {
-    dir_ = test::FreshTestDir("mimic_real");
-    registry_.Scan({{MIMIC_BUILTIN_PLUGIN_DIR, "built-in"}});
-  }
-  void TearDown() override {
-    components_.reset();
-    fs::remove_all(dir_);
-  }
-
-  // Builds the components of a pipeline given as YAML (with a trivial stage list).
-  // (A stage that is never run makes it a whole pipeline; it previews `camera`.)
-  void Build(const std::string& components_yaml, const std::string& camera = "cam") {
-    components_ = std::make_unique<ComponentSet>();
-    test::BuildYaml(dir_, "name: t\ncomponents:\n" + components_yaml + "stages:\n  - stage: preview\n    params: {camera: " +
-                              camera + "}\n",
-                    registry_, pipeline_, *components_);
-  }
-  std::string BuildError(const std::string& components_yaml) {
-    try {
-      Build(components_yaml);
-    } catch (const std::exception& e) {
-      return e.what();
-    }
-    return "";
-  }
-  template <class T>
-  T& Get(const std::string& name) {
-    return components_->Get<T>(name);
-  }
+  RealWorldTest() : ComponentsTest("mimic_real", MIMIC_BUILTIN_PLUGIN_DIR) {}
 
   // A video of `frames` frames whose grey level encodes the frame number (4 * i + 10).
   fs::path MakeVideo(int frames, double fps, cv::Size size = {96, 72}) {
@@ -80,11 +52,6 @@ class RealWorldTest : public ::testing::Test {
     return o;
   }
   static int FrameNumber(const cv::Mat& image) { return static_cast<int>(std::lround((cv::mean(image)[0] - 10) / 4)); }
-
-  fs::path dir_;
-  Registry registry_;
-  ValidatedPipeline pipeline_;
-  std::unique_ptr<ComponentSet> components_;
 };
 
 TEST_F(RealWorldTest, VideoFileGivesEveryFrameInOrderWithStampsThenEnds) {

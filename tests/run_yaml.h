@@ -5,7 +5,10 @@
 
 #include <filesystem>
 #include <fstream>
+#include <memory>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include <mimic/files.h>
 #include <nlohmann/json.hpp>
@@ -68,5 +71,56 @@ inline int RunYaml(const std::filesystem::path& dir, const std::string& yaml, co
 inline nlohmann::json RunSummary(const std::filesystem::path& dir) {
   return nlohmann::json::parse(ReadFile(dir / "run/summary.json"));
 }
+
+// A fixture for tests that build components from YAML: a fresh folder per test (PREFIX_TestName)
+// and a registry scanned in `plugin_dir`.
+class ComponentsTest : public ::testing::Test {
+ protected:
+  ComponentsTest(std::string prefix, std::filesystem::path plugin_dir)
+      : prefix_(std::move(prefix)), plugin_dir_(std::move(plugin_dir)) {}
+  void SetUp() override {
+    dir_ = FreshTestDir(prefix_);
+    registry_.Scan({{plugin_dir_, "built-in"}});
+  }
+  void TearDown() override {
+    components_.reset();
+    std::filesystem::remove_all(dir_);
+  }
+  // Builds the components `components_yaml` declares (the lines under `components:`), as a whole
+  // pipeline whose one stage, never run, previews `camera`; `only`: just those and what they need.
+  void Build(const std::string& components_yaml, const std::string& camera = "cam",
+             const std::vector<std::string>& only = {}) {
+    components_ = std::make_unique<ComponentSet>();
+    BuildYaml(dir_, "name: t\ncomponents:\n" + components_yaml + "stages:\n  - stage: preview\n    params: {camera: " +
+                        camera + "}\n",
+              registry_, pipeline_, *components_, only);
+  }
+  std::string BuildError(const std::string& components_yaml) {
+    return ErrorOf([&] { Build(components_yaml); });
+  }
+  // What `f` throws, or "" if it does not.
+  template <class F>
+  static std::string ErrorOf(F f) {
+    try {
+      f();
+    } catch (const std::exception& e) {
+      return e.what();
+    }
+    return "";
+  }
+  template <class T>
+  T& Get(const std::string& name) {
+    return components_->Get<T>(name);
+  }
+
+  std::filesystem::path dir_;
+  Registry registry_;
+  ValidatedPipeline pipeline_;
+  std::unique_ptr<ComponentSet> components_;
+
+ private:
+  std::string prefix_;
+  std::filesystem::path plugin_dir_;
+};
 
 }  // namespace mimic::test

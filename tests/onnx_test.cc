@@ -1,15 +1,14 @@
 // The ONNX path: mimic::nn's exporter, and onnx_estimator (OpenCV DNN) running what it wrote.
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
-
-#include <filesystem>
-#include <fstream>
-#include <random>
-
 #include <mimic/files.h>
 #include <mimic/nn/network.h>
 #include <mimic/nn/onnx.h>
+
+#include <filesystem>
+#include <fstream>
 #include <opencv2/imgproc.hpp>
+#include <random>
 
 #include "component_set.h"
 #include "run_yaml.h"
@@ -67,34 +66,39 @@ TEST_F(OnnxTest, AnExportedImitationCnnGivesTheSameEstimatesThroughOpenCvDnn) {
     trainable->TrainBatch(images, points, cells);
   }
   const std::string params = exportable->ExportOnnx(dir_ / "model.onnx");
-  EXPECT_EQ(params, "{width: 32, height: 32, channels: rgb, normalize: per_image, output: logits, grid: 5}");
+  EXPECT_EQ(
+      params,
+      "{width: 32, height: 32, channels: rgb, normalize: per_image, output: logits, grid: 5}");
   ASSERT_TRUE(fs::exists(dir_ / "model.onnx"));
 
   // onnx_estimator reads the model when it is built: a second component set, the trained CNN
   // kept alive in the first.
   const std::unique_ptr<ComponentSet> trained = std::move(components_);
-  Build("  onnx: {interface: estimator, plugin: onnx_estimator, params: " + params.substr(0, params.size() - 1) +
-        ", model: model.onnx}}\n");
+  Build("  onnx: {interface: estimator, plugin: onnx_estimator, params: " +
+        params.substr(0, params.size() - 1) + ", model: model.onnx}}\n");
   auto& onnx = Estimator("onnx");
   EXPECT_EQ(onnx.grid(), 5);
 
   double spread = 0;
   for (int i = 0; i < 12; ++i) {
-    const int w = i % 3 == 0 ? 32 : 48 + 8 * i, h = i % 3 == 0 ? 32 : 40 + 4 * i;  // resized inside both
+    const int w = i % 3 == 0 ? 32 : 48 + 8 * i,
+              h = i % 3 == 0 ? 32 : 40 + 4 * i;  // resized inside both
     Frame frame;
     frame.image = SquareFrame(w, h, pos(rng) * w / 32, pos(rng) * h / 32);
     Estimate a, b;
     ASSERT_TRUE(cnn.Locate(frame, a).ok());
     ASSERT_TRUE(onnx.Locate(frame, b).ok());
     ASSERT_EQ(a.probs.size(), b.probs.size());
-    for (size_t c = 0; c < a.probs.size(); ++c) ASSERT_NEAR(a.probs[c], b.probs[c], 2e-5) << "frame " << i << " cell " << c;
+    for (size_t c = 0; c < a.probs.size(); ++c)
+      ASSERT_NEAR(a.probs[c], b.probs[c], 2e-5) << "frame " << i << " cell " << c;
     EXPECT_EQ(a.cell, b.cell);
     EXPECT_NEAR(a.point.u, b.point.u, 1e-5);
     EXPECT_NEAR(a.point.v, b.point.v, 1e-5);
     spread = std::max(spread, double(*std::max_element(a.probs.begin(), a.probs.end()) -
                                      *std::min_element(a.probs.begin(), a.probs.end())));
   }
-  EXPECT_GT(spread, 0.2) << "the outputs compared are nearly uniform: the comparison would prove little";
+  EXPECT_GT(spread, 0.2)
+      << "the outputs compared are nearly uniform: the comparison would prove little";
 }
 
 // A heat-map model (one 1x1 convolution that scores red) through the heatmap adapter: the
@@ -109,8 +113,10 @@ TEST_F(OnnxTest, TheHeatmapAdapterFindsTheHotSpot) {
   nn::OnnxExportOptions o;
   o.output_name = "heat";
   nn::ExportOnnx(net, dir_ / "heat.onnx", o);
-  Build("  heat: {interface: estimator, plugin: onnx_estimator, params: {model: heat.onnx, output: heatmap, "
-        "normalize: fixed, scale: 0.00392156862745098}}\n");
+  Build(
+      "  heat: {interface: estimator, plugin: onnx_estimator, params: {model: heat.onnx, output: "
+      "heatmap, "
+      "normalize: fixed, scale: 0.00392156862745098}}\n");
   Frame frame;
   frame.image = cv::Mat(64, 64, CV_8UC3, cv::Scalar(20, 20, 20));
   cv::rectangle(frame.image, cv::Rect(40, 16, 8, 8), cv::Scalar(0, 0, 255), cv::FILLED);  // BGR red
@@ -123,22 +129,32 @@ TEST_F(OnnxTest, TheHeatmapAdapterFindsTheHotSpot) {
 }
 
 TEST_F(OnnxTest, BadModelsAndMismatchedParametersAreClearErrors) {
-  EXPECT_THAT(BuildError("  e: {interface: estimator, plugin: onnx_estimator, params: {model: none.onnx}}\n"),
-              HasSubstr("none.onnx): parameter 'model': no such file"));
+  EXPECT_THAT(
+      BuildError(
+          "  e: {interface: estimator, plugin: onnx_estimator, params: {model: none.onnx}}\n"),
+      HasSubstr("none.onnx): parameter 'model': no such file"));
   WriteFileAtomic(dir_ / "junk.onnx", "this is not a protobuf");
-  EXPECT_THAT(BuildError("  e: {interface: estimator, plugin: onnx_estimator, params: {model: junk.onnx}}\n"),
-              HasSubstr("junk.onnx): OpenCV DNN cannot read the model"));
+  EXPECT_THAT(
+      BuildError(
+          "  e: {interface: estimator, plugin: onnx_estimator, params: {model: junk.onnx}}\n"),
+      HasSubstr("junk.onnx): OpenCV DNN cannot read the model"));
   nn::Network net;
   net.Add<nn::Conv2d>(3, 1, 1, 1, 0);
   net.Build({3, 64, 64});
   net.Initialize(1);
   nn::ExportOnnx(net, dir_ / "heat.onnx");
-  EXPECT_THAT(BuildError("  e: {interface: estimator, plugin: onnx_estimator, params: {model: heat.onnx}}\n"),
-              HasSubstr("output: logits needs grid*grid = 25 values, the model gives 1x1x64x64 (set grid, or output: heatmap)"));
-  EXPECT_THAT(BuildError("  e: {interface: estimator, plugin: onnx_estimator, params: {model: heat.onnx, output: heatmap, "
-                         "output_name: probs}}\n"),
-              HasSubstr("parameter 'output_name': the model has no output 'probs' (it has: logits)"));
-  EXPECT_THAT(BuildError("  e: {interface: estimator, plugin: onnx_estimator, params: {model: heat.onnx, output: heatmap, "
+  EXPECT_THAT(
+      BuildError(
+          "  e: {interface: estimator, plugin: onnx_estimator, params: {model: heat.onnx}}\n"),
+      HasSubstr("output: logits needs grid*grid = 25 values, the model gives 1x1x64x64 (set grid, "
+                "or output: heatmap)"));
+  EXPECT_THAT(
+      BuildError("  e: {interface: estimator, plugin: onnx_estimator, params: {model: heat.onnx, "
+                 "output: heatmap, "
+                 "output_name: probs}}\n"),
+      HasSubstr("parameter 'output_name': the model has no output 'probs' (it has: logits)"));
+  EXPECT_THAT(BuildError("  e: {interface: estimator, plugin: onnx_estimator, params: {model: "
+                         "heat.onnx, output: heatmap, "
                          "normalize: sometimes}}\n"),
               HasSubstr("sometimes"));
 }

@@ -3,7 +3,6 @@
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
-
 #include <opencv2/imgproc.hpp>
 
 namespace mimic::vision {
@@ -12,19 +11,29 @@ ParamSchema OnnxEstimator::Schema() {
   ParamSchema s;
   s.Path("model", "the ONNX file (e.g. model.onnx from train_estimator)");
   s.Int("grid", 5, "cells per side of the position grid").Range(1, 64);
-  s.Int("width", 64, "the model's input width: frames are resized to it (area interpolation)").Range(1, 4096).Unit("px");
+  s.Int("width", 64, "the model's input width: frames are resized to it (area interpolation)")
+      .Range(1, 4096)
+      .Unit("px");
   s.Int("height", 64, "the model's input height").Range(1, 4096).Unit("px");
   s.String("channels", "rgb", "channel order the model takes").Choices({"rgb", "bgr"});
-  s.String("normalize", "per_image",
-           "per_image: x/255, minus the image's mean, over its standard deviation (as imitation_cnn); "
-           "fixed: (x * scale - mean[c]) / std[c]")
+  s.String(
+       "normalize", "per_image",
+       "per_image: x/255, minus the image's mean, over its standard deviation (as imitation_cnn); "
+       "fixed: (x * scale - mean[c]) / std[c]")
       .Choices({"per_image", "fixed"});
-  s.Double("scale", 1.0 / 255.0, "fixed normalisation: pixel values (0-255) are multiplied by it first").Range(0, 1e6);
-  s.DoubleList("mean", {0.0, 0.0, 0.0}, "fixed normalisation: per channel, in the model's channel order").Size(3);
-  s.DoubleList("std", {1.0, 1.0, 1.0}, "fixed normalisation: per channel").Size(3).Range(1e-12, 1e12);
-  s.String("output", "logits",
-           "what the model gives: logits (grid*grid values, softmax applied here), probs (grid*grid "
-           "probabilities), heatmap (one score per pixel of a map over the image, any size)")
+  s.Double("scale", 1.0 / 255.0,
+           "fixed normalisation: pixel values (0-255) are multiplied by it first")
+      .Range(0, 1e6);
+  s.DoubleList("mean", {0.0, 0.0, 0.0},
+               "fixed normalisation: per channel, in the model's channel order")
+      .Size(3);
+  s.DoubleList("std", {1.0, 1.0, 1.0}, "fixed normalisation: per channel")
+      .Size(3)
+      .Range(1e-12, 1e12);
+  s.String(
+       "output", "logits",
+       "what the model gives: logits (grid*grid values, softmax applied here), probs (grid*grid "
+       "probabilities), heatmap (one score per pixel of a map over the image, any size)")
       .Choices({"logits", "probs", "heatmap"});
   s.String("output_name", "", "the model output to read; empty: its first output");
   return s;
@@ -43,10 +52,13 @@ OnnxEstimator::OnnxEstimator(const ComponentContext& ctx) {
   mean_ = p.GetDoubles("mean");
   std_ = p.GetDoubles("std");
   const std::string& output = p.GetString("output");
-  output_ = output == "logits" ? Output::kLogits : output == "probs" ? Output::kProbs : Output::kHeatmap;
+  output_ = output == "logits"  ? Output::kLogits
+            : output == "probs" ? Output::kProbs
+                                : Output::kHeatmap;
   output_name_ = p.GetString("output_name");
   std::error_code ec;
-  if (!std::filesystem::is_regular_file(model, ec)) throw Error(where_ + ": parameter 'model': no such file");
+  if (!std::filesystem::is_regular_file(model, ec))
+    throw Error(where_ + ": parameter 'model': no such file");
   try {
     net_ = cv::dnn::readNetFromONNX(model.string());
   } catch (const cv::Exception& e) {
@@ -60,14 +72,16 @@ OnnxEstimator::OnnxEstimator(const ComponentContext& ctx) {
     if (std::find(names.begin(), names.end(), output_name_) == names.end()) {
       std::string all;
       for (const auto& n : names) all += (all.empty() ? "" : ", ") + n;
-      throw Error(where_ + ": parameter 'output_name': the model has no output '" + output_name_ + "' (it has: " + all + ")");
+      throw Error(where_ + ": parameter 'output_name': the model has no output '" + output_name_ +
+                  "' (it has: " + all + ")");
     }
   }
   // A dry run on a grey frame: the model must take this input and give what `output` says.
   const cv::Mat grey(height_, width_, CV_8UC3, cv::Scalar(128, 128, 128));
   Preprocess(grey);
   const Status st = Infer(values_, shape_);
-  if (!st.ok()) throw Error(where_ + ": " + st.message() + " (check width, height and the model's input)");
+  if (!st.ok())
+    throw Error(where_ + ": " + st.message() + " (check width, height and the model's input)");
   std::string dims;
   for (int d : shape_) dims += (dims.empty() ? "" : "x") + std::to_string(d);
   if (output_ == Output::kHeatmap) {
@@ -79,7 +93,8 @@ OnnxEstimator::OnnxEstimator(const ComponentContext& ctx) {
     map_h_ = shape_[shape_.size() - 2];
     map_w_ = shape_.back();
   } else if (static_cast<int>(values_.size()) != grid_ * grid_) {
-    throw Error(where_ + ": output: " + output + " needs grid*grid = " + std::to_string(grid_ * grid_) +
+    throw Error(where_ + ": output: " + output +
+                " needs grid*grid = " + std::to_string(grid_ * grid_) +
                 " values, the model gives " + dims + " (set grid, or output: heatmap)");
   }
 }
@@ -135,7 +150,8 @@ Status OnnxEstimator::Locate(const Frame& frame, Estimate& out) {
   Preprocess(frame.image);
   if (Status st = Infer(values_, shape_); !st.ok()) return st;
   for (float v : values_) {
-    if (!std::isfinite(v)) return Status::Failure("onnx_estimator: the model's output is not finite");
+    if (!std::isfinite(v))
+      return Status::Failure("onnx_estimator: the model's output is not finite");
   }
   out.grid = grid_;
   out.probs.assign(size_t(grid_) * grid_, 0.0f);
@@ -143,7 +159,9 @@ Status OnnxEstimator::Locate(const Frame& frame, Estimate& out) {
     for (size_t i = 0; i < out.probs.size(); ++i) out.probs[i] = std::max(0.0f, values_[i]);
     float sum = 0;
     for (float v : out.probs) sum += v;
-    if (!(sum > 0)) return Status::Failure("onnx_estimator: the model's probabilities sum to " + std::to_string(sum));
+    if (!(sum > 0))
+      return Status::Failure("onnx_estimator: the model's probabilities sum to " +
+                             std::to_string(sum));
     CompleteEstimate(out);
     return Status::Ok();
   }

@@ -5,12 +5,12 @@
 // model.onnx), so a trained CNN runs here unchanged.
 #pragma once
 
-#include <string>
-#include <vector>
-
 #include <mimic/position_estimator.h>
+
 #include <opencv2/core.hpp>
 #include <opencv2/dnn.hpp>
+#include <string>
+#include <vector>
 
 namespace mimic::vision {
 

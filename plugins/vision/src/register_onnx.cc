@@ -4,6 +4,7 @@
 
 MIMIC_PLUGIN("mimic_onnx", "0.1.0") {
   registrar.Add<mimic::vision::OnnxEstimator>(
-      "onnx_estimator", "any ONNX model through OpenCV DNN: grid logits, grid probabilities or a heat map",
+      "onnx_estimator",
+      "any ONNX model through OpenCV DNN: grid logits, grid probabilities or a heat map",
       mimic::vision::OnnxEstimator::Schema());
 }

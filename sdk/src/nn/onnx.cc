@@ -39,7 +39,9 @@ class Proto {
   const std::string& bytes() const { return out_; }
 
  private:
-  void Key(int field, int wire) { Raw((static_cast<uint64_t>(field) << 3) | static_cast<uint64_t>(wire)); }
+  void Key(int field, int wire) {
+    Raw((static_cast<uint64_t>(field) << 3) | static_cast<uint64_t>(wire));
+  }
   void Raw(uint64_t v) {
     while (v >= 0x80) {
       out_.push_back(static_cast<char>((v & 0x7f) | 0x80));
@@ -52,17 +54,47 @@ class Proto {
 
 // onnx.proto field numbers and enums used below.
 enum : int {
-  kModelIrVersion = 1, kModelProducerName = 2, kModelProducerVersion = 3, kModelDoc = 6, kModelGraph = 7,
-  kModelOpset = 8, kModelMetadata = 14,
-  kOpsetDomain = 1, kOpsetVersion = 2,
-  kGraphNode = 1, kGraphName = 2, kGraphInitializer = 5, kGraphInput = 11, kGraphOutput = 12,
-  kNodeInput = 1, kNodeOutput = 2, kNodeName = 3, kNodeOpType = 4, kNodeAttribute = 5,
-  kAttrName = 1, kAttrFloat = 2, kAttrInt = 3, kAttrInts = 8, kAttrType = 20,
-  kAttrTypeFloat = 1, kAttrTypeInt = 2, kAttrTypeInts = 7,
-  kTensorDims = 1, kTensorDataType = 2, kTensorName = 8, kTensorRawData = 9, kTensorFloat = 1,
-  kValueName = 1, kValueType = 2, kTypeTensor = 1, kTensorTypeElem = 1, kTensorTypeShape = 2,
-  kShapeDim = 1, kDimValue = 1,
-  kEntryKey = 1, kEntryValue = 2,
+  kModelIrVersion = 1,
+  kModelProducerName = 2,
+  kModelProducerVersion = 3,
+  kModelDoc = 6,
+  kModelGraph = 7,
+  kModelOpset = 8,
+  kModelMetadata = 14,
+  kOpsetDomain = 1,
+  kOpsetVersion = 2,
+  kGraphNode = 1,
+  kGraphName = 2,
+  kGraphInitializer = 5,
+  kGraphInput = 11,
+  kGraphOutput = 12,
+  kNodeInput = 1,
+  kNodeOutput = 2,
+  kNodeName = 3,
+  kNodeOpType = 4,
+  kNodeAttribute = 5,
+  kAttrName = 1,
+  kAttrFloat = 2,
+  kAttrInt = 3,
+  kAttrInts = 8,
+  kAttrType = 20,
+  kAttrTypeFloat = 1,
+  kAttrTypeInt = 2,
+  kAttrTypeInts = 7,
+  kTensorDims = 1,
+  kTensorDataType = 2,
+  kTensorName = 8,
+  kTensorRawData = 9,
+  kTensorFloat = 1,
+  kValueName = 1,
+  kValueType = 2,
+  kTypeTensor = 1,
+  kTensorTypeElem = 1,
+  kTensorTypeShape = 2,
+  kShapeDim = 1,
+  kDimValue = 1,
+  kEntryKey = 1,
+  kEntryValue = 2,
 };
 constexpr int64_t kIrVersion = 7;  // the IR of opset 13
 constexpr int64_t kOpset = 13;
@@ -88,11 +120,13 @@ Proto FloatAttr(const std::string& name, float v) {
 }
 
 // A float tensor from `count` floats at `data`, already in ONNX's row-major order for `dims`.
-Proto FloatTensor(const std::string& name, const std::vector<int64_t>& dims, const float* data, size_t count) {
+Proto FloatTensor(const std::string& name, const std::vector<int64_t>& dims, const float* data,
+                  size_t count) {
   Proto t;
   for (int64_t d : dims) t.Int(kTensorDims, d);
   t.Int(kTensorDataType, kTensorFloat).Bytes(kTensorName, name);
-  t.Bytes(kTensorRawData, std::string_view(reinterpret_cast<const char*>(data), count * sizeof(float)));
+  t.Bytes(kTensorRawData,
+          std::string_view(reinterpret_cast<const char*>(data), count * sizeof(float)));
   return t;
 }
 
@@ -138,22 +172,29 @@ std::string OnnxModelBytes(const Network& net, const OnnxExportOptions& o) {
       const int k = conv->kernel(), p = conv->padding(), s = conv->stride();
       // mimic's weight is (in_c*k*k) x out_c column-major: out_c blocks of (c, ky, kx), which is
       // ONNX's [out_c, in_c, k, k] row-major.
-      initializers.push_back(FloatTensor(id + ".weight", {conv->out_channels(), conv->in_channels(), k, k},
+      initializers.push_back(FloatTensor(id + ".weight",
+                                         {conv->out_channels(), conv->in_channels(), k, k},
                                          conv->weight().data(), size_t(conv->weight().size())));
-      initializers.push_back(FloatTensor(id + ".bias", {conv->out_channels()}, conv->bias().data(), size_t(conv->bias().size())));
+      initializers.push_back(FloatTensor(id + ".bias", {conv->out_channels()}, conv->bias().data(),
+                                         size_t(conv->bias().size())));
       graph.Message(kGraphNode, Node("Conv", id, {x, id + ".weight", id + ".bias"}, y,
-                                     {IntsAttr("kernel_shape", {k, k}), IntsAttr("pads", {p, p, p, p}),
-                                      IntsAttr("strides", {s, s}), IntsAttr("dilations", {1, 1}), IntAttr("group", 1)}));
+                                     {IntsAttr("kernel_shape", {k, k}),
+                                      IntsAttr("pads", {p, p, p, p}), IntsAttr("strides", {s, s}),
+                                      IntsAttr("dilations", {1, 1}), IntAttr("group", 1)}));
     } else if (const auto* pool = dynamic_cast<const MaxPool2d*>(&layer)) {
       const int k = pool->window();
-      graph.Message(kGraphNode, Node("MaxPool", id, {x}, y, {IntsAttr("kernel_shape", {k, k}), IntsAttr("strides", {k, k})}));
+      graph.Message(kGraphNode,
+                    Node("MaxPool", id, {x}, y,
+                         {IntsAttr("kernel_shape", {k, k}), IntsAttr("strides", {k, k})}));
     } else if (const auto* fc = dynamic_cast<const Linear*>(&layer)) {
       // mimic's weight is in x out column-major, i.e. [out, in] row-major: Gemm with transB.
-      initializers.push_back(FloatTensor(id + ".weight", {fc->out_features(), fc->in_features()}, fc->weight().data(),
-                                         size_t(fc->weight().size())));
-      initializers.push_back(FloatTensor(id + ".bias", {fc->out_features()}, fc->bias().data(), size_t(fc->bias().size())));
+      initializers.push_back(FloatTensor(id + ".weight", {fc->out_features(), fc->in_features()},
+                                         fc->weight().data(), size_t(fc->weight().size())));
+      initializers.push_back(FloatTensor(id + ".bias", {fc->out_features()}, fc->bias().data(),
+                                         size_t(fc->bias().size())));
       graph.Message(kGraphNode, Node("Gemm", id, {x, id + ".weight", id + ".bias"}, y,
-                                     {FloatAttr("alpha", 1.0f), FloatAttr("beta", 1.0f), IntAttr("transA", 0), IntAttr("transB", 1)}));
+                                     {FloatAttr("alpha", 1.0f), FloatAttr("beta", 1.0f),
+                                      IntAttr("transA", 0), IntAttr("transB", 1)}));
     } else if (dynamic_cast<const ReLU*>(&layer)) {
       graph.Message(kGraphNode, Node("Relu", id, {x}, y));
     } else if (dynamic_cast<const Tanh*>(&layer)) {
@@ -161,26 +202,32 @@ std::string OnnxModelBytes(const Network& net, const OnnxExportOptions& o) {
     } else if (dynamic_cast<const Flatten*>(&layer)) {
       graph.Message(kGraphNode, Node("Flatten", id, {x}, y, {IntAttr("axis", 1)}));
     } else {
-      throw Error("ExportOnnx: layer " + std::to_string(i) + " (" + layer.Describe() + ") has no ONNX export");
+      throw Error("ExportOnnx: layer " + std::to_string(i) + " (" + layer.Describe() +
+                  ") has no ONNX export");
     }
     x = y;
   }
-  if (o.softmax) graph.Message(kGraphNode, Node("Softmax", "softmax", {x}, o.output_name, {IntAttr("axis", 1)}));
+  if (o.softmax)
+    graph.Message(kGraphNode, Node("Softmax", "softmax", {x}, o.output_name, {IntAttr("axis", 1)}));
   graph.Bytes(kGraphName, o.graph_name);
   for (const auto& t : initializers) graph.Message(kGraphInitializer, t);
   graph.Message(kGraphInput, ValueInfo(o.input_name, Dims(net.input_shape())));
   graph.Message(kGraphOutput, ValueInfo(o.output_name, Dims(net.output_shape())));
 
   Proto model;
-  model.Int(kModelIrVersion, kIrVersion).Bytes(kModelProducerName, "mimic").Bytes(kModelProducerVersion, "0.1.0");
+  model.Int(kModelIrVersion, kIrVersion)
+      .Bytes(kModelProducerName, "mimic")
+      .Bytes(kModelProducerVersion, "0.1.0");
   if (!o.doc.empty()) model.Bytes(kModelDoc, o.doc);
   model.Message(kModelGraph, graph);
   model.Message(kModelOpset, Proto().Bytes(kOpsetDomain, "").Int(kOpsetVersion, kOpset));
-  for (const auto& [key, value] : o.metadata) model.Message(kModelMetadata, Proto().Bytes(kEntryKey, key).Bytes(kEntryValue, value));
+  for (const auto& [key, value] : o.metadata)
+    model.Message(kModelMetadata, Proto().Bytes(kEntryKey, key).Bytes(kEntryValue, value));
   return model.bytes();
 }
 
-void ExportOnnx(const Network& net, const std::filesystem::path& path, const OnnxExportOptions& options) {
+void ExportOnnx(const Network& net, const std::filesystem::path& path,
+                const OnnxExportOptions& options) {
   WriteFileAtomic(path, OnnxModelBytes(net, options));
 }
 

@@ -25,7 +25,8 @@ struct OnnxExportOptions {
 
 // Writes `net` to `path` atomically. Throws mimic::Error for a layer ONNX export does not know
 // or a network that was never built.
-void ExportOnnx(const Network& net, const std::filesystem::path& path, const OnnxExportOptions& options = {});
+void ExportOnnx(const Network& net, const std::filesystem::path& path,
+                const OnnxExportOptions& options = {});
 
 // The bytes ExportOnnx writes (for tests and in-memory use).
 std::string OnnxModelBytes(const Network& net, const OnnxExportOptions& options = {});

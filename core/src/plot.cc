@@ -9,9 +9,11 @@
 namespace mimic {
 
 cv::Scalar PlotColour(int i) {
-  static const cv::Scalar kColours[] = {{180, 119, 31}, {14, 127, 255}, {44, 160, 44}, {40, 39, 214},
-                                        {189, 103, 148}, {75, 86, 140}, {194, 119, 227}};
-  return kColours[i % 7];
+  // The ten "tab10" colours (BGR), so that up to ten series stay apart.
+  static const cv::Scalar kColours[] = {{180, 119, 31}, {14, 127, 255}, {44, 160, 44},  {40, 39, 214},
+                                        {189, 103, 148}, {75, 86, 140}, {194, 119, 227}, {127, 127, 127},
+                                        {34, 189, 188},  {207, 190, 23}};
+  return kColours[i % 10];
 }
 
 namespace {

@@ -19,9 +19,6 @@ namespace mimic {
 namespace {
 // Labels at least this far (in cells) from every cell border count towards cell_accuracy_off_borders.
 constexpr double kBorderMargin = 0.05;
-}  // namespace
-
-namespace {
 
 class PreviewStage : public Stage {
  public:

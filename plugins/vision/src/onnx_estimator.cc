@@ -79,7 +79,7 @@ OnnxEstimator::OnnxEstimator(const ComponentContext& ctx) {
   // A dry run on a grey frame: the model must take this input and give what `output` says.
   const cv::Mat grey(height_, width_, CV_8UC3, cv::Scalar(128, 128, 128));
   Preprocess(grey);
-  const Status st = Infer(values_, shape_);
+  const Status st = Infer();
   if (!st.ok())
     throw Error(where_ + ": " + st.message() + " (check width, height and the model's input)");
   std::string dims;
@@ -130,16 +130,16 @@ void OnnxEstimator::Preprocess(const cv::Mat& image) {
   }
 }
 
-Status OnnxEstimator::Infer(std::vector<float>& values, std::vector<int>& shape) {
+Status OnnxEstimator::Infer() {
   try {
     net_.setInput(blob_);
     result_ = output_name_.empty() ? net_.forward() : net_.forward(output_name_);
   } catch (const cv::Exception& e) {
     return Status::Failure("OpenCV DNN failed to run the model: " + e.msg);
   }
-  shape.assign(result_.size.p, result_.size.p + result_.dims);
+  shape_.assign(result_.size.p, result_.size.p + result_.dims);
   const cv::Mat flat = result_.isContinuous() ? result_ : result_.clone();
-  values.assign(flat.ptr<float>(), flat.ptr<float>() + flat.total());
+  values_.assign(flat.ptr<float>(), flat.ptr<float>() + flat.total());
   return Status::Ok();
 }
 
@@ -148,7 +148,7 @@ Status OnnxEstimator::Locate(const Frame& frame, Estimate& out) {
     return Status::Failure("onnx_estimator needs an 8-bit BGR image");
   }
   Preprocess(frame.image);
-  if (Status st = Infer(values_, shape_); !st.ok()) return st;
+  if (Status st = Infer(); !st.ok()) return st;
   for (float v : values_) {
     if (!std::isfinite(v))
       return Status::Failure("onnx_estimator: the model's output is not finite");

@@ -28,8 +28,8 @@ class OnnxEstimator : public PositionEstimator {
   enum class Output { kLogits, kProbs, kHeatmap };
   // Fills blob_ (1 x 3 x height x width) from a BGR frame.
   void Preprocess(const cv::Mat& image);
-  // Runs the net on blob_; returns the output as a flat float row (and its shape).
-  Status Infer(std::vector<float>& values, std::vector<int>& shape);
+  // Runs the net on blob_: its output, flat, into values_ and its shape into shape_.
+  Status Infer();
 
   std::string where_;  // "component 'x' (onnx_estimator, model.onnx)"
   int grid_, width_, height_;

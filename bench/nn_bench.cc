@@ -7,6 +7,7 @@
 #include <memory>
 #include <random>
 
+#include <mimic/nn/bf16.h>
 #include <mimic/nn/network.h>
 #include <mimic/nn/onnx.h>
 #include <opencv2/core/utility.hpp>
@@ -80,6 +81,25 @@ void BM_CnnInference(benchmark::State& state) {
                                                  benchmark::Counter::kIsIterationInvariantRate);
 }
 BENCHMARK(BM_CnnInference)->Arg(1)->Arg(32)->Unit(benchmark::kMillisecond)->Repetitions(3)->ReportAggregatesOnly(true);
+
+// The same network through mimic::nn::Bf16Inference (AVX512_BF16 dot products, fp32 sums):
+// what imitation_cnn runs with `inference: bf16`. GFLOP/s counts the fp32-equivalent work.
+void BM_CnnInferenceBf16(benchmark::State& state) {
+  if (!Bf16Available()) {
+    state.SkipWithError("this CPU has no AVX512_BF16");
+    return;
+  }
+  Network net;
+  BuildReference(net);
+  Bf16Inference fast(net);
+  const int n = static_cast<int>(state.range(0));
+  const Tensor x = Input(n);
+  for (auto _ : state) benchmark::DoNotOptimize(fast.Forward(x).m.data());
+  state.SetItemsProcessed(state.iterations() * n);
+  state.counters["GFLOP/s"] = benchmark::Counter(2.0 * net.ForwardMacs() * n * 1e-9,
+                                                 benchmark::Counter::kIsIterationInvariantRate);
+}
+BENCHMARK(BM_CnnInferenceBf16)->Arg(1)->Unit(benchmark::kMillisecond)->Repetitions(3)->ReportAggregatesOnly(true);
 
 
 // A peer on the same machine with no extra install: the same network exported to ONNX and run by

@@ -30,6 +30,7 @@ target_link_libraries(mimic_sdk PUBLIC Boost::headers opencv_core
 # libmimic_nn: the small neural-network library (layers, losses, Adam, weights files) that the
 # imitation CNN and the DDPG policy share, and plugin authors may reuse.
 add_library(mimic_nn SHARED
+  src/nn/bf16.cc
   src/nn/blob_file.cc
   src/nn/layers.cc
   src/nn/network.cc

@@ -5,9 +5,11 @@
 
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <random>
 
 #include <mimic/error.h>
+#include <mimic/nn/bf16.h>
 #include <mimic/nn/blob_file.h>
 #include <mimic/nn/network.h>
 #include <mimic/nn/train.h>
@@ -433,6 +435,122 @@ TEST(Network, SoftUpdateMovesTowardsTheSource) {
   EXPECT_NEAR(b.Parameters()[0]->value(0), 0.25f * target + 0.75f * before, 1e-6f);
   b.CopyFrom(a);
   EXPECT_EQ(b.Parameters()[0]->value, a.Parameters()[0]->value);
+}
+
+TEST(Bf16, RoundsToNearestEven) {
+  EXPECT_EQ(RoundToBf16(1.0f + std::ldexp(1.0f, -8)), 1.0f);  // halfway: to the even neighbour
+  EXPECT_EQ(RoundToBf16(1.0f + std::ldexp(1.0f, -8) + std::ldexp(1.0f, -20)), 1.0f + std::ldexp(1.0f, -7));
+  EXPECT_EQ(RoundToBf16(-3.0f), -3.0f);
+  EXPECT_EQ(RoundToBf16(1e-40f), 0.0f);  // denormals to zero, as the instruction does
+  EXPECT_TRUE(std::isnan(RoundToBf16(std::numeric_limits<float>::quiet_NaN())));
+}
+
+// Rounds a network's weights (not its biases: the kernels add them in fp32) to bf16.
+void RoundWeights(Network& net) {
+  for (Parameter* p : net.Parameters()) {
+    if (p->name == "weight") p->value = p->value.unaryExpr([](float v) { return RoundToBf16(v); });
+  }
+}
+
+// Each bf16 kernel against fp32 with its weights and input rounded to bf16 first: what is left is
+// the order of fp32 sums, so a misplaced tap, channel, pair or tile shows. The layers cover odd
+// tap counts (a zero tap pads the last pair), channel counts that are not multiples of 8, rows of
+// 16k positions and not, several row blocks, outputs above one 128-wide pass, odd input
+// features, and batches of more than one sample.
+TEST(Bf16, EachKernelMatchesFp32WithRoundedOperands) {
+  if (!Bf16Available()) GTEST_SKIP() << "this CPU has no AVX512_BF16";
+  struct Case {
+    std::string what;
+    std::function<void(Network&)> add;
+    Shape input;
+    int batch;
+  };
+  const std::vector<Case> cases = {
+      {"conv 3->5 k3 (27 taps)", [](Network& n) { n.Add<Conv2d>(3, 5, 3, 1, 1); }, {3, 32, 32}, 1},
+      {"conv 3->16 k5 (the CNN's first)", [](Network& n) { n.Add<Conv2d>(3, 16, 5, 1, 2); }, {3, 64, 64}, 1},
+      {"conv 5->12 k5, 12 columns", [](Network& n) { n.Add<Conv2d>(5, 12, 5, 1, 2); }, {5, 20, 12}, 2},
+      {"conv 16->8 k1, no padding", [](Network& n) { n.Add<Conv2d>(16, 8, 1, 1, 0); }, {16, 16, 16}, 3},
+      {"conv 4->9 k3, no padding", [](Network& n) { n.Add<Conv2d>(4, 9, 3, 1, 0); }, {4, 18, 18}, 1},
+      {"linear 1001->141", [](Network& n) { n.Add<Linear>(1001, 141); }, {1001, 1, 1}, 1},
+      {"linear 1001->141, batch 3", [](Network& n) { n.Add<Linear>(1001, 141); }, {1001, 1, 1}, 3},
+      {"linear 141->7", [](Network& n) { n.Add<Linear>(141, 7); }, {141, 1, 1}, 1},
+  };
+  for (const Case& c : cases) {
+    SCOPED_TRACE(c.what);
+    Network net, rounded;
+    for (Network* n : {&net, &rounded}) {
+      c.add(*n);
+      n->Build(c.input);
+    }
+    net.Initialize(11);
+    net.Parameters()[1]->value.setRandom();  // non-zero biases, so a lost bias shows
+    rounded.CopyFrom(net);
+    RoundWeights(rounded);
+    const Tensor x = RandomInput(c.batch, c.input, 5);
+    Tensor xr = x;
+    xr.m = x.m.unaryExpr([](float v) { return RoundToBf16(v); });
+    const Matrix want = rounded.Forward(xr).m;
+    Bf16Inference fast(net);
+    const Tensor& got = fast.Forward(x);
+    ASSERT_EQ(got.m.rows(), want.rows());
+    ASSERT_EQ(got.m.cols(), want.cols());
+    const float scale = 1.0f + want.cwiseAbs().maxCoeff();
+    for (Eigen::Index i = 0; i < want.size(); ++i) {
+      ASSERT_NEAR(got.m.data()[i], want.data()[i], 1e-5f * scale) << "output " << i;
+    }
+    const Matrix& exact = net.Forward(x).m;  // fp32 throughout: close, not equal
+    EXPECT_GT((exact - got.m).cwiseAbs().maxCoeff(), 1e-6f);
+    EXPECT_LT((exact - got.m).cwiseAbs().maxCoeff(), 0.02f * scale);
+  }
+}
+
+// A whole network: convolutions, pools, a stride-2 convolution (run in fp32), Tanh, two fully
+// connected layers; rounding each layer's input compounds, so it is close to fp32, not exact.
+TEST(Bf16, AWholeNetworkIsCloseToFp32) {
+  if (!Bf16Available()) GTEST_SKIP() << "this CPU has no AVX512_BF16";
+  Network net;
+  net.Add<Conv2d>(3, 16, 5, 1, 2);
+  net.Add<ReLU>();
+  net.Add<MaxPool2d>(2);
+  net.Add<Conv2d>(16, 12, 3, 2, 1);
+  net.Add<Tanh>();
+  net.Add<Conv2d>(12, 24, 3, 1, 1);
+  net.Add<ReLU>();
+  net.Add<Flatten>();
+  net.Add<Linear>(24 * 8 * 8, 64);
+  net.Add<ReLU>();
+  net.Add<Linear>(64, 25, Init::kXavier);
+  net.Build({3, 32, 32});
+  net.Initialize(2);
+  Bf16Inference fast(net);
+  for (int batch : {1, 4}) {
+    const Tensor x = RandomInput(batch, {3, 32, 32}, 9 + batch);
+    const Matrix got = fast.Forward(x).m;
+    const Matrix& exact = net.Forward(x).m;
+    const float scale = exact.cwiseAbs().maxCoeff();
+    EXPECT_GT(scale, 0.1f);
+    EXPECT_LT((exact - got).cwiseAbs().maxCoeff(), 0.02f * scale) << "batch " << batch;
+  }
+}
+
+TEST(Bf16, RefreshReadsChangedWeights) {
+  if (!Bf16Available()) GTEST_SKIP() << "this CPU has no AVX512_BF16";
+  Network net;
+  net.Add<Conv2d>(1, 8, 3, 1, 1);
+  net.Add<Flatten>();
+  net.Add<Linear>(8 * 16 * 16, 4);
+  net.Build({1, 16, 16});
+  net.Initialize(3);
+  Bf16Inference fast(net);
+  const Tensor x = RandomInput(1, {1, 16, 16}, 4);
+  const Matrix before = fast.Forward(x).m;
+  for (Parameter* p : net.Parameters()) p->value *= 2.0f;  // conv x2, linear x2 on top: outputs ~x4
+  EXPECT_EQ(fast.Forward(x).m, before);  // it keeps its own copy until told
+  fast.Refresh();
+  const Matrix after = fast.Forward(x).m;
+  const Matrix& exact = net.Forward(x).m;
+  EXPECT_LT((after - exact).cwiseAbs().maxCoeff(), 0.05f * (1.0f + exact.cwiseAbs().maxCoeff()));
+  EXPECT_GT((after - before).cwiseAbs().maxCoeff(), 0.5f * before.cwiseAbs().maxCoeff());
 }
 
 }  // namespace

@@ -1,7 +1,9 @@
-// The ONNX path: mimic::nn's exporter, and onnx_estimator (OpenCV DNN) running what it wrote.
+// Other ways to run a trained network: mimic::nn's ONNX exporter and onnx_estimator (OpenCV DNN)
+// running what it wrote; imitation_cnn's bf16 inference.
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 #include <mimic/files.h>
+#include <mimic/nn/bf16.h>
 #include <mimic/nn/network.h>
 #include <mimic/nn/onnx.h>
 
@@ -40,19 +42,10 @@ cv::Mat SquareFrame(int w, int h, int x, int y) {
   return f;
 }
 
-// The trained imitation CNN, exported, gives the same estimates through OpenCV DNN: the same
-// preprocessing, the same weights, the same output, on frames of other sizes too.
-TEST_F(OnnxTest, AnExportedImitationCnnGivesTheSameEstimatesThroughOpenCvDnn) {
-  Build("  cnn: {interface: estimator, plugin: imitation_cnn, params: {input: 32}}\n");
-  auto& cnn = Estimator("cnn");
-  auto* trainable = dynamic_cast<TrainableEstimator*>(&cnn);
-  auto* exportable = dynamic_cast<ExportableEstimator*>(&cnn);
-  ASSERT_NE(trainable, nullptr);
-  ASSERT_NE(exportable, nullptr);
-  // A few steps on squares, so that the outputs are far from uniform.
-  std::mt19937_64 rng(3);
+// A few training steps on 32x32 squares, so that the outputs are far from uniform.
+void TrainOnSquares(TrainableEstimator& trainable, std::mt19937_64& rng) {
   std::uniform_int_distribution<int> pos(0, 27);
-  trainable->BeginTraining(1, 3e-3);
+  trainable.BeginTraining(1, 3e-3);
   for (int step = 0; step < 25; ++step) {
     std::vector<cv::Mat> images;
     std::vector<ImagePoint> points;
@@ -63,8 +56,22 @@ TEST_F(OnnxTest, AnExportedImitationCnnGivesTheSameEstimatesThroughOpenCvDnn) {
       points.push_back({(x + 2) / 32.0, (y + 2) / 32.0});
       cells.push_back(CellOf(points.back().u, points.back().v, 5));
     }
-    trainable->TrainBatch(images, points, cells);
+    trainable.TrainBatch(images, points, cells);
   }
+}
+
+// The trained imitation CNN, exported, gives the same estimates through OpenCV DNN: the same
+// preprocessing, the same weights, the same output, on frames of other sizes too.
+TEST_F(OnnxTest, AnExportedImitationCnnGivesTheSameEstimatesThroughOpenCvDnn) {
+  Build("  cnn: {interface: estimator, plugin: imitation_cnn, params: {input: 32}}\n");
+  auto& cnn = Estimator("cnn");
+  auto* trainable = dynamic_cast<TrainableEstimator*>(&cnn);
+  auto* exportable = dynamic_cast<ExportableEstimator*>(&cnn);
+  ASSERT_NE(trainable, nullptr);
+  ASSERT_NE(exportable, nullptr);
+  std::mt19937_64 rng(3);
+  std::uniform_int_distribution<int> pos(0, 27);
+  TrainOnSquares(*trainable, rng);
   const std::string params = exportable->ExportOnnx(dir_ / "model.onnx");
   EXPECT_EQ(
       params,
@@ -99,6 +106,42 @@ TEST_F(OnnxTest, AnExportedImitationCnnGivesTheSameEstimatesThroughOpenCvDnn) {
   }
   EXPECT_GT(spread, 0.2)
       << "the outputs compared are nearly uniform: the comparison would prove little";
+}
+
+// `inference: bf16` gives what fp32 gives, to bf16's precision, and runs the weights as they are
+// after training (it refreshes its copy): trained in bf16 mode, compared with an fp32 CNN that
+// loads the same weights.
+TEST_F(OnnxTest, ImitationCnnInBf16GivesTheCellsOfFp32) {
+  if (!nn::Bf16Available()) GTEST_SKIP() << "this CPU has no AVX512_BF16";
+  Build("  fast: {interface: estimator, plugin: imitation_cnn, params: {input: 32, inference: bf16}}\n"
+        "  exact: {interface: estimator, plugin: imitation_cnn, params: {input: 32}}\n");
+  auto& fast = Estimator("fast");
+  auto& exact = Estimator("exact");
+  std::mt19937_64 rng(3);
+  Frame frame;
+  frame.image = SquareFrame(32, 32, 3, 3);
+  Estimate untrained;
+  ASSERT_TRUE(fast.Locate(frame, untrained).ok());  // sized and packed before training
+  TrainOnSquares(dynamic_cast<TrainableEstimator&>(fast), rng);
+  dynamic_cast<TrainableEstimator&>(fast).SaveWeights(dir_ / "w.bin");
+  dynamic_cast<TrainableEstimator&>(exact).LoadWeights(dir_ / "w.bin");
+  std::uniform_int_distribution<int> pos(0, 27);
+  double spread = 0, worst = 0;
+  for (int i = 0; i < 16; ++i) {
+    frame.image = SquareFrame(32, 32, pos(rng), pos(rng));
+    Estimate a, b;
+    ASSERT_TRUE(fast.Locate(frame, a).ok());
+    ASSERT_TRUE(exact.Locate(frame, b).ok());
+    for (size_t c = 0; c < a.probs.size(); ++c) worst = std::max(worst, double(std::abs(a.probs[c] - b.probs[c])));
+    std::vector<float> sorted = b.probs;
+    std::sort(sorted.rbegin(), sorted.rend());
+    if (sorted[0] - sorted[1] > 0.05) {
+      EXPECT_EQ(a.cell, b.cell) << "frame " << i;
+    }
+    spread = std::max(spread, double(sorted[0] - sorted.back()));
+  }
+  EXPECT_LT(worst, 0.02);
+  EXPECT_GT(spread, 0.2) << "the outputs compared are nearly uniform: the comparison would prove little";
 }
 
 // A heat-map model (one 1x1 convolution that scores red) through the heatmap adapter: the

@@ -58,6 +58,22 @@ void BM_TorchCnnInference(benchmark::State& state) {
 BENCHMARK(BM_TorchCnnInference)->Args({1, 1})->Args({1, 2})->Unit(benchmark::kMillisecond)->UseRealTime()
     ->Repetitions(3)->ReportAggregatesOnly(true);
 
+// The peer of BM_CnnInferenceBf16: the network and the image in bfloat16 (oneDNN's bf16 kernels
+// when this libtorch has them: see the "mkldnn" line of the context).
+void BM_TorchCnnInferenceBf16(benchmark::State& state) {
+  torch::set_num_threads(static_cast<int>(state.range(1)));
+  torch::manual_seed(1);
+  Cnn net;
+  net.to(torch::kBFloat16);
+  net.eval();
+  torch::NoGradGuard no_grad;
+  const torch::Tensor x = torch::rand({state.range(0), 3, 64, 64}).to(torch::kBFloat16);
+  for (auto _ : state) benchmark::DoNotOptimize(net.forward(x));
+  state.SetItemsProcessed(state.iterations() * state.range(0));
+}
+BENCHMARK(BM_TorchCnnInferenceBf16)->Args({1, 1})->Unit(benchmark::kMillisecond)->UseRealTime()
+    ->Repetitions(3)->ReportAggregatesOnly(true);
+
 torch::nn::Sequential Mlp(int64_t in, int64_t out, bool tanh_out) {
   torch::nn::Sequential s(torch::nn::Linear(in, 256), torch::nn::ReLU(), torch::nn::Linear(256, 256),
                           torch::nn::ReLU(), torch::nn::Linear(256, out));
@@ -124,4 +140,11 @@ BENCHMARK(BM_TorchDdpgActorLatency)->Unit(benchmark::kMicrosecond)->UseRealTime(
 
 }  // namespace
 
-BENCHMARK_MAIN();
+int main(int argc, char** argv) {
+  benchmark::AddCustomContext("mkldnn", at::hasMKLDNN() ? "yes" : "no");
+  benchmark::Initialize(&argc, argv);
+  if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
+  benchmark::RunSpecifiedBenchmarks();
+  benchmark::Shutdown();
+  return 0;
+}

@@ -194,6 +194,15 @@ Renderer::Renderer(int width, int height, int samples) : gpu_(std::make_unique<G
     throw Error("sim renderer: no OpenGL 3.3 core context; EGL error 0x" + std::to_string(eglGetError()));
   }
   g.MakeCurrent();
+  if (samples > 0) {
+    GLint max_samples = 0;
+    glGetIntegerv(GL_MAX_SAMPLES, &max_samples);
+    if (samples > max_samples) {
+      throw Error("sim renderer: parameter 'msaa' is " + std::to_string(samples) + " but this OpenGL driver (" +
+                  std::string(reinterpret_cast<const char*>(glGetString(GL_RENDERER))) + ") supports at most " +
+                  std::to_string(max_samples) + " samples");
+    }
+  }
 
   auto make_target = [&](GLuint& fbo, GLuint& color, GLuint* depth, int s) {
     glGenFramebuffers(1, &fbo);

@@ -19,6 +19,10 @@ ParamSchema ImitationCnn::Schema() {
   s.Double("label_sigma", 0.35, "train on soft targets: a Gaussian of this width (in cells) around the "
                                 "labelled point over the cell centres; 0: the labelled cell only (the paper)")
       .Range(0, 5);
+  s.String("inference", "fp32",
+           "arithmetic of Locate: fp32, or bf16 (AVX512_BF16 dot products with fp32 sums: ~2.5x faster, "
+           "probabilities within ~1e-2; training is always fp32)")
+      .Choices({"fp32", "bf16"});
   s.Path("weights", "weights to load at start (from train_estimator); empty: untrained").Optional();
   return s;
 }
@@ -54,6 +58,13 @@ ImitationCnn::ImitationCnn(const ComponentContext& ctx) {
   net_->Initialize(ctx.seed());
   const std::filesystem::path weights = p.GetPath("weights");
   if (!weights.empty()) LoadWeights(weights);
+  if (p.GetString("inference") == "bf16") {
+    if (!nn::Bf16Available()) {
+      throw Error(where + ": parameter 'inference' is bf16, but this CPU has no AVX512_BF16 (Intel Cooper Lake, "
+                  "Sapphire Rapids or later; AMD Zen 4 or later): use fp32");
+    }
+    bf16_ = std::make_unique<nn::Bf16Inference>(*net_);
+  }
 }
 
 void ImitationCnn::Preprocess(const cv::Mat& image, int index, nn::Tensor& batch) {
@@ -86,7 +97,11 @@ Status ImitationCnn::Locate(const Frame& frame, Estimate& out) {
   }
   one_.Resize(1, net_->input_shape());
   Preprocess(frame.image, 0, one_);
-  const nn::Tensor& logits = net_->Forward(one_);
+  if (bf16_ && bf16_stale_) {
+    bf16_->Refresh();
+    bf16_stale_ = false;
+  }
+  const nn::Tensor& logits = bf16_ ? bf16_->Forward(one_) : net_->Forward(one_);
   nn::Softmax(logits.m, probs_);
   if (!probs_.allFinite()) return Status::Failure("imitation_cnn: the network's output is not finite");
   out.grid = grid_;
@@ -135,6 +150,7 @@ double ImitationCnn::TrainBatch(const std::vector<cv::Mat>& images, const std::v
   grad_.m = grad_logits_;
   net_->Backward(grad_);
   adam_->Step();
+  bf16_stale_ = true;
   return loss;
 }
 
@@ -143,7 +159,10 @@ void ImitationCnn::SetLearningRate(double learning_rate) {
 }
 
 void ImitationCnn::SaveWeights(const std::filesystem::path& path) const { net_->Save(path); }
-void ImitationCnn::LoadWeights(const std::filesystem::path& path) { net_->Load(path); }
+void ImitationCnn::LoadWeights(const std::filesystem::path& path) {
+  net_->Load(path);
+  bf16_stale_ = true;
+}
 
 std::string ImitationCnn::ExportOnnx(const std::filesystem::path& path) const {
   nn::OnnxExportOptions o;
@@ -186,6 +205,7 @@ void ImitationCnn::LoadCheckpoint(const std::filesystem::path& path) {
     }
     params[i]->value = *m;
   }
+  bf16_stale_ = true;
   if (!adam_) BeginTraining(0, 1e-3);
   const nn::Matrix* t = file.Find("adam.t");
   adam_->SetState(t ? int64_t((*t)(0, 0)) : 0, file.blobs);

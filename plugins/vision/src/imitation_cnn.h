@@ -5,6 +5,7 @@
 
 #include <memory>
 
+#include <mimic/nn/bf16.h>
 #include <mimic/nn/network.h>
 #include <mimic/nn/train.h>
 #include <mimic/position_estimator.h>
@@ -30,7 +31,6 @@ class ImitationCnn : public PositionEstimator, public TrainableEstimator, public
   void LoadCheckpoint(const std::filesystem::path& path) override;
   std::string ExportOnnx(const std::filesystem::path& path) const override;
 
-  nn::Network& network() { return *net_; }
 
  private:
   // Resizes an image to the input size and writes it, standardised (zero mean, unit standard
@@ -42,6 +42,9 @@ class ImitationCnn : public PositionEstimator, public TrainableEstimator, public
   double label_sigma_;  // cells; 0: one-hot targets
   std::unique_ptr<nn::Network> net_;
   std::unique_ptr<nn::Adam> adam_;
+  // `inference: bf16`: Locate runs this copy of the weights, refreshed when they have changed.
+  std::unique_ptr<nn::Bf16Inference> bf16_;
+  bool bf16_stale_ = false;
   // Workspace (no allocation per Locate once sized).
   nn::Tensor one_, batch_, grad_;
   nn::Matrix probs_, grad_logits_, targets_;

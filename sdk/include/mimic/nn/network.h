@@ -40,6 +40,7 @@ class Network {
   std::vector<Parameter*> Parameters();
   size_t layer_count() const { return layers_.size(); }
   const Layer& layer(size_t i) const { return *layers_.at(i); }
+  Layer& layer(size_t i) { return *layers_.at(i); }
   // The input shape of layer i; layer_shape(layer_count()) is the output shape.
   const Shape& layer_shape(size_t i) const { return shapes_.at(i); }
   int64_t ParameterCount();

@@ -321,6 +321,19 @@ TEST(Render, TheDefaultSceneShowsArmTableAndButton) {
   EXPECT_EQ(cv::norm(f.image, again.image, cv::NORM_INF), 0.0);  // nothing moved: same pixels
 }
 
+// More MSAA samples than the OpenGL driver has: an error that names the parameter and the limit,
+// not "the framebuffer is incomplete".
+TEST(Render, TooManyMsaaSamplesNamesTheDriversLimit) {
+  auto arm = MakeArm(kArm, {});
+  try {
+    MakeCamera(*arm, {{"msaa", int64_t{16}}});
+    GTEST_SKIP() << "this OpenGL driver takes 16 samples";
+  } catch (const Error& e) {
+    EXPECT_THAT(e.what(), ::testing::HasSubstr("parameter 'msaa' is 16"));
+    EXPECT_THAT(e.what(), ::testing::HasSubstr("at most"));
+  }
+}
+
 TEST(Render, SimCameraNeedsABulletArm) {
   Params p = Defaults(SimCamera::Schema(), {{"scene", std::string("missing")}});
   EXPECT_THROW(SimCamera(Context("cam", p)), Error);

@@ -6,12 +6,15 @@
 #include <filesystem>
 #include <algorithm>
 #include <fstream>
+#include <numeric>
 #include <sstream>
 #include <thread>
 
+#include <mimic/dataset.h>
 #include <mimic/files.h>
 #include <mimic/stop.h>
 #include <nlohmann/json.hpp>
+#include <opencv2/core.hpp>
 
 #include "learn_pipeline.h"
 #include "run_yaml.h"
@@ -48,6 +51,66 @@ class TrainingTest : public ::testing::Test {
   fs::path dir_;
   Registry registry_;
 };
+
+// The mean red chromaticity, R / (R + G + B), of each frame's hand (the pixels far from the plain
+// background): the skin tone, whatever the shading.
+std::vector<double> HandTone(const fs::path& dataset) {
+  const Dataset d = Dataset::Load(dataset);
+  std::vector<double> out;
+  for (size_t i = 0; i < d.size(); ++i) {
+    const cv::Mat img = d.Image(i);
+    const cv::Vec3b bg = img.at<cv::Vec3b>(0, 0);
+    double sum = 0;
+    int n = 0;
+    for (int y = 0; y < img.rows; ++y) {
+      for (int x = 0; x < img.cols; ++x) {
+        const cv::Vec3b p = img.at<cv::Vec3b>(y, x);
+        if (std::abs(p[0] - bg[0]) + std::abs(p[1] - bg[1]) + std::abs(p[2] - bg[2]) < 60) continue;
+        sum += p[2] / std::max(1.0, double(p[0]) + p[1] + p[2]);
+        ++n;
+      }
+    }
+    out.push_back(n > 0 ? sum / n : 0.0);
+  }
+  return out;
+}
+
+// collect resets the hand camera every episode_frames: human_demo draws a new person then (hand
+// size, skin tone), so a dataset holds many hands (it held one per collect: the CNN then met a new
+// hand only in held-out data). Four episodes of ten frames against one of forty.
+TEST_F(TrainingTest, CollectMakesANewHandEveryEpisode) {
+  const auto f_ratio = [&](int episode) {
+    fs::remove_all(dir_ / "run");
+    const std::string yaml =
+        "name: hands\nseed: 3\ncomponents:\n"
+        "  hands: {interface: camera, plugin: human_demo, params: {mode: random, width: 128, height: 128}}\n"
+        "stages:\n  - stage: collect\n    params: {hand_camera: hands, robot_frames: 0, hand_frames: 40, episode_frames: " +
+        std::to_string(episode) + "}\n";
+    EXPECT_EQ(Run(yaml), 0);
+    const std::vector<double> b = HandTone(dir_ / "run/01_collect/dataset");
+    EXPECT_EQ(b.size(), 40u);
+    // One-way analysis of variance over the four chunks of ten frames: F = 10 x the variance of
+    // the chunks' means over the mean variance inside a chunk; about 1 when all are one hand.
+    std::vector<double> means;
+    double inside = 0;
+    for (size_t e = 0; e + 10 <= b.size(); e += 10) {
+      const double m = std::accumulate(b.begin() + e, b.begin() + e + 10, 0.0) / 10.0;
+      double v = 0;
+      for (size_t i = e; i < e + 10; ++i) v += (b[i] - m) * (b[i] - m) / 9.0;
+      inside += v / 4.0;
+      means.push_back(m);
+    }
+    const double grand = std::accumulate(means.begin(), means.end(), 0.0) / 4.0;
+    double between = 0;
+    for (double m : means) between += 10.0 * (m - grand) * (m - grand) / 3.0;
+    return between / std::max(inside, 1e-12);
+  };
+  const double many = f_ratio(10), one = f_ratio(1000);
+  RecordProperty("f_many_hands", std::to_string(many));
+  RecordProperty("f_one_hand", std::to_string(one));
+  EXPECT_GT(many, 3.0) << "episodes of ten frames should show different hands (F > 2.9: p < 0.05)";
+  EXPECT_LT(one, 2.5) << "one hand: the chunks of ten frames should agree";
+}
 
 TEST_F(TrainingTest, TheCnnLearnsAndTheRunFolderHasItsPictures) {
   ASSERT_EQ(Run(Pipeline(6)), kExitOk);

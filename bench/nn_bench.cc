@@ -46,6 +46,7 @@ Tensor Input(int n) {
 void BM_CnnTrainStep(benchmark::State& state) {
   Network net;
   BuildReference(net);
+  net.SetThreads(static_cast<int>(state.range(1)));
   Adam adam(net.Parameters(), {1e-3});
   const int n = static_cast<int>(state.range(0));
   const Tensor x = Input(n);
@@ -68,7 +69,8 @@ void BM_CnnTrainStep(benchmark::State& state) {
 }
 // Steady state: the first steps of a new network touch ~100 MB of fresh activations (page
 // faults, ~30% of a 0.5 s measurement here), which training pays once.
-BENCHMARK(BM_CnnTrainStep)->Arg(32)->MinWarmUpTime(1)->MinTime(3)->Unit(benchmark::kMillisecond)->Repetitions(3)->ReportAggregatesOnly(true);
+// Args: batch, threads (the convolutions share the batch's samples).
+BENCHMARK(BM_CnnTrainStep)->Args({32, 1})->Args({32, 2})->ArgNames({"batch", "threads"})->MinWarmUpTime(1)->MinTime(3)->Unit(benchmark::kMillisecond)->Repetitions(3)->ReportAggregatesOnly(true);
 
 void BM_CnnInference(benchmark::State& state) {
   Network net;

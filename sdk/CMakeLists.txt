@@ -41,6 +41,12 @@ add_library(mimic::nn ALIAS mimic_nn)
 set_target_properties(mimic_nn PROPERTIES OUTPUT_NAME mimic_nn EXPORT_NAME nn
   VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR}.${PROJECT_VERSION_MINOR})
 target_link_libraries(mimic_nn PUBLIC mimic_sdk Eigen3::Eigen)
+# OpenMP (GCC's libgomp) shares a batch's samples among threads in Conv2d (Network::SetThreads).
+# Eigen's own OpenMP use inside matrix products stays off (EIGEN_DONT_PARALLELIZE): the layers
+# choose where threads go, and DDPG's small products would only pay for waking them.
+find_package(OpenMP REQUIRED COMPONENTS CXX)
+target_link_libraries(mimic_nn PRIVATE OpenMP::OpenMP_CXX)
+target_compile_definitions(mimic_nn PRIVATE EIGEN_DONT_PARALLELIZE)
 if(MIMIC_NATIVE)
   # PUBLIC: every translation unit that shares Eigen objects with mimic_nn must agree on the
   # vector width (Eigen's allocation alignment depends on it), in this tree and out of it.

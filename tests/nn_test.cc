@@ -93,6 +93,44 @@ TEST(Gradients, Conv2dInRowBlocks) {
   CheckGradients(net, RandomInput(2, {16, 12, 32}, 5), 1e-2, 0.1f);
 }
 
+// A batch shared among threads: outputs and input gradients bit for bit (each sample is one
+// thread's), weight gradients to float rounding (per-thread sums added in thread order), and the
+// same thread count twice gives the same bits.
+TEST(Gradients, Conv2dSharedAmongThreadsGivesTheSameResults) {
+  const auto run = [](int threads, Matrix* out, Matrix* input_grad, std::vector<Matrix>* grads) {
+    Network net;
+    net.Add<Conv2d>(3, 6, 5, 1, 2);
+    net.Add<ReLU>();
+    net.Add<Conv2d>(6, 4, 3, 2, 1);
+    net.Build({3, 12, 12});
+    net.Initialize(5);
+    net.SetThreads(threads);
+    const Tensor x = RandomInput(7, {3, 12, 12}, 8);  // 7 samples: uneven shares
+    *out = net.Forward(x).m;
+    Tensor g;
+    g.Resize(x.n, net.output_shape());
+    std::mt19937_64 rng(2);
+    Randomize(g.m, rng);
+    net.ZeroGrad();
+    *input_grad = net.Backward(g, true)->m;
+    grads->clear();
+    for (Parameter* p : net.Parameters()) grads->push_back(p->grad);
+  };
+  Matrix out1, in1, out2, in2, out2b, in2b;
+  std::vector<Matrix> g1, g2, g2b;
+  run(1, &out1, &in1, &g1);
+  run(2, &out2, &in2, &g2);
+  run(2, &out2b, &in2b, &g2b);
+  EXPECT_EQ(out1, out2);
+  EXPECT_EQ(in1, in2);
+  ASSERT_EQ(g1.size(), g2.size());
+  for (size_t i = 0; i < g1.size(); ++i) {
+    EXPECT_LT((g1[i] - g2[i]).cwiseAbs().maxCoeff(), 1e-4f * (1.0f + g1[i].cwiseAbs().maxCoeff())) << "parameter " << i;
+    EXPECT_GT(g1[i].cwiseAbs().maxCoeff(), 0.0f);
+    EXPECT_EQ(g2[i], g2b[i]) << "parameter " << i;
+  }
+}
+
 TEST(Gradients, MaxPoolReluFlattenLinear) {
   Network net;
   net.Add<Conv2d>(1, 2, 3, 1, 1);

@@ -1,6 +1,7 @@
 #include "imitation_cnn.h"
 
 #include <cmath>
+#include <thread>
 
 #include <mimic/nn/blob_file.h>
 #include <mimic/nn/onnx.h>
@@ -19,6 +20,7 @@ ParamSchema ImitationCnn::Schema() {
   s.Double("label_sigma", 0.35, "train on soft targets: a Gaussian of this width (in cells) around the "
                                 "labelled point over the cell centres; 0: the labelled cell only (the paper)")
       .Range(0, 5);
+  s.Int("threads", 0, "threads a training batch is shared among (its convolutions); 0: one per core").Range(0, 256);
   s.String("inference", "fp32",
            "arithmetic of Locate: fp32, or bf16 (AVX512_BF16 dot products with fp32 sums: ~2.5x faster, "
            "probabilities within ~1e-2; training is always fp32)")
@@ -56,6 +58,8 @@ ImitationCnn::ImitationCnn(const ComponentContext& ctx) {
   net_->Add<nn::Linear>(int(p.GetInt("hidden")), grid_ * grid_, nn::Init::kXavier);
   net_->Build({3, input_, input_});
   net_->Initialize(ctx.seed());
+  const int threads = static_cast<int>(p.GetInt("threads"));
+  net_->SetThreads(threads > 0 ? threads : int(std::max(1u, std::thread::hardware_concurrency())));
   const std::filesystem::path weights = p.GetPath("weights");
   if (!weights.empty()) LoadWeights(weights);
   if (p.GetString("inference") == "bf16") {

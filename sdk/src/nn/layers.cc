@@ -6,6 +6,10 @@
 
 #include "mimic/error.h"
 
+#ifdef _OPENMP
+#include <omp.h>
+#endif
+
 namespace mimic::nn {
 
 std::string Shape::ToString() const {
@@ -36,6 +40,16 @@ void MakeParameter(Parameter& p, const std::string& name, int rows, int cols) {
 }  // namespace
 
 // ---- Conv2d ---------------------------------------------------------------------------------
+
+namespace {
+int ThreadIndex() {
+#ifdef _OPENMP
+  return omp_get_thread_num();
+#else
+  return 0;
+#endif
+}
+}  // namespace
 
 Conv2d::Conv2d(int in_channels, int out_channels, int kernel, int stride, int padding, Init init)
     : in_c_(in_channels), out_c_(out_channels), k_(kernel), stride_(stride), pad_(padding), init_(init) {
@@ -88,17 +102,17 @@ int Conv2d::BlockRows(int oh, int ow) const {
   return std::clamp(65536 / std::max(1, per_row), 1, oh);
 }
 
-// cols_ is (rows*ow) x (in_c*k*k) for output rows [oy0, oy0 + rows) of one sample: column
+// cols is (rows*ow) x (in_c*k*k) for output rows [oy0, oy0 + rows) of one sample: column
 // (c, ky, kx) holds, for every output position, the input pixel that the kernel's tap (ky, kx)
 // of channel c sees.
-void Conv2d::Im2Col(const Tensor& in, int sample, int oy0, int rows, int ow) {
+void Conv2d::Im2Col(const Tensor& in, int sample, int oy0, int rows, int ow, Matrix& cols) const {
   const int ih = in.shape.h, iw = in.shape.w;
-  cols_.resize(static_cast<Eigen::Index>(rows) * ow, in_c_ * k_ * k_);
+  cols.resize(static_cast<Eigen::Index>(rows) * ow, in_c_ * k_ * k_);
   for (int c = 0; c < in_c_; ++c) {
     const float* src = in.m.col(c).data() + static_cast<Eigen::Index>(sample) * ih * iw;
     for (int ky = 0; ky < k_; ++ky) {
       for (int kx = 0; kx < k_; ++kx) {
-        float* dst = cols_.col((c * k_ + ky) * k_ + kx).data();
+        float* dst = cols.col((c * k_ + ky) * k_ + kx).data();
         int lo, hi;
         ValidRange(iw, ow, kx, stride_, pad_, &lo, &hi);
         for (int oy = oy0; oy < oy0 + rows; ++oy, dst += ow) {
@@ -121,16 +135,27 @@ void Conv2d::Im2Col(const Tensor& in, int sample, int oy0, int rows, int ow) {
   }
 }
 
+void Conv2d::SetThreads(int threads) {
+  threads_ = std::max(1, threads);
+  work_.resize(size_t(threads_));
+}
+
+// Samples are shared among the threads in contiguous runs (OpenMP's static schedule): each writes
+// its own samples' outputs and input gradients, and sums its weight gradient apart; those are
+// added in thread order, so a run is the same for the same thread count.
 void Conv2d::Forward(const Tensor& in, Tensor& out) {
   const Shape os = OutputShape(in.shape);
   out.Resize(in.n, os);
   const Eigen::Index positions = static_cast<Eigen::Index>(os.h) * os.w;
   const int block = BlockRows(os.h, os.w);
+  const int threads = std::min(threads_, in.n);
+#pragma omp parallel for num_threads(threads) schedule(static) if (threads > 1)
   for (int s = 0; s < in.n; ++s) {
+    Matrix& cols = work_[size_t(ThreadIndex())].cols;
     for (int oy0 = 0; oy0 < os.h; oy0 += block) {
       const int rows = std::min(block, os.h - oy0);
-      Im2Col(in, s, oy0, rows, os.w);
-      out.m.middleRows(s * positions + Eigen::Index(oy0) * os.w, Eigen::Index(rows) * os.w).noalias() = cols_ * weight_.value;
+      Im2Col(in, s, oy0, rows, os.w, cols);
+      out.m.middleRows(s * positions + Eigen::Index(oy0) * os.w, Eigen::Index(rows) * os.w).noalias() = cols * weight_.value;
     }
   }
   out.m.rowwise() += bias_.value.row(0);
@@ -145,20 +170,25 @@ void Conv2d::Backward(const Tensor& in, const Tensor& out, const Tensor& grad_ou
     grad_in->m.setZero();
   }
   const int block = BlockRows(oh, ow);
+  const int threads = std::min(threads_, in.n);
+  for (int t = 1; t < threads; ++t) work_[size_t(t)].weight_grad.setZero(weight_.grad.rows(), weight_.grad.cols());
+#pragma omp parallel for num_threads(threads) schedule(static) if (threads > 1)
   for (int s = 0; s < in.n; ++s) {
+    Workspace& w = work_[size_t(ThreadIndex())];
+    Matrix& weight_grad = &w == &work_[0] ? weight_.grad : w.weight_grad;  // thread 0 adds in place
     for (int oy0 = 0; oy0 < oh; oy0 += block) {
       const int rows = std::min(block, oh - oy0);
-      Im2Col(in, s, oy0, rows, ow);
+      Im2Col(in, s, oy0, rows, ow, w.cols);
       const auto g = grad_out.m.middleRows(s * positions + Eigen::Index(oy0) * ow, Eigen::Index(rows) * ow);
-      weight_.grad.noalias() += cols_.transpose() * g;
+      weight_grad.noalias() += w.cols.transpose() * g;
       if (grad_in == nullptr) continue;
-      grad_cols_.noalias() = g * weight_.value.transpose();
+      w.grad_cols.noalias() = g * weight_.value.transpose();
       // col2im: every column's gradient goes back to the input pixel its tap saw.
       for (int c = 0; c < in_c_; ++c) {
         float* dst = grad_in->m.col(c).data() + static_cast<Eigen::Index>(s) * ih * iw;
         for (int ky = 0; ky < k_; ++ky) {
           for (int kx = 0; kx < k_; ++kx) {
-            const float* src = grad_cols_.col((c * k_ + ky) * k_ + kx).data();
+            const float* src = w.grad_cols.col((c * k_ + ky) * k_ + kx).data();
             int lo, hi;
             ValidRange(iw, ow, kx, stride_, pad_, &lo, &hi);
             for (int oy = oy0; oy < oy0 + rows; ++oy, src += ow) {
@@ -176,6 +206,7 @@ void Conv2d::Backward(const Tensor& in, const Tensor& out, const Tensor& grad_ou
       }
     }
   }
+  for (int t = 1; t < threads; ++t) weight_.grad += work_[size_t(t)].weight_grad;
 }
 
 // ---- MaxPool2d ------------------------------------------------------------------------------

@@ -54,6 +54,10 @@ const Tensor* Network::Backward(const Tensor& grad_output, bool input_gradient) 
   return input_gradient ? &input_grad_ : nullptr;
 }
 
+void Network::SetThreads(int threads) {
+  for (auto& l : layers_) l->SetThreads(threads);
+}
+
 void Network::ZeroGrad() {
   for (Parameter* p : Parameters()) p->grad.setZero();
 }

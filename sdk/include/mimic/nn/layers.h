@@ -35,6 +35,8 @@ class Layer {
                         Tensor* grad_in) = 0;
   virtual std::vector<Parameter*> Parameters() { return {}; }
   virtual void Initialize(std::mt19937_64& rng) {}
+  // Threads a batch may be shared among (layers that can: Conv2d); 1 by default.
+  virtual void SetThreads(int threads) {}
 };
 
 // 2-D convolution, square kernel, zero padding.
@@ -55,15 +57,21 @@ class Conv2d : public Layer {
   int padding() const { return pad_; }
   const Matrix& weight() const { return weight_.value; }  // (in_c*k*k) x out_c
   const Matrix& bias() const { return bias_.value; }      // 1 x out_c
+  // Shares a batch's samples among this many threads (OpenMP), forward and backward.
+  void SetThreads(int threads) override;
 
  private:
+  struct Workspace {
+    Matrix cols, grad_cols, weight_grad;
+  };
   int BlockRows(int out_h, int out_w) const;
-  void Im2Col(const Tensor& in, int sample, int first_row, int rows, int out_w);
+  void Im2Col(const Tensor& in, int sample, int first_row, int rows, int out_w, Matrix& cols) const;
   int in_c_, out_c_, k_, stride_, pad_;
   Init init_;
   Parameter weight_;  // (in_c*k*k) x out_c
   Parameter bias_;    // 1 x out_c
-  Matrix cols_, grad_cols_;  // workspace
+  int threads_ = 1;
+  std::vector<Workspace> work_ = std::vector<Workspace>(1);  // one per thread
 };
 
 // Max pooling, square window, stride = window.

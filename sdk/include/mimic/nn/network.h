@@ -36,6 +36,9 @@ class Network {
   // until the next Backward): what DDPG's actor update needs from the critic.
   const Tensor* Backward(const Tensor& grad_output, bool input_gradient = false);
   void ZeroGrad();
+  // Lets the layers that can (Conv2d) share a batch among this many threads; 1 by default. The
+  // same thread count gives the same results; another may differ in the last bits (sum order).
+  void SetThreads(int threads);
 
   std::vector<Parameter*> Parameters();
   size_t layer_count() const { return layers_.size(); }

@@ -45,10 +45,10 @@ components:
     interface: camera
     plugin: sim_camera
     params: {scene: arm, width: 320, height: 240, msaa: 4}
-  hands:                          # the CNN's hand frames
-    interface: camera
+  hands:                          # the CNN's hand frames: a new person every 30 frames, anywhere
+    interface: camera             # the demonstration goes, down to the button's cap (z = 0)
     plugin: human_demo
-    params: {scene: arm, mode: random, noise: 3.0}
+    params: {scene: arm, mode: random, noise: 3.0, random_box: [0.05, -0.3, 0.0, 0.45, 0.3, 0.4]}
   demo:                           # the demonstration: 6 s of motion, then 1.5 s pressing
     interface: camera
     plugin: human_demo

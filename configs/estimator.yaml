@@ -1,6 +1,9 @@
 # Trains the imitation CNN on simulated frames: the robot's gripper (sim_camera, the arm moving
 # at random) and the synthetic human's hand (human_demo in random mode), then looks at a
-# scripted demonstration with it.
+# scripted demonstration with it. The frames are anti-aliased (msaa: 4), as a real camera's pixels
+# integrate the light that falls on them: edges then carry the sub-pixel position the cell borders
+# need. The hand's box reaches down to the button, where the demonstration ends; collect draws a
+# new hand (size, skin tone) every 30 frames.
 #   build/bin/mimic run configs/estimator.yaml
 name: estimator
 seed: 1
@@ -16,15 +19,15 @@ components:
   camera:
     interface: camera
     plugin: sim_camera
-    params: {scene: arm, noise: 3.0}
+    params: {scene: arm, noise: 3.0, msaa: 4}
   hands:
     interface: camera
     plugin: human_demo
-    params: {scene: arm, mode: random, noise: 3.0}
+    params: {scene: arm, mode: random, noise: 3.0, msaa: 4, random_box: [0.05, -0.3, 0.0, 0.45, 0.3, 0.4]}
   demo:
     interface: camera
     plugin: human_demo
-    params: {scene: arm, mode: scripted, noise: 3.0}
+    params: {scene: arm, mode: scripted, noise: 3.0, msaa: 4}
   cnn:
     interface: estimator
     plugin: imitation_cnn

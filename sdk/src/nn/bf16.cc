@@ -79,7 +79,7 @@ Bf16Inference::Bf16Inference(Network& net) : net_(net) {
   if (!Bf16Available()) {
     throw Error(
         "bf16 inference needs a CPU with AVX512_BF16 (Intel Cooper Lake or Sapphire Rapids and "
-        "later, AMD Zen 4 and later) and an x86-64 build; this one has not: use fp32");
+        "later, AMD Zen 4 and later) and an x86-64 build; this CPU or build has not: use fp32");
   }
   steps_.resize(net.layer_count());
   activations_.resize(net.layer_count());

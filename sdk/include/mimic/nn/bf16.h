@@ -21,6 +21,8 @@ float RoundToBf16(float x);
 
 // A bf16 copy of a built network's weights and the kernels that run it. It reads the weights once;
 // call Refresh after they change (training steps, Load, CopyFrom): it does not see them change.
+// The other layers it runs are the network's own (max-pooling keeps its arg-max there), so do
+// not call Forward between the network's Forward and its Backward.
 class Bf16Inference {
  public:
   // Throws mimic::Error when !Bf16Available(), naming what the CPU lacks.

@@ -98,14 +98,14 @@ TEST(Gradients, Conv2dInRowBlocks) {
 // same thread count twice gives the same bits.
 TEST(Gradients, Conv2dSharedAmongThreadsGivesTheSameResults) {
   const auto run = [](int threads, Matrix* out, Matrix* input_grad, std::vector<Matrix>* grads) {
-    Network net;
-    net.Add<Conv2d>(3, 6, 5, 1, 2);
+    Network net;  // big enough to be shared (>= 8 M multiply-adds per thread): 19 M and 74 M
+    net.Add<Conv2d>(3, 16, 5, 1, 2);
     net.Add<ReLU>();
-    net.Add<Conv2d>(6, 4, 3, 2, 1);
-    net.Build({3, 12, 12});
+    net.Add<Conv2d>(16, 32, 3, 1, 1);
+    net.Build({3, 48, 48});
     net.Initialize(5);
     net.SetThreads(threads);
-    const Tensor x = RandomInput(7, {3, 12, 12}, 8);  // 7 samples: uneven shares
+    const Tensor x = RandomInput(7, {3, 48, 48}, 8);  // 7 samples: uneven shares
     *out = net.Forward(x).m;
     Tensor g;
     g.Resize(x.n, net.output_shape());
@@ -129,6 +129,28 @@ TEST(Gradients, Conv2dSharedAmongThreadsGivesTheSameResults) {
     EXPECT_GT(g1[i].cwiseAbs().maxCoeff(), 0.0f);
     EXPECT_EQ(g2[i], g2b[i]) << "parameter " << i;
   }
+  // The weight gradients were summed in two parts: not the same bits as one thread's sum.
+  EXPECT_NE(g1[0], g2[0]) << "the batch was not shared among threads";
+  EXPECT_NE(g1[2], g2[2]) << "the batch was not shared among threads";
+}
+
+// A small layer stays on one thread whatever SetThreads says: bit for bit the one-thread result.
+TEST(Gradients, ASmallConv2dStaysOnOneThread) {
+  const auto grads = [](int threads) {
+    Network net;
+    net.Add<Conv2d>(3, 6, 5, 1, 2);
+    net.Build({3, 12, 12});
+    net.Initialize(5);
+    net.SetThreads(threads);
+    const Tensor x = RandomInput(7, {3, 12, 12}, 8);
+    Tensor g;
+    g.Resize(x.n, net.output_shape());
+    g.m = net.Forward(x).m;
+    net.ZeroGrad();
+    net.Backward(g);
+    return Matrix(net.Parameters()[0]->grad);
+  };
+  EXPECT_EQ(grads(1), grads(2));
 }
 
 TEST(Gradients, MaxPoolReluFlattenLinear) {

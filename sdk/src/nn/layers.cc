@@ -140,6 +140,14 @@ void Conv2d::SetThreads(int threads) {
   work_.resize(size_t(threads_));
 }
 
+// Threads for a batch of n samples: one unless each thread gets at least ~8 M multiply-adds. Below
+// that, waking and joining the threads costs more than it saves, and far more when the cores are
+// busy with other work (a waiting thread is descheduled): tiny networks stay on one thread.
+int Conv2d::ThreadsFor(int n, Eigen::Index positions) const {
+  const double macs = double(n) * double(positions) * double(weight_.value.size());
+  return std::max(1, std::min({threads_, n, int(macs / 8.0e6)}));
+}
+
 // Samples are shared among the threads in contiguous runs (OpenMP's static schedule): each writes
 // its own samples' outputs and input gradients, and sums its weight gradient apart; those are
 // added in thread order, so a run is the same for the same thread count.
@@ -148,7 +156,7 @@ void Conv2d::Forward(const Tensor& in, Tensor& out) {
   out.Resize(in.n, os);
   const Eigen::Index positions = static_cast<Eigen::Index>(os.h) * os.w;
   const int block = BlockRows(os.h, os.w);
-  const int threads = std::min(threads_, in.n);
+  const int threads = ThreadsFor(in.n, positions);
 #pragma omp parallel for num_threads(threads) schedule(static) if (threads > 1)
   for (int s = 0; s < in.n; ++s) {
     Matrix& cols = work_[size_t(ThreadIndex())].cols;
@@ -170,7 +178,7 @@ void Conv2d::Backward(const Tensor& in, const Tensor& out, const Tensor& grad_ou
     grad_in->m.setZero();
   }
   const int block = BlockRows(oh, ow);
-  const int threads = std::min(threads_, in.n);
+  const int threads = ThreadsFor(in.n, positions);
   for (int t = 1; t < threads; ++t) work_[size_t(t)].weight_grad.setZero(weight_.grad.rows(), weight_.grad.cols());
 #pragma omp parallel for num_threads(threads) schedule(static) if (threads > 1)
   for (int s = 0; s < in.n; ++s) {

@@ -65,6 +65,7 @@ class Conv2d : public Layer {
     Matrix cols, grad_cols, weight_grad;
   };
   int BlockRows(int out_h, int out_w) const;
+  int ThreadsFor(int n, Eigen::Index positions) const;
   void Im2Col(const Tensor& in, int sample, int first_row, int rows, int out_w, Matrix& cols) const;
   int in_c_, out_c_, k_, stride_, pad_;
   Init init_;

@@ -2,8 +2,8 @@
 # at random) and the synthetic human's hand (human_demo in random mode), then looks at a
 # scripted demonstration with it. The frames are anti-aliased (msaa: 4), as a real camera's pixels
 # integrate the light that falls on them: edges then carry the sub-pixel position the cell borders
-# need. The hand's box reaches down to the button, where the demonstration ends; collect draws a
-# new hand (size, skin tone) every 30 frames.
+# need. The hand's box reaches down to the button, where the demonstration ends; human_demo shows
+# a new person (hand size, skin tone) every 30 frames (person_frames).
 #   build/bin/mimic run configs/estimator_large.yaml     (8,000 + 8,000 frames: ~17 min on one core)
 name: estimator_large
 seed: 1

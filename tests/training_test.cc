@@ -75,17 +75,17 @@ std::vector<double> HandTone(const fs::path& dataset) {
   return out;
 }
 
-// collect resets the hand camera every episode_frames: human_demo draws a new person then (hand
-// size, skin tone), so a dataset holds many hands (it held one per collect: the CNN then met a new
-// hand only in held-out data). Four episodes of ten frames against one of forty.
-TEST_F(TrainingTest, CollectMakesANewHandEveryEpisode) {
-  const auto f_ratio = [&](int episode) {
+// human_demo in random mode draws a new person (hand size, skin tone) every person_frames, so a
+// collected dataset holds many hands (it held one per collect: the CNN then met a new hand only in
+// held-out data). Four people of ten frames against one person for forty.
+TEST_F(TrainingTest, RandomHandsAreANewPersonEveryPersonFrames) {
+  const auto f_ratio = [&](int person_frames) {
     fs::remove_all(dir_ / "run");
     const std::string yaml =
         "name: hands\nseed: 3\ncomponents:\n"
-        "  hands: {interface: camera, plugin: human_demo, params: {mode: random, width: 128, height: 128}}\n"
-        "stages:\n  - stage: collect\n    params: {hand_camera: hands, robot_frames: 0, hand_frames: 40, episode_frames: " +
-        std::to_string(episode) + "}\n";
+        "  hands: {interface: camera, plugin: human_demo, params: {mode: random, width: 128, height: 128, person_frames: " +
+        std::to_string(person_frames) + "}}\n"
+        "stages:\n  - stage: collect\n    params: {hand_camera: hands, robot_frames: 0, hand_frames: 40}\n";
     EXPECT_EQ(Run(yaml), 0);
     const std::vector<double> b = HandTone(dir_ / "run/01_collect/dataset");
     EXPECT_EQ(b.size(), 40u);
@@ -105,10 +105,10 @@ TEST_F(TrainingTest, CollectMakesANewHandEveryEpisode) {
     for (double m : means) between += 10.0 * (m - grand) * (m - grand) / 3.0;
     return between / std::max(inside, 1e-12);
   };
-  const double many = f_ratio(10), one = f_ratio(1000);
+  const double many = f_ratio(10), one = f_ratio(0);
   RecordProperty("f_many_hands", std::to_string(many));
   RecordProperty("f_one_hand", std::to_string(one));
-  EXPECT_GT(many, 3.0) << "episodes of ten frames should show different hands (F > 2.9: p < 0.05)";
+  EXPECT_GT(many, 3.0) << "a person every ten frames should show different hands (F > 2.9: p < 0.05)";
   EXPECT_LT(one, 2.5) << "one hand: the chunks of ten frames should agree";
 }
 

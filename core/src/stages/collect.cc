@@ -81,19 +81,11 @@ class CollectStage : public Stage {
     }
     if (hand_frames > have_hand) {
       Camera& camera = ctx.components.Get<Camera>(hand_camera);
-      // A reset per episode: a new person for human_demo (hand size, skin tone), so that the
-      // dataset has many hands, not one per collect.
-      const int64_t episode = p.GetInt("episode_frames");
-      int64_t since_reset = episode;
+      camera.Reset(rng());
       while (have_hand < hand_frames && !StopRequested()) {
-        if (since_reset >= episode) {
-          camera.Reset(rng());
-          since_reset = 0;
-        }
         const Status s = camera.Grab(frame);
-        ++since_reset;
         if (s.code() == Status::Code::kEndOfStream) {
-          since_reset = episode;
+          camera.Reset(rng());
           continue;
         }
         ctx.components.Check(hand_camera, s);
@@ -134,7 +126,7 @@ StageInfo CollectStageInfo() {
   s.Int("hand_frames", 600, "hand frames to collect").Range(0, 10000000);
   s.Int("grid", 5, "cells per side of the position grid").Range(1, 64);
   s.Int("hold_steps", 6, "control steps each random command is held before a frame").Range(1, 1000);
-  s.Int("episode_frames", 30, "frames between resets of the robot and its camera, and of the hand camera (a new hand for human_demo)").Range(1, 1000000);
+  s.Int("episode_frames", 30, "frames between robot resets").Range(1, 1000000);
   s.Double("speed", 1.0, "random commands are uniform in [-speed, speed]").Range(0, 1);
   s.Path("dataset", "where the dataset goes; empty: dataset/ in the stage's folder").Optional();
   info.factory = [] { return std::make_unique<CollectStage>(); };

@@ -26,6 +26,10 @@ ParamSchema HumanDemo::Schema() {
   s.Bool("loop", false, "start again at the end instead of ending the stream");
   s.Double("timing_jitter", 0.15, "how unevenly a human moves: relative speed variation").Range(0, 0.9);
   s.Double("tremor", 0.003, "hand tremor, standard deviation of the position").Range(0, 0.1).Unit("m");
+  s.Int("person_frames", 30,
+        "random mode: a new person (hand size, skin tone) every this many frames, so that a training set "
+        "holds many hands; 0: one person until the next reset")
+      .Range(0, 100000000);
   s.DoubleList("random_box", {0.05, -0.3, 0.05, 0.45, 0.3, 0.4},
                "random mode: fingertip box, x y z min then x y z max")
       .Size(6).Unit("m");
@@ -59,6 +63,7 @@ HumanDemo::HumanDemo(const ComponentContext& ctx)
   fps_ = p.GetDouble("fps");
   loop_ = p.GetBool("loop");
   jitter_ = p.GetDouble("timing_jitter");
+  person_frames_ = p.GetInt("person_frames");
   tremor_ = p.GetDouble("tremor");
   const auto& b = p.GetDoubles("random_box");
   box_lo_ = Eigen::Vector3d(b[0], b[1], b[2]);
@@ -80,17 +85,22 @@ HumanDemo::HumanDemo(const ComponentContext& ctx)
 
 CameraInfo HumanDemo::Info() const { return {settings_.view.width, settings_.view.height, fps_, false}; }
 
-void HumanDemo::Reset(uint64_t seed) {
-  rng_.seed(seed);
-  index_ = 0;
+// A person: hand size and skin tone (light to dark, with some shade variation).
+void HumanDemo::DrawPerson() {
   std::uniform_real_distribution<double> u(0.0, 1.0);
   scale_ = 0.85 + 0.3 * u(rng_);
-  // Skin tones from light to dark, with some shade variation.
   const Eigen::Vector3f light(0.96f, 0.80f, 0.69f), dark(0.45f, 0.30f, 0.20f);
   const float tone = float(u(rng_));
   Eigen::Vector3f skin = light + tone * (dark - light);
   skin *= float(0.92 + 0.16 * u(rng_));
   skin_ = Eigen::Vector4f(std::min(skin.x(), 1.0f), std::min(skin.y(), 1.0f), std::min(skin.z(), 1.0f), 1.0f);
+}
+
+void HumanDemo::Reset(uint64_t seed) {
+  rng_.seed(seed);
+  index_ = 0;
+  DrawPerson();
+  std::uniform_real_distribution<double> u(0.0, 1.0);
   // Uneven speed: a monotone time warp from random positive rates.
   const int knots = 16;
   std::vector<double> rate(knots);
@@ -161,6 +171,7 @@ Status HumanDemo::Grab(Frame& out) {
   double yaw = 0.0;
   std::normal_distribution<double> tremor(0.0, tremor_);
   if (mode_ == "random") {
+    if (person_frames_ > 0 && index_ > 0 && index_ % person_frames_ == 0) DrawPerson();
     std::uniform_real_distribution<double> u(0.0, 1.0);
     for (int i = 0; i < 3; ++i) tip[i] = box_lo_[i] + u(rng_) * (box_hi_[i] - box_lo_[i]);
     yaw = 0.5 * (2.0 * u(rng_) - 1.0);

@@ -32,6 +32,7 @@ class HumanDemo : public Camera {
   double duration_s() const { return duration_s_; }
 
  private:
+  void DrawPerson();
   void Pose(const Eigen::Vector3d& tip, double yaw);
 
   BulletArm* scene_;  // may be null: the hand over a plain background
@@ -52,6 +53,7 @@ class HumanDemo : public Camera {
   std::vector<double> warp_;
   std::mt19937_64 rng_;
   int64_t index_ = 0;
+  int64_t person_frames_ = 30;  // random mode: a new person every this many frames (0: never)
 
   Shape palm_, finger_, thumb_, marker_;
   Eigen::Vector4f marker_colour_ = Eigen::Vector4f::Zero();  // alpha 0: no marker

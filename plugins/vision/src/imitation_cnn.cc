@@ -22,7 +22,7 @@ ParamSchema ImitationCnn::Schema() {
       .Range(0, 5);
   s.Int("threads", 0, "threads a training batch is shared among (its convolutions); 0: one per core").Range(0, 256);
   s.String("inference", "fp32",
-           "arithmetic of Locate: fp32, or bf16 (AVX512_BF16 dot products with fp32 sums: ~2.5x faster, "
+           "arithmetic of Locate: fp32, or bf16 (AVX512_BF16 dot products with fp32 sums: ~2.6x faster, "
            "probabilities within ~1e-2; training is always fp32)")
       .Choices({"fp32", "bf16"});
   s.Path("weights", "weights to load at start (from train_estimator); empty: untrained").Optional();
@@ -63,11 +63,11 @@ ImitationCnn::ImitationCnn(const ComponentContext& ctx) {
   const std::filesystem::path weights = p.GetPath("weights");
   if (!weights.empty()) LoadWeights(weights);
   if (p.GetString("inference") == "bf16") {
-    if (!nn::Bf16Available()) {
-      throw Error(where + ": parameter 'inference' is bf16, but this CPU has no AVX512_BF16 (Intel Cooper Lake, "
-                  "Sapphire Rapids or later; AMD Zen 4 or later): use fp32");
+    try {
+      bf16_ = std::make_unique<nn::Bf16Inference>(*net_);  // says what the CPU lacks
+    } catch (const Error& e) {
+      throw Error(where + ": parameter 'inference' is bf16: " + e.what());
     }
-    bf16_ = std::make_unique<nn::Bf16Inference>(*net_);
   }
 }
 

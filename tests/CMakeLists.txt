@@ -34,6 +34,7 @@ add_executable(mimic_tests
   training_test.cc
   loop_test.cc
   onnx_test.cc
+  imitation_cnn_test.cc
   types_test.cc
 )
 target_link_libraries(mimic_tests PRIVATE mimic_core mimic::nn opencv_videoio GTest::gtest_main GTest::gmock)

@@ -14,6 +14,7 @@
 
 #include "component_set.h"
 #include "run_yaml.h"
+#include "squares.h"
 
 namespace mimic {
 namespace {
@@ -33,32 +34,6 @@ class OnnxTest : public test::ComponentsTest {
   }
   PositionEstimator& Estimator(const std::string& name) { return Get<PositionEstimator>(name); }
 };
-
-// A frame with a bright square at (x, y) on noise, w x h.
-cv::Mat SquareFrame(int w, int h, int x, int y) {
-  cv::Mat f(h, w, CV_8UC3);
-  cv::randu(f, 0, 60);
-  cv::rectangle(f, cv::Rect(x, y, w / 8, h / 8), cv::Scalar(40, 90, 230), cv::FILLED);
-  return f;
-}
-
-// A few training steps on 32x32 squares, so that the outputs are far from uniform.
-void TrainOnSquares(TrainableEstimator& trainable, std::mt19937_64& rng) {
-  std::uniform_int_distribution<int> pos(0, 27);
-  trainable.BeginTraining(1, 3e-3);
-  for (int step = 0; step < 25; ++step) {
-    std::vector<cv::Mat> images;
-    std::vector<ImagePoint> points;
-    std::vector<int> cells;
-    for (int i = 0; i < 8; ++i) {
-      const int x = pos(rng), y = pos(rng);
-      images.push_back(SquareFrame(32, 32, x, y));
-      points.push_back({(x + 2) / 32.0, (y + 2) / 32.0});
-      cells.push_back(CellOf(points.back().u, points.back().v, 5));
-    }
-    trainable.TrainBatch(images, points, cells);
-  }
-}
 
 // The trained imitation CNN, exported, gives the same estimates through OpenCV DNN: the same
 // preprocessing, the same weights, the same output, on frames of other sizes too.

@@ -17,9 +17,19 @@ ParamSchema ImitationCnn::Schema() {
   s.DoubleList("kernels", {5, 5, 3}, "kernel sizes of the three convolutions (odd)").Size(3).Range(1, 11);
   s.Int("hidden", 128, "units of the first fully connected layer").Range(1, 4096);
   s.Double("weight_decay", 0.0, "L2 penalty added to the gradients").Range(0, 1);
-  s.Double("label_sigma", 0.35, "train on soft targets: a Gaussian of this width (in cells) around the "
-                                "labelled point over the cell centres; 0: the labelled cell only (the paper)")
+  s.Int("subcells", 1,
+        "split each grid cell into subcells x subcells outputs: the network learns a finer heat map, whose "
+        "probabilities are summed into the grid's cells; the point is the map's expected position. "
+        "1: one output per cell (the paper)")
+      .Range(1, 8);
+  s.Double("label_sigma", 0.35, "train on soft targets: a Gaussian of this width (in output cells: grid cells "
+                                "over subcells) around the labelled point over the output cells' centres; "
+                                "0: the labelled cell only (the paper)")
       .Range(0, 5);
+  s.Double("average", 0.0,
+           "keep an exponential moving average of the weights with this decay per training step (e.g. 0.998: "
+           "about the last 500 steps) and use it to locate, validate and save; 0: the trained weights themselves")
+      .Range(0, 0.99999);
   s.Int("threads", 0, "threads a training batch is shared among (its convolutions); 0: one per core").Range(0, 256);
   s.String("inference", "fp32",
            "arithmetic of Locate: fp32, or bf16 (AVX512_BF16 dot products with fp32 sums: ~2.6x faster, "
@@ -35,6 +45,8 @@ ImitationCnn::ImitationCnn(const ComponentContext& ctx) {
   input_ = static_cast<int>(p.GetInt("input"));
   weight_decay_ = p.GetDouble("weight_decay");
   label_sigma_ = p.GetDouble("label_sigma");
+  subcells_ = static_cast<int>(p.GetInt("subcells"));
+  outputs_ = grid_ * subcells_;
   const std::string where = "component '" + ctx.name() + "' (imitation_cnn)";
   if (input_ % 4 != 0) throw Error(where + ": parameter 'input' must be a multiple of 4, got " + std::to_string(input_));
   const auto& ch = p.GetDoubles("channels");
@@ -42,29 +54,38 @@ ImitationCnn::ImitationCnn(const ComponentContext& ctx) {
   for (double kk : k) {
     if (int(kk) % 2 == 0) throw Error(where + ": parameter 'kernels' must hold odd sizes, got " + std::to_string(int(kk)));
   }
-  const int c1 = int(ch[0]), c2 = int(ch[1]), c3 = int(ch[2]);
-  net_ = std::make_unique<nn::Network>();
-  net_->Add<nn::Conv2d>(3, c1, int(k[0]), 1, int(k[0]) / 2);
-  net_->Add<nn::ReLU>();
-  net_->Add<nn::MaxPool2d>(2);
-  net_->Add<nn::Conv2d>(c1, c2, int(k[1]), 1, int(k[1]) / 2);
-  net_->Add<nn::ReLU>();
-  net_->Add<nn::MaxPool2d>(2);
-  net_->Add<nn::Conv2d>(c2, c3, int(k[2]), 1, int(k[2]) / 2);
-  net_->Add<nn::ReLU>();
-  net_->Add<nn::Flatten>();
-  net_->Add<nn::Linear>(c3 * (input_ / 4) * (input_ / 4), int(p.GetInt("hidden")));
-  net_->Add<nn::ReLU>();
-  net_->Add<nn::Linear>(int(p.GetInt("hidden")), grid_ * grid_, nn::Init::kXavier);
-  net_->Build({3, input_, input_});
+  auto make = [&] {
+    const int c1 = int(ch[0]), c2 = int(ch[1]), c3 = int(ch[2]);
+    auto net = std::make_unique<nn::Network>();
+    net->Add<nn::Conv2d>(3, c1, int(k[0]), 1, int(k[0]) / 2);
+    net->Add<nn::ReLU>();
+    net->Add<nn::MaxPool2d>(2);
+    net->Add<nn::Conv2d>(c1, c2, int(k[1]), 1, int(k[1]) / 2);
+    net->Add<nn::ReLU>();
+    net->Add<nn::MaxPool2d>(2);
+    net->Add<nn::Conv2d>(c2, c3, int(k[2]), 1, int(k[2]) / 2);
+    net->Add<nn::ReLU>();
+    net->Add<nn::Flatten>();
+    net->Add<nn::Linear>(c3 * (input_ / 4) * (input_ / 4), int(p.GetInt("hidden")));
+    net->Add<nn::ReLU>();
+    net->Add<nn::Linear>(int(p.GetInt("hidden")), outputs_ * outputs_, nn::Init::kXavier);
+    net->Build({3, input_, input_});
+    return net;
+  };
+  net_ = make();
   net_->Initialize(ctx.seed());
+  average_decay_ = p.GetDouble("average");
+  if (average_decay_ > 0) {
+    average_ = make();
+    average_->CopyFrom(*net_);
+  }
   const int threads = static_cast<int>(p.GetInt("threads"));
   net_->SetThreads(threads > 0 ? threads : int(std::max(1u, std::thread::hardware_concurrency())));
   const std::filesystem::path weights = p.GetPath("weights");
   if (!weights.empty()) LoadWeights(weights);
   if (p.GetString("inference") == "bf16") {
     try {
-      bf16_ = std::make_unique<nn::Bf16Inference>(*net_);  // says what the CPU lacks
+      bf16_ = std::make_unique<nn::Bf16Inference>(inference());  // says what the CPU lacks
     } catch (const Error& e) {
       throw Error(where + ": parameter 'inference' is bf16: " + e.what());
     }
@@ -99,19 +120,35 @@ Status ImitationCnn::Locate(const Frame& frame, Estimate& out) {
   if (frame.image.empty() || frame.image.type() != CV_8UC3) {
     return Status::Failure("imitation_cnn needs an 8-bit BGR image");
   }
-  one_.Resize(1, net_->input_shape());
+  one_.Resize(1, inference().input_shape());
   Preprocess(frame.image, 0, one_);
   if (bf16_ && bf16_stale_) {
     bf16_->Refresh();
     bf16_stale_ = false;
   }
-  const nn::Tensor& logits = bf16_ ? bf16_->Forward(one_) : net_->Forward(one_);
+  const nn::Tensor& logits = bf16_ ? bf16_->Forward(one_) : inference().Forward(one_);
   nn::Softmax(logits.m, probs_);
   if (!probs_.allFinite()) return Status::Failure("imitation_cnn: the network's output is not finite");
   out.grid = grid_;
-  out.probs.resize(size_t(grid_) * grid_);
-  for (int i = 0; i < grid_ * grid_; ++i) out.probs[i] = probs_(0, i);
+  if (subcells_ == 1) {
+    out.probs.resize(size_t(grid_) * grid_);
+    for (int i = 0; i < grid_ * grid_; ++i) out.probs[i] = probs_(0, i);
+    CompleteEstimate(out);
+    return Status::Ok();
+  }
+  // A finer heat map: each grid cell sums its subcells; the point is the map's own expectation.
+  out.probs.assign(size_t(grid_) * grid_, 0.0f);
+  double u = 0, v = 0;
+  for (int y = 0; y < outputs_; ++y) {
+    for (int x = 0; x < outputs_; ++x) {
+      const float q = probs_(0, y * outputs_ + x);
+      out.probs[size_t(y / subcells_) * grid_ + x / subcells_] += q;
+      u += q * (x + 0.5) / outputs_;
+      v += q * (y + 0.5) / outputs_;
+    }
+  }
   CompleteEstimate(out);
+  out.point = {u, v};
   return Status::Ok();
 }
 
@@ -134,26 +171,37 @@ double ImitationCnn::TrainBatch(const std::vector<cv::Mat>& images, const std::v
   net_->ZeroGrad();
   const nn::Tensor& logits = net_->Forward(batch_);
   double loss;
+  const int k = outputs_;
   if (label_sigma_ > 0) {
-    targets_.resize(n, grid_ * grid_);
+    targets_.resize(n, k * k);
     const double s2 = 2.0 * label_sigma_ * label_sigma_;
     for (int i = 0; i < n; ++i) {
-      for (int c = 0; c < grid_ * grid_; ++c) {
-        const ImagePoint centre = CellCenter(c, grid_);
-        const double du = (centre.u - points[i].u) * grid_, dv = (centre.v - points[i].v) * grid_;
+      for (int c = 0; c < k * k; ++c) {
+        const ImagePoint centre = CellCenter(c, k);
+        const double du = (centre.u - points[i].u) * k, dv = (centre.v - points[i].v) * k;
         targets_(i, c) = float(std::exp(-(du * du + dv * dv) / s2));
       }
       targets_.row(i) /= targets_.row(i).sum();
     }
     loss = nn::SoftmaxCrossEntropy(logits.m, targets_, &grad_logits_);
-  } else {
+  } else if (subcells_ == 1) {
     loss = nn::SoftmaxCrossEntropy(logits.m, cells, &grad_logits_);
+  } else {
+    fine_cells_.resize(size_t(n));
+    for (int i = 0; i < n; ++i) fine_cells_[size_t(i)] = CellOf(points[i].u, points[i].v, k);
+    loss = nn::SoftmaxCrossEntropy(logits.m, fine_cells_, &grad_logits_);
   }
   if (!std::isfinite(loss)) throw Error("imitation_cnn: the training loss is " + std::to_string(loss) + "; stopping (lower the learning rate?)");
   grad_.Resize(n, net_->output_shape());
   grad_.m = grad_logits_;
   net_->Backward(grad_);
   adam_->Step();
+  if (average_) {
+    // Early steps count more (the average would otherwise remember the random start for long):
+    // the decay grows as (1 + t) / (10 + t) up to its value, as TensorFlow's moving average.
+    const double t = double(adam_->steps());
+    average_->SoftUpdateFrom(*net_, float(1.0 - std::min(average_decay_, (1.0 + t) / (10.0 + t))));
+  }
   bf16_stale_ = true;
   return loss;
 }
@@ -162,9 +210,10 @@ void ImitationCnn::SetLearningRate(double learning_rate) {
   if (adam_) adam_->set_learning_rate(learning_rate);
 }
 
-void ImitationCnn::SaveWeights(const std::filesystem::path& path) const { net_->Save(path); }
+void ImitationCnn::SaveWeights(const std::filesystem::path& path) const { inference().Save(path); }
 void ImitationCnn::LoadWeights(const std::filesystem::path& path) {
   net_->Load(path);
+  if (average_) average_->CopyFrom(*net_);
   bf16_stale_ = true;
 }
 
@@ -173,15 +222,20 @@ std::string ImitationCnn::ExportOnnx(const std::filesystem::path& path) const {
   o.input_name = "image";
   o.output_name = "logits";
   o.graph_name = "imitation_cnn";
-  const std::string size = std::to_string(input_), cells = std::to_string(grid_ * grid_);
+  const std::string size = std::to_string(input_), cells = std::to_string(outputs_ * outputs_);
+  const std::string map = std::to_string(outputs_) + "x" + std::to_string(outputs_);
   o.doc = "mimic imitation_cnn: input 1x3x" + size + "x" + size + " RGB, each image scaled to [0, 1] then standardised " +
           "(minus its mean, over its standard deviation, both over all pixels and channels); output " + cells +
-          " logits, one per cell of a " + std::to_string(grid_) + "x" + std::to_string(grid_) + " grid, row-major from the top left";
-  o.metadata = {{"mimic.estimator", "imitation_cnn"}, {"mimic.grid", std::to_string(grid_)},
+          (subcells_ == 1 ? " logits, one per cell of a " + map + " grid, row-major from the top left"
+                          : " logits as a 1x1x" + map + " heat map over the image (softmax over all of them; each " +
+                                std::to_string(subcells_) + "x" + std::to_string(subcells_) + " block is one cell of the " +
+                                std::to_string(grid_) + "x" + std::to_string(grid_) + " grid)");
+  if (subcells_ > 1) o.output_shape = {1, 1, outputs_, outputs_};
+  o.metadata = {{"mimic.estimator", "imitation_cnn"}, {"mimic.grid", std::to_string(grid_)}, {"mimic.subcells", std::to_string(subcells_)},
                 {"mimic.input", size}, {"mimic.normalize", "per_image"}, {"mimic.channels", "rgb"}};
-  nn::ExportOnnx(*net_, path, o);
-  return "{width: " + size + ", height: " + size + ", channels: rgb, normalize: per_image, output: logits, grid: " +
-         std::to_string(grid_) + "}";
+  nn::ExportOnnx(inference(), path, o);
+  return "{width: " + size + ", height: " + size + ", channels: rgb, normalize: per_image, output: " +
+         (subcells_ == 1 ? "logits" : "heatmap") + ", grid: " + std::to_string(grid_) + "}";
 }
 
 void ImitationCnn::SaveCheckpoint(const std::filesystem::path& path) const {
@@ -189,6 +243,9 @@ void ImitationCnn::SaveCheckpoint(const std::filesystem::path& path) const {
   std::vector<std::pair<std::string, const nn::Matrix*>> blobs;
   const auto params = net_->Parameters();
   for (size_t i = 0; i < params.size(); ++i) blobs.emplace_back("param." + std::to_string(i), &params[i]->value);
+  std::vector<nn::Parameter*> averaged;
+  if (average_) averaged = average_->Parameters();
+  for (size_t i = 0; i < averaged.size(); ++i) blobs.emplace_back("average." + std::to_string(i), &averaged[i]->value);
   for (const auto& s : adam_->State()) blobs.push_back(s);
   nn::Matrix steps(1, 1);
   steps(0, 0) = float(adam_->steps());
@@ -208,6 +265,19 @@ void ImitationCnn::LoadCheckpoint(const std::filesystem::path& path) {
       throw Error(path.string() + ": parameter " + std::to_string(i) + " is missing or has the wrong shape");
     }
     params[i]->value = *m;
+  }
+  if (average_) {
+    // A checkpoint written without `average` starts the average at its weights.
+    average_->CopyFrom(*net_);
+    const auto averaged = average_->Parameters();
+    for (size_t i = 0; i < averaged.size(); ++i) {
+      const nn::Matrix* m = file.Find("average." + std::to_string(i));
+      if (m == nullptr) continue;
+      if (m->rows() != averaged[i]->value.rows() || m->cols() != averaged[i]->value.cols()) {
+        throw Error(path.string() + ": averaged parameter " + std::to_string(i) + " has the wrong shape");
+      }
+      averaged[i]->value = *m;
+    }
   }
   bf16_stale_ = true;
   if (!adam_) BeginTraining(0, 1e-3);

@@ -37,10 +37,22 @@ class ImitationCnn : public PositionEstimator, public TrainableEstimator, public
   // deviation over the image), as sample `index` of `batch`.
   void Preprocess(const cv::Mat& image, int index, nn::Tensor& batch);
 
+  // The network Locate, SaveWeights and ExportOnnx use: the average of the weights when
+  // `average` is on, else the trained weights themselves.
+  nn::Network& inference() { return average_ ? *average_ : *net_; }
+  const nn::Network& inference() const { return average_ ? *average_ : *net_; }
+
   int grid_, input_;
   double weight_decay_;
-  double label_sigma_;  // cells; 0: one-hot targets
+  double average_decay_;  // 0: no averaged copy
+  double label_sigma_;  // output cells; 0: one-hot targets
+  int subcells_;        // outputs per grid cell along each side
+  int outputs_;         // grid_ * subcells_: the output lattice's side
+  std::vector<int> fine_cells_;
   std::unique_ptr<nn::Network> net_;
+  // `average`: an exponential moving average of net_'s weights (Polyak averaging), updated after
+  // every step; what validation sees and what is saved.
+  std::unique_ptr<nn::Network> average_;
   std::unique_ptr<nn::Adam> adam_;
   // `inference: bf16`: Locate runs this copy of the weights, refreshed when they have changed.
   std::unique_ptr<nn::Bf16Inference> bf16_;

@@ -86,6 +86,7 @@ enum : int {
   kTensorName = 8,
   kTensorRawData = 9,
   kTensorFloat = 1,
+  kTensorInt64 = 7,
   kValueName = 1,
   kValueType = 2,
   kTypeTensor = 1,
@@ -120,14 +121,19 @@ Proto FloatAttr(const std::string& name, float v) {
 }
 
 // A float tensor from `count` floats at `data`, already in ONNX's row-major order for `dims`.
-Proto FloatTensor(const std::string& name, const std::vector<int64_t>& dims, const float* data,
-                  size_t count) {
+// A tensor of `count` elements of `bytes` each (raw little-endian data, as x86 holds them).
+Proto RawTensor(const std::string& name, const std::vector<int64_t>& dims, int64_t type,
+                const void* data, size_t bytes) {
   Proto t;
   for (int64_t d : dims) t.Int(kTensorDims, d);
-  t.Int(kTensorDataType, kTensorFloat).Bytes(kTensorName, name);
-  t.Bytes(kTensorRawData,
-          std::string_view(reinterpret_cast<const char*>(data), count * sizeof(float)));
+  t.Int(kTensorDataType, type).Bytes(kTensorName, name);
+  t.Bytes(kTensorRawData, std::string_view(static_cast<const char*>(data), bytes));
   return t;
+}
+
+Proto FloatTensor(const std::string& name, const std::vector<int64_t>& dims, const float* data,
+                  size_t count) {
+  return RawTensor(name, dims, kTensorFloat, data, count * sizeof(float));
 }
 
 Proto ValueInfo(const std::string& name, const std::vector<int64_t>& dims) {
@@ -165,7 +171,7 @@ std::string OnnxModelBytes(const Network& net, const OnnxExportOptions& o) {
   std::string x = o.input_name;
   for (size_t i = 0; i < net.layer_count(); ++i) {
     const Layer& layer = net.layer(i);
-    const bool last = i + 1 == net.layer_count() && !o.softmax;
+    const bool last = i + 1 == net.layer_count() && !o.softmax && o.output_shape.empty();
     const std::string y = last ? o.output_name : "t" + std::to_string(i);
     const std::string id = "layer" + std::to_string(i);
     if (const auto* conv = dynamic_cast<const Conv2d*>(&layer)) {
@@ -207,12 +213,29 @@ std::string OnnxModelBytes(const Network& net, const OnnxExportOptions& o) {
     }
     x = y;
   }
-  if (o.softmax)
-    graph.Message(kGraphNode, Node("Softmax", "softmax", {x}, o.output_name, {IntAttr("axis", 1)}));
+  if (o.softmax) {
+    const std::string y = o.output_shape.empty() ? o.output_name : "probs";
+    graph.Message(kGraphNode, Node("Softmax", "softmax", {x}, y, {IntAttr("axis", 1)}));
+    x = y;
+  }
+  std::vector<int64_t> output_dims = Dims(net.output_shape());
+  if (!o.output_shape.empty()) {
+    int64_t have = 1, want = 1;
+    for (int64_t d : output_dims) have *= d;
+    for (int64_t d : o.output_shape) want *= d;
+    if (have != want) {
+      throw Error("ExportOnnx: output_shape holds " + std::to_string(want) + " values, the network gives " +
+                  std::to_string(have));
+    }
+    initializers.push_back(RawTensor("output_shape", {int64_t(o.output_shape.size())}, kTensorInt64,
+                                     o.output_shape.data(), o.output_shape.size() * sizeof(int64_t)));
+    graph.Message(kGraphNode, Node("Reshape", "reshape", {x, "output_shape"}, o.output_name));
+    output_dims = o.output_shape;
+  }
   graph.Bytes(kGraphName, o.graph_name);
   for (const auto& t : initializers) graph.Message(kGraphInitializer, t);
   graph.Message(kGraphInput, ValueInfo(o.input_name, Dims(net.input_shape())));
-  graph.Message(kGraphOutput, ValueInfo(o.output_name, Dims(net.output_shape())));
+  graph.Message(kGraphOutput, ValueInfo(o.output_name, output_dims));
 
   Proto model;
   model.Int(kModelIrVersion, kIrVersion)

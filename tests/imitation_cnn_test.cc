@@ -1,0 +1,166 @@
+// imitation_cnn's training options: the moving average of the weights (`average`) and the finer
+// heat map (`subcells`), each through the plugin as a pipeline builds it.
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+#include <mimic/nn/blob_file.h>
+
+#include <filesystem>
+#include <random>
+
+#include "component_set.h"
+#include "run_yaml.h"
+#include "squares.h"
+
+namespace mimic {
+namespace {
+
+namespace fs = std::filesystem;
+
+class ImitationCnnTest : public test::ComponentsTest {
+ protected:
+  ImitationCnnTest() : ComponentsTest("mimic_cnn", MIMIC_BUILTIN_PLUGIN_DIR) {}
+  void Build(const std::string& estimators_yaml) {
+    ComponentsTest::Build("  cam: {interface: camera, plugin: pattern_camera}\n" + estimators_yaml);
+  }
+  TrainableEstimator& Trainable(const std::string& name) {
+    return dynamic_cast<TrainableEstimator&>(Get<PositionEstimator>(name));
+  }
+  // The arrays of a weights file, in order.
+  static std::vector<nn::Matrix> Arrays(const fs::path& file) {
+    std::vector<nn::Matrix> out;
+    for (auto& [name, m] : nn::LoadBlobFile(file).blobs) out.push_back(m);
+    return out;
+  }
+  // One training step on a batch of squares drawn from `seed`.
+  static void Step(TrainableEstimator& t, uint64_t seed) {
+    std::mt19937_64 rng(seed);
+    TrainOnSquaresSteps(t, rng, 1);
+  }
+  static void TrainOnSquaresSteps(TrainableEstimator& t, std::mt19937_64& rng, int steps) {
+    std::uniform_int_distribution<int> pos(0, 27);
+    for (int step = 0; step < steps; ++step) {
+      cv::theRNG().state = rng();  // SquareFrame's noise: the batch is a function of `rng` alone
+      std::vector<cv::Mat> images;
+      std::vector<ImagePoint> points;
+      std::vector<int> cells;
+      for (int i = 0; i < 8; ++i) {
+        const int x = pos(rng), y = pos(rng);
+        images.push_back(SquareFrame(32, 32, x, y));
+        points.push_back({(x + 2) / 32.0, (y + 2) / 32.0});
+        cells.push_back(CellOf(points.back().u, points.back().v, 5));
+      }
+      t.TrainBatch(images, points, cells);
+    }
+  }
+};
+
+// With `average: 0.5` the saved weights are the moving average of the trained ones, with the
+// warm-up decay min(0.5, (1 + t) / (10 + t)): two networks from the same weights, one averaging,
+// one not, trained on the same batches.
+TEST_F(ImitationCnnTest, AveragedWeightsAreTheMovingAverageOfTheTrainedOnes) {
+  Build("  plain: {interface: estimator, plugin: imitation_cnn, params: {input: 32, threads: 1}}\n"
+        "  averaged: {interface: estimator, plugin: imitation_cnn, params: {input: 32, threads: 1, average: 0.5}}\n");
+  TrainableEstimator& plain = Trainable("plain");
+  TrainableEstimator& averaged = Trainable("averaged");
+  plain.BeginTraining(1, 3e-3);
+  averaged.BeginTraining(1, 3e-3);
+  std::vector<std::vector<nn::Matrix>> live;  // the plain network's weights after 0, 1, 2, ... steps
+  plain.SaveWeights(dir_ / "w.bin");
+  averaged.LoadWeights(dir_ / "w.bin");  // the same start (components draw their own seeds)
+  live.push_back(Arrays(dir_ / "w.bin"));
+  std::vector<nn::Matrix> expected = live[0];
+  for (int t = 1; t <= 12; ++t) {
+    Step(plain, 100 + t);
+    Step(averaged, 100 + t);
+    plain.SaveWeights(dir_ / "w.bin");
+    live.push_back(Arrays(dir_ / "w.bin"));
+    const float decay = float(std::min(0.5, (1.0 + t) / (10.0 + t)));
+    for (size_t i = 0; i < expected.size(); ++i) expected[i] = (1.0f - decay) * live[t][i] + decay * expected[i];
+  }
+  averaged.SaveWeights(dir_ / "a.bin");
+  const std::vector<nn::Matrix> got = Arrays(dir_ / "a.bin");
+  ASSERT_EQ(got.size(), expected.size());
+  double moved = 0;
+  for (size_t i = 0; i < got.size(); ++i) {
+    EXPECT_LT((got[i] - expected[i]).cwiseAbs().maxCoeff(), 1e-6) << "array " << i;
+    moved = std::max(moved, double((got[i] - live.back()[i]).cwiseAbs().maxCoeff()));
+  }
+  EXPECT_GT(moved, 1e-4) << "the average equals the last weights: nothing was averaged";
+}
+
+// A checkpoint carries the average: training resumed from it gives the very weights an
+// uninterrupted run gives.
+TEST_F(ImitationCnnTest, ACheckpointCarriesTheAverage) {
+  const std::string yaml = "  a: {interface: estimator, plugin: imitation_cnn, params: {input: 32, threads: 1, average: 0.9}}\n";
+  Build(yaml);
+  TrainableEstimator& a = Trainable("a");
+  a.BeginTraining(1, 3e-3);
+  std::mt19937_64 rng(5);
+  TrainOnSquaresSteps(a, rng, 10);
+  a.SaveCheckpoint(dir_ / "c.bin");
+  std::mt19937_64 rest = rng;
+  TrainOnSquaresSteps(a, rng, 5);
+  a.SaveWeights(dir_ / "uninterrupted.bin");
+
+  // A fresh component: without the average in the checkpoint it would restart the average at the
+  // checkpoint's trained weights, and end elsewhere.
+  Build(yaml);
+  TrainableEstimator& resumed = Trainable("a");
+  resumed.BeginTraining(1, 3e-3);  // as train_estimator resumes: the optimiser, then its state
+  resumed.LoadCheckpoint(dir_ / "c.bin");
+  TrainOnSquaresSteps(resumed, rest, 5);
+  resumed.SaveWeights(dir_ / "resumed.bin");
+  const auto x = Arrays(dir_ / "uninterrupted.bin"), y = Arrays(dir_ / "resumed.bin");
+  ASSERT_EQ(x.size(), y.size());
+  for (size_t i = 0; i < x.size(); ++i) EXPECT_EQ(x[i], y[i]) << "array " << i;
+}
+
+// `subcells: 2`: a 10x10 heat map summed into the 5x5 grid. The probabilities are a distribution,
+// the point is near the square, and the exported model (a 1x1x10x10 heat map) gives the same
+// estimates through onnx_estimator's heatmap adapter, which sums the cells on its own.
+TEST_F(ImitationCnnTest, SubcellsSumAFinerHeatMapIntoTheGrid) {
+  Build("  cnn: {interface: estimator, plugin: imitation_cnn, params: {input: 32, subcells: 2, label_sigma: 0.7}}\n");
+  auto& cnn = Get<PositionEstimator>("cnn");
+  EXPECT_EQ(cnn.grid(), 5);
+  std::mt19937_64 rng(3);
+  TrainOnSquares(Trainable("cnn"), rng, 150);
+  const std::string params = dynamic_cast<ExportableEstimator&>(cnn).ExportOnnx(dir_ / "model.onnx");
+  EXPECT_EQ(params, "{width: 32, height: 32, channels: rgb, normalize: per_image, output: heatmap, grid: 5}");
+  const std::unique_ptr<ComponentSet> trained = std::move(components_);
+  Build("  onnx: {interface: estimator, plugin: onnx_estimator, params: " + params.substr(0, params.size() - 1) +
+        ", model: model.onnx}}\n");
+  auto& onnx = Get<PositionEstimator>("onnx");
+  std::uniform_int_distribution<int> pos(0, 27);
+  double error = 0;
+  const int frames = 20;
+  for (int i = 0; i < frames; ++i) {
+    const int x = pos(rng), y = pos(rng);
+    Frame frame;
+    frame.image = SquareFrame(32, 32, x, y);
+    Estimate a, b;
+    ASSERT_TRUE(cnn.Locate(frame, a).ok());
+    ASSERT_TRUE(onnx.Locate(frame, b).ok());
+    ASSERT_EQ(a.probs.size(), 25u);
+    double sum = 0;
+    for (size_t c = 0; c < a.probs.size(); ++c) {
+      sum += a.probs[c];
+      ASSERT_NEAR(a.probs[c], b.probs[c], 2e-5) << "frame " << i << " cell " << c;
+    }
+    EXPECT_NEAR(sum, 1.0, 1e-5);
+    EXPECT_EQ(a.cell, b.cell);
+    EXPECT_NEAR(a.point.u, b.point.u, 1e-5);
+    EXPECT_NEAR(a.point.v, b.point.v, 1e-5);
+    error += std::hypot(a.point.u - (x + 2) / 32.0, a.point.v - (y + 2) / 32.0) * 5 / frames;
+  }
+  EXPECT_LT(error, 0.6) << "mean distance from the square, in cells: the heat map has not learnt where it is";
+}
+
+TEST_F(ImitationCnnTest, BadOptionsNameTheParameter) {
+  EXPECT_THAT(BuildError("  cnn: {interface: estimator, plugin: imitation_cnn, params: {subcells: 0}}\n"),
+              ::testing::HasSubstr("subcells"));
+  EXPECT_THAT(BuildError("  cnn: {interface: estimator, plugin: imitation_cnn, params: {average: 1.5}}\n"),
+              ::testing::HasSubstr("average"));
+}
+
+}  // namespace
+}  // namespace mimic

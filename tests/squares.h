@@ -1,0 +1,39 @@
+// Test helper: frames of a bright square on noise, and a few training steps of a trainable
+// estimator on them (so that its outputs are far from uniform).
+#pragma once
+
+#include <mimic/position_estimator.h>
+
+#include <opencv2/imgproc.hpp>
+#include <random>
+#include <vector>
+
+namespace mimic {
+
+// A frame with a bright square at (x, y) on noise, w x h.
+inline cv::Mat SquareFrame(int w, int h, int x, int y) {
+  cv::Mat f(h, w, CV_8UC3);
+  cv::randu(f, 0, 60);
+  cv::rectangle(f, cv::Rect(x, y, w / 8, h / 8), cv::Scalar(40, 90, 230), cv::FILLED);
+  return f;
+}
+
+// A few training steps on 32x32 squares, so that the outputs are far from uniform.
+inline void TrainOnSquares(TrainableEstimator& trainable, std::mt19937_64& rng, int steps = 25) {
+  std::uniform_int_distribution<int> pos(0, 27);
+  trainable.BeginTraining(1, 3e-3);
+  for (int step = 0; step < steps; ++step) {
+    std::vector<cv::Mat> images;
+    std::vector<ImagePoint> points;
+    std::vector<int> cells;
+    for (int i = 0; i < 8; ++i) {
+      const int x = pos(rng), y = pos(rng);
+      images.push_back(SquareFrame(32, 32, x, y));
+      points.push_back({(x + 2) / 32.0, (y + 2) / 32.0});
+      cells.push_back(CellOf(points.back().u, points.back().v, 5));
+    }
+    trainable.TrainBatch(images, points, cells);
+  }
+}
+
+}  // namespace mimic

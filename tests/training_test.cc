@@ -112,6 +112,62 @@ TEST_F(TrainingTest, RandomHandsAreANewPersonEveryPersonFrames) {
   EXPECT_LT(one, 2.5) << "one hand: the chunks of ten frames should agree";
 }
 
+// collect resets the robot every hand_scene_frames hand frames, so the scene a sim hand camera
+// draws behind the hands (the button, moved by button_jitter) changes as in the robot's frames;
+// it was one button behind every hand. The per-pixel median of ten frames is the scene without
+// the hand (it is somewhere else in each); medians of four chunks of ten are compared.
+TEST_F(TrainingTest, HandFramesShowTheSceneMovingEveryHandSceneFrames) {
+  const auto spread = [&](int scene_frames) {
+    fs::remove_all(dir_ / "run");
+    const std::string yaml =
+        "name: hands\nseed: 3\ncomponents:\n"
+        "  arm: {interface: robot, plugin: bullet_arm, params: {urdf: " MIMIC_SOURCE_DIR "/configs/urdf/mimic_arm.urdf, "
+        "button_jitter: [0.04, 0.08]}}\n"
+        "  hands: {interface: camera, plugin: human_demo, params: {scene: arm, mode: random, width: 96, height: 96}}\n"
+        "stages:\n  - stage: collect\n    params: {robot: arm, hand_camera: hands, robot_frames: 0, hand_frames: 40, "
+        "hand_scene_frames: " + std::to_string(scene_frames) + "}\n";
+    EXPECT_EQ(Run(yaml), 0);
+    const Dataset d = Dataset::Load(dir_ / "run/01_collect/dataset");
+    EXPECT_EQ(d.size(), 40u);
+    std::vector<cv::Mat> medians;
+    for (size_t chunk = 0; chunk + 10 <= d.size(); chunk += 10) {
+      std::vector<cv::Mat> frames;
+      for (size_t i = chunk; i < chunk + 10; ++i) frames.push_back(d.Image(i));
+      cv::Mat median(frames[0].size(), CV_8UC3);
+      for (int y = 0; y < median.rows; ++y) {
+        for (int x = 0; x < median.cols; ++x) {
+          for (int c = 0; c < 3; ++c) {
+            std::vector<uchar> v;
+            for (const cv::Mat& f : frames) v.push_back(f.at<cv::Vec3b>(y, x)[c]);
+            std::nth_element(v.begin(), v.begin() + 5, v.end());
+            median.at<cv::Vec3b>(y, x)[c] = v[5];
+          }
+        }
+      }
+      medians.push_back(median);
+    }
+    // Pixels that differ by more than 40 (of 255, summed over channels) between the first chunk's
+    // scene and any other's.
+    int moved = 0;
+    for (size_t k = 1; k < medians.size(); ++k) {
+      cv::Mat diff;
+      cv::absdiff(medians[0], medians[k], diff);
+      for (int y = 0; y < diff.rows; ++y) {
+        for (int x = 0; x < diff.cols; ++x) {
+          const cv::Vec3b p = diff.at<cv::Vec3b>(y, x);
+          moved += p[0] + p[1] + p[2] > 40;
+        }
+      }
+    }
+    return moved;
+  };
+  const int moving = spread(10), still = spread(0);
+  RecordProperty("pixels_changed_moving_scene", moving);
+  RecordProperty("pixels_changed_still_scene", still);
+  EXPECT_GT(moving, 60) << "the button should move between chunks (a 96x96 view)";
+  EXPECT_LT(still, moving / 4) << "one scene: the chunks' backgrounds should agree";
+}
+
 TEST_F(TrainingTest, TheCnnLearnsAndTheRunFolderHasItsPictures) {
   ASSERT_EQ(Run(Pipeline(6)), kExitOk);
   const auto s = Summary();

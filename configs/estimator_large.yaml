@@ -1,10 +1,13 @@
 # Trains the imitation CNN on simulated frames: the robot's gripper (sim_camera, the arm moving
 # at random) and the synthetic human's hand (human_demo in random mode), then looks at a
-# scripted demonstration with it. The frames are anti-aliased (msaa: 4), as a real camera's pixels
-# integrate the light that falls on them: edges then carry the sub-pixel position the cell borders
-# need. The hand's box reaches down to the button, where the demonstration ends; human_demo shows
-# a new person (hand size, skin tone) every 30 frames (person_frames).
-#   build/bin/mimic run configs/estimator_large.yaml     (8,000 + 8,000 frames: ~17 min on one core)
+# scripted demonstration with it. The frames are rendered at 128x128 with anti-aliasing (msaa: 4)
+# and reduced to the CNN's 64x64 input by area averaging, as a real camera's pixels integrate the
+# light that falls on them: edges then carry the sub-pixel position the cell borders need. The
+# hand's box reaches down to the button, where the demonstration ends; human_demo shows a new
+# person (hand size, skin tone) every 30 frames, and collect moves the button behind the hands
+# every 30. The gripper, the harder of the two, gets twice the frames. The CNN learns a 20x20 heat
+# map summed into the 5x5 cells (subcells: 4) and keeps a moving average of its weights.
+#   build/bin/mimic run configs/estimator_large.yaml     (16,000 + 8,000 frames)
 name: estimator_large
 seed: 1
 components:
@@ -19,24 +22,24 @@ components:
   camera:
     interface: camera
     plugin: sim_camera
-    params: {scene: arm, noise: 3.0, msaa: 4}
+    params: {scene: arm, noise: 3.0, msaa: 4, width: 128, height: 128}
   hands:
     interface: camera
     plugin: human_demo
-    params: {scene: arm, mode: random, noise: 3.0, msaa: 4, random_box: [0.05, -0.3, 0.0, 0.45, 0.3, 0.4]}
+    params: {scene: arm, mode: random, noise: 3.0, msaa: 4, width: 128, height: 128, random_box: [0.05, -0.3, 0.0, 0.45, 0.3, 0.4]}
   demo:
     interface: camera
     plugin: human_demo
-    params: {scene: arm, mode: scripted, noise: 3.0, msaa: 4}
+    params: {scene: arm, mode: scripted, noise: 3.0, msaa: 4, width: 128, height: 128}
   cnn:
     interface: estimator
     plugin: imitation_cnn
-    params: {grid: 5}
+    params: {grid: 5, subcells: 4, label_sigma: 1.0, average: 0.998}
 stages:
   - stage: collect
-    params: {robot: arm, robot_camera: camera, hand_camera: hands, robot_frames: 8000, hand_frames: 8000}
+    params: {robot: arm, robot_camera: camera, hand_camera: hands, robot_frames: 16000, hand_frames: 8000}
   - stage: train_estimator
-    params: {estimator: cnn, epochs: 30, patience: 6}
+    params: {estimator: cnn, epochs: 45, patience: 8}
   - stage: preview
     name: demo_view
     params: {camera: demo, estimator: cnn, frames: 181}

@@ -34,23 +34,7 @@ class ImitationCnnTest : public test::ComponentsTest {
   // One training step on a batch of squares drawn from `seed`.
   static void Step(TrainableEstimator& t, uint64_t seed) {
     std::mt19937_64 rng(seed);
-    TrainOnSquaresSteps(t, rng, 1);
-  }
-  static void TrainOnSquaresSteps(TrainableEstimator& t, std::mt19937_64& rng, int steps) {
-    std::uniform_int_distribution<int> pos(0, 27);
-    for (int step = 0; step < steps; ++step) {
-      cv::theRNG().state = rng();  // SquareFrame's noise: the batch is a function of `rng` alone
-      std::vector<cv::Mat> images;
-      std::vector<ImagePoint> points;
-      std::vector<int> cells;
-      for (int i = 0; i < 8; ++i) {
-        const int x = pos(rng), y = pos(rng);
-        images.push_back(SquareFrame(32, 32, x, y));
-        points.push_back({(x + 2) / 32.0, (y + 2) / 32.0});
-        cells.push_back(CellOf(points.back().u, points.back().v, 5));
-      }
-      t.TrainBatch(images, points, cells);
-    }
+    StepOnSquares(t, rng, 1);
   }
 };
 
@@ -96,10 +80,10 @@ TEST_F(ImitationCnnTest, ACheckpointCarriesTheAverage) {
   TrainableEstimator& a = Trainable("a");
   a.BeginTraining(1, 3e-3);
   std::mt19937_64 rng(5);
-  TrainOnSquaresSteps(a, rng, 10);
+  StepOnSquares(a, rng, 10);
   a.SaveCheckpoint(dir_ / "c.bin");
   std::mt19937_64 rest = rng;
-  TrainOnSquaresSteps(a, rng, 5);
+  StepOnSquares(a, rng, 5);
   a.SaveWeights(dir_ / "uninterrupted.bin");
 
   // A fresh component: without the average in the checkpoint it would restart the average at the
@@ -108,7 +92,7 @@ TEST_F(ImitationCnnTest, ACheckpointCarriesTheAverage) {
   TrainableEstimator& resumed = Trainable("a");
   resumed.BeginTraining(1, 3e-3);  // as train_estimator resumes: the optimiser, then its state
   resumed.LoadCheckpoint(dir_ / "c.bin");
-  TrainOnSquaresSteps(resumed, rest, 5);
+  StepOnSquares(resumed, rest, 5);
   resumed.SaveWeights(dir_ / "resumed.bin");
   const auto x = Arrays(dir_ / "uninterrupted.bin"), y = Arrays(dir_ / "resumed.bin");
   ASSERT_EQ(x.size(), y.size());

@@ -46,7 +46,7 @@ TEST_F(OnnxTest, AnExportedImitationCnnGivesTheSameEstimatesThroughOpenCvDnn) {
   ASSERT_NE(exportable, nullptr);
   std::mt19937_64 rng(3);
   std::uniform_int_distribution<int> pos(0, 27);
-  TrainOnSquares(*trainable, rng);
+  TrainOnSquares(*trainable, rng, 60);
   const std::string params = exportable->ExportOnnx(dir_ / "model.onnx");
   EXPECT_EQ(
       params,

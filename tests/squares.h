@@ -18,11 +18,12 @@ inline cv::Mat SquareFrame(int w, int h, int x, int y) {
   return f;
 }
 
-// A few training steps on 32x32 squares, so that the outputs are far from uniform.
-inline void TrainOnSquares(TrainableEstimator& trainable, std::mt19937_64& rng, int steps = 25) {
+// `steps` training steps on batches of eight 32x32 squares; each batch is a function of `rng`
+// alone (it also seeds SquareFrame's noise, OpenCV's global generator).
+inline void StepOnSquares(TrainableEstimator& trainable, std::mt19937_64& rng, int steps) {
   std::uniform_int_distribution<int> pos(0, 27);
-  trainable.BeginTraining(1, 3e-3);
   for (int step = 0; step < steps; ++step) {
+    cv::theRNG().state = rng();
     std::vector<cv::Mat> images;
     std::vector<ImagePoint> points;
     std::vector<int> cells;
@@ -34,6 +35,12 @@ inline void TrainOnSquares(TrainableEstimator& trainable, std::mt19937_64& rng, 
     }
     trainable.TrainBatch(images, points, cells);
   }
+}
+
+// A few training steps on 32x32 squares, so that the outputs are far from uniform.
+inline void TrainOnSquares(TrainableEstimator& trainable, std::mt19937_64& rng, int steps = 25) {
+  trainable.BeginTraining(1, 3e-3);
+  StepOnSquares(trainable, rng, steps);
 }
 
 }  // namespace mimic

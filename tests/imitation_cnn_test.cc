@@ -107,7 +107,7 @@ TEST_F(ImitationCnnTest, SubcellsSumAFinerHeatMapIntoTheGrid) {
   auto& cnn = Get<PositionEstimator>("cnn");
   EXPECT_EQ(cnn.grid(), 5);
   std::mt19937_64 rng(3);
-  TrainOnSquares(Trainable("cnn"), rng, 150);
+  TrainOnSquares(Trainable("cnn"), rng, 100);
   const std::string params = dynamic_cast<ExportableEstimator&>(cnn).ExportOnnx(dir_ / "model.onnx");
   EXPECT_EQ(params, "{width: 32, height: 32, channels: rgb, normalize: per_image, output: heatmap, grid: 5}");
   const std::unique_ptr<ComponentSet> trained = std::move(components_);
@@ -136,6 +136,7 @@ TEST_F(ImitationCnnTest, SubcellsSumAFinerHeatMapIntoTheGrid) {
     EXPECT_NEAR(a.point.v, b.point.v, 1e-5);
     error += std::hypot(a.point.u - (x + 2) / 32.0, a.point.v - (y + 2) / 32.0) * 5 / frames;
   }
+  RecordProperty("mean_error_cells", std::to_string(error));
   EXPECT_LT(error, 0.6) << "mean distance from the square, in cells: the heat map has not learnt where it is";
 }
 

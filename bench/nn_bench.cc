@@ -43,9 +43,15 @@ Tensor Input(int n) {
   return x;
 }
 
-void BM_CnnTrainStep(benchmark::State& state) {
-  Network net;
+// One training step of the reference network per iteration; with `averaged`, also the moving
+// average of the weights imitation_cnn keeps with `average:` (one pass over the 2.2 M weights).
+void CnnTrainSteps(benchmark::State& state, bool averaged) {
+  Network net, average;
   BuildReference(net);
+  if (averaged) {
+    BuildReference(average);
+    average.CopyFrom(net);
+  }
   net.SetThreads(static_cast<int>(state.range(1)));
   Adam adam(net.Parameters(), {1e-3});
   const int n = static_cast<int>(state.range(0));
@@ -62,15 +68,19 @@ void BM_CnnTrainStep(benchmark::State& state) {
     g.m = grad;
     net.Backward(g);
     adam.Step();
+    if (averaged) average.SoftUpdateFrom(net, 0.002f);
   }
   state.SetItemsProcessed(state.iterations() * n);
   state.counters["GFLOP/s"] = benchmark::Counter(3.0 * 2.0 * net.ForwardMacs() * n * 1e-9,
                                                  benchmark::Counter::kIsIterationInvariantRate);
 }
+void BM_CnnTrainStep(benchmark::State& state) { CnnTrainSteps(state, false); }
+void BM_CnnTrainStepAveraged(benchmark::State& state) { CnnTrainSteps(state, true); }
 // Steady state: the first steps of a new network touch ~100 MB of fresh activations (page
 // faults, ~30% of a 0.5 s measurement here), which training pays once.
 // Args: batch, threads (the convolutions share the batch's samples).
 BENCHMARK(BM_CnnTrainStep)->Args({32, 1})->Args({32, 2})->ArgNames({"batch", "threads"})->MinWarmUpTime(1)->MinTime(3)->Unit(benchmark::kMillisecond)->Repetitions(3)->ReportAggregatesOnly(true);
+BENCHMARK(BM_CnnTrainStepAveraged)->Args({32, 1})->ArgNames({"batch", "threads"})->MinWarmUpTime(1)->MinTime(3)->Unit(benchmark::kMillisecond)->Repetitions(3)->ReportAggregatesOnly(true);
 
 void BM_CnnInference(benchmark::State& state) {
   Network net;

@@ -193,6 +193,16 @@ TEST(OnnxExport, WritesAModelProtoAndRefusesUnknownLayers) {
   EXPECT_THAT(bytes, HasSubstr("Tanh"));
   nn::Network empty;
   EXPECT_THROW(nn::OnnxModelBytes(empty), Error);
+  nn::OnnxExportOptions reshaped;
+  reshaped.output_shape = {1, 1, 2, 2};  // 4 values; the network gives 3
+  try {
+    nn::OnnxModelBytes(net, reshaped);
+    ADD_FAILURE() << "an output_shape of the wrong size was accepted";
+  } catch (const Error& e) {
+    EXPECT_THAT(e.what(), HasSubstr("output_shape holds 4 values, the network gives 3"));
+  }
+  reshaped.output_shape = {1, 1, 3};
+  EXPECT_THAT(nn::OnnxModelBytes(net, reshaped), HasSubstr("Reshape"));
 }
 
 }  // namespace

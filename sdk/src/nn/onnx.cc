@@ -120,8 +120,8 @@ Proto FloatAttr(const std::string& name, float v) {
   return a;
 }
 
-// A float tensor from `count` floats at `data`, already in ONNX's row-major order for `dims`.
-// A tensor of `count` elements of `bytes` each (raw little-endian data, as x86 holds them).
+// A tensor of type `type` from `bytes` bytes at `data`: raw little-endian data, as x86 holds it,
+// already in ONNX's row-major order for `dims`.
 Proto RawTensor(const std::string& name, const std::vector<int64_t>& dims, int64_t type,
                 const void* data, size_t bytes) {
   Proto t;
@@ -131,6 +131,7 @@ Proto RawTensor(const std::string& name, const std::vector<int64_t>& dims, int64
   return t;
 }
 
+// A float tensor from `count` floats at `data`.
 Proto FloatTensor(const std::string& name, const std::vector<int64_t>& dims, const float* data,
                   size_t count) {
   return RawTensor(name, dims, kTensorFloat, data, count * sizeof(float));

@@ -7,24 +7,16 @@
 #include <filesystem>
 #include <random>
 
-#include "component_set.h"
-#include "run_yaml.h"
-#include "squares.h"
+#include "estimators.h"
 
 namespace mimic {
 namespace {
 
 namespace fs = std::filesystem;
 
-class ImitationCnnTest : public test::ComponentsTest {
+class ImitationCnnTest : public test::EstimatorsTest {
  protected:
-  ImitationCnnTest() : ComponentsTest("mimic_cnn", MIMIC_BUILTIN_PLUGIN_DIR) {}
-  void Build(const std::string& estimators_yaml) {
-    ComponentsTest::Build("  cam: {interface: camera, plugin: pattern_camera}\n" + estimators_yaml);
-  }
-  TrainableEstimator& Trainable(const std::string& name) {
-    return dynamic_cast<TrainableEstimator&>(Get<PositionEstimator>(name));
-  }
+  ImitationCnnTest() : EstimatorsTest("mimic_cnn") {}
   // The arrays of a weights file, in order.
   static std::vector<nn::Matrix> Arrays(const fs::path& file) {
     std::vector<nn::Matrix> out;
@@ -104,7 +96,7 @@ TEST_F(ImitationCnnTest, ACheckpointCarriesTheAverage) {
 // estimates through onnx_estimator's heatmap adapter, which sums the cells on its own.
 TEST_F(ImitationCnnTest, SubcellsSumAFinerHeatMapIntoTheGrid) {
   Build("  cnn: {interface: estimator, plugin: imitation_cnn, params: {input: 32, subcells: 2, label_sigma: 0.7}}\n");
-  auto& cnn = Get<PositionEstimator>("cnn");
+  auto& cnn = Estimator("cnn");
   EXPECT_EQ(cnn.grid(), 5);
   std::mt19937_64 rng(3);
   TrainOnSquares(Trainable("cnn"), rng, 100);
@@ -113,7 +105,7 @@ TEST_F(ImitationCnnTest, SubcellsSumAFinerHeatMapIntoTheGrid) {
   const std::unique_ptr<ComponentSet> trained = std::move(components_);
   Build("  onnx: {interface: estimator, plugin: onnx_estimator, params: " + params.substr(0, params.size() - 1) +
         ", model: model.onnx}}\n");
-  auto& onnx = Get<PositionEstimator>("onnx");
+  auto& onnx = Estimator("onnx");
   std::uniform_int_distribution<int> pos(0, 27);
   double error = 0;
   const int frames = 20;

@@ -12,9 +12,7 @@
 #include <opencv2/imgproc.hpp>
 #include <random>
 
-#include "component_set.h"
-#include "run_yaml.h"
-#include "squares.h"
+#include "estimators.h"
 
 namespace mimic {
 namespace {
@@ -22,17 +20,9 @@ namespace {
 using ::testing::HasSubstr;
 namespace fs = std::filesystem;
 
-// Pipelines with a camera the tests never use, and the estimators under test.
-class OnnxTest : public test::ComponentsTest {
+class OnnxTest : public test::EstimatorsTest {
  protected:
-  OnnxTest() : ComponentsTest("mimic_onnx", MIMIC_BUILTIN_PLUGIN_DIR) {}
-  void Build(const std::string& estimators_yaml) {
-    ComponentsTest::Build("  cam: {interface: camera, plugin: pattern_camera}\n" + estimators_yaml);
-  }
-  std::string BuildError(const std::string& estimators_yaml) {
-    return ErrorOf([&] { Build(estimators_yaml); });
-  }
-  PositionEstimator& Estimator(const std::string& name) { return Get<PositionEstimator>(name); }
+  OnnxTest() : EstimatorsTest("mimic_onnx") {}
 };
 
 // The trained imitation CNN, exported, gives the same estimates through OpenCV DNN: the same

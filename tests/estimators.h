@@ -1,14 +1,39 @@
-// Test helper: frames of a bright square on noise, and a few training steps of a trainable
-// estimator on them (so that its outputs are far from uniform).
+// Test helpers for estimators: a fixture that builds estimators beside a camera the tests never
+// use; frames of a bright square on noise, and training steps of a trainable estimator on them
+// (so that its outputs are far from uniform).
 #pragma once
 
 #include <mimic/position_estimator.h>
 
 #include <opencv2/imgproc.hpp>
 #include <random>
+#include <string>
 #include <vector>
 
+#include "component_set.h"
+#include "run_yaml.h"
+
 namespace mimic {
+
+namespace test {
+
+// Pipelines with a camera the tests never use, and the estimators under test.
+class EstimatorsTest : public ComponentsTest {
+ protected:
+  explicit EstimatorsTest(std::string prefix) : ComponentsTest(std::move(prefix), MIMIC_BUILTIN_PLUGIN_DIR) {}
+  void Build(const std::string& estimators_yaml) {
+    ComponentsTest::Build("  cam: {interface: camera, plugin: pattern_camera}\n" + estimators_yaml);
+  }
+  std::string BuildError(const std::string& estimators_yaml) {
+    return ErrorOf([&] { Build(estimators_yaml); });
+  }
+  PositionEstimator& Estimator(const std::string& name) { return Get<PositionEstimator>(name); }
+  TrainableEstimator& Trainable(const std::string& name) {
+    return dynamic_cast<TrainableEstimator&>(Estimator(name));
+  }
+};
+
+}  // namespace test
 
 // A frame with a bright square at (x, y) on noise, w x h.
 inline cv::Mat SquareFrame(int w, int h, int x, int y) {

@@ -62,4 +62,21 @@ void CompleteEstimate(Estimate& e) {
   e.confidence = e.probs[best];
 }
 
+void EstimateFromMap(const float* map, int h, int w, int grid, Estimate& e) {
+  e.grid = grid;
+  e.probs.assign(static_cast<size_t>(grid) * grid, 0.0f);
+  double u = 0.0, v = 0.0;
+  for (int y = 0; y < h; ++y) {
+    const int row = std::min(grid - 1, y * grid / h);
+    for (int x = 0; x < w; ++x) {
+      const float p = map[static_cast<size_t>(y) * w + x];
+      e.probs[static_cast<size_t>(row) * grid + std::min(grid - 1, x * grid / w)] += p;
+      u += p * (x + 0.5) / w;
+      v += p * (y + 0.5) / h;
+    }
+  }
+  CompleteEstimate(e);
+  e.point = {u, v};
+}
+
 }  // namespace mimic

@@ -137,18 +137,7 @@ Status ImitationCnn::Locate(const Frame& frame, Estimate& out) {
     return Status::Ok();
   }
   // A finer heat map: each grid cell sums its subcells; the point is the map's own expectation.
-  out.probs.assign(size_t(grid_) * grid_, 0.0f);
-  double u = 0, v = 0;
-  for (int y = 0; y < outputs_; ++y) {
-    for (int x = 0; x < outputs_; ++x) {
-      const float q = probs_(0, y * outputs_ + x);
-      out.probs[size_t(y / subcells_) * grid_ + x / subcells_] += q;
-      u += q * (x + 0.5) / outputs_;
-      v += q * (y + 0.5) / outputs_;
-    }
-  }
-  CompleteEstimate(out);
-  out.point = {u, v};
+  EstimateFromMap(probs_.data(), outputs_, outputs_, grid_, out);
   return Status::Ok();
 }
 

@@ -174,18 +174,8 @@ Status OnnxEstimator::Locate(const Frame& frame, Estimate& out) {
     CompleteEstimate(out);
     return Status::Ok();
   }
-  double u = 0, v = 0;
-  for (int y = 0; y < map_h_; ++y) {
-    const int row = std::min(grid_ - 1, y * grid_ / map_h_);
-    for (int x = 0; x < map_w_; ++x) {
-      const double p = values_[size_t(y) * map_w_ + x] / sum;
-      out.probs[size_t(row) * grid_ + std::min(grid_ - 1, x * grid_ / map_w_)] += float(p);
-      u += p * (x + 0.5) / map_w_;
-      v += p * (y + 0.5) / map_h_;
-    }
-  }
-  CompleteEstimate(out);
-  out.point = {u, v};  // the map's own expected position, finer than the cells
+  for (float& v : values_) v = float(v / sum);
+  EstimateFromMap(values_.data(), map_h_, map_w_, grid_, out);
   return Status::Ok();
 }
 

@@ -63,6 +63,11 @@ struct Estimate {
 // with a positive sum; they are renormalised to sum 1).
 void CompleteEstimate(Estimate& estimate);
 
+// Fills `estimate` (grid cells, cell, confidence) from a probability map of h x w values over the
+// image, row-major, summing to 1: each cell sums the map's values that fall in it, and the point
+// is the map's own expected position, finer than the cells.
+void EstimateFromMap(const float* map, int h, int w, int grid, Estimate& estimate);
+
 enum class JointType { kRevolute, kContinuous, kPrismatic };
 const char* ToString(JointType type);
 

@@ -1,5 +1,6 @@
-// imitation_cnn's training options: the moving average of the weights (`average`) and the finer
-// heat map (`subcells`), each through the plugin as a pipeline builds it.
+// imitation_cnn's training options: the moving average of the weights (`average`), the finer heat map
+// (`subcells`) and the loss on its expected point (`point_loss`), each through the plugin as a
+// pipeline builds it.
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 #include <mimic/nn/blob_file.h>
@@ -132,11 +133,58 @@ TEST_F(ImitationCnnTest, SubcellsSumAFinerHeatMapIntoTheGrid) {
   EXPECT_LT(error, 0.6) << "mean distance from the square, in cells: the heat map has not learnt where it is";
 }
 
+// `point_loss: w` adds w times the expected point's L1 error (u and v, in grid cells) to the
+// loss: from the same weights, on the same batch, the two losses differ by w times the error of
+// the points Locate gives for those frames, and the point loss changes the step.
+TEST_F(ImitationCnnTest, ThePointLossAddsTheExpectedPointsError) {
+  std::vector<cv::Mat> images;
+  std::vector<ImagePoint> points;
+  std::vector<int> cells;
+  for (int i = 0; i < 8; ++i) {
+    cv::theRNG().state = 40 + i;
+    images.push_back(SquareFrame(32, 32, 3 * i, 25 - 3 * i));
+    points.push_back({(3 * i + 2) / 32.0, (27 - 3 * i) / 32.0});
+    cells.push_back(CellOf(points.back().u, points.back().v, 5));
+  }
+  Build("  plain: {interface: estimator, plugin: imitation_cnn, params: {input: 32, subcells: 2}}\n"
+        "  with: {interface: estimator, plugin: imitation_cnn, params: {input: 32, subcells: 2, point_loss: 4}}\n"
+        "  twin: {interface: estimator, plugin: imitation_cnn, params: {input: 32, subcells: 2}}\n");
+  std::mt19937_64 rng(3);
+  TrainOnSquares(Trainable("plain"), rng, 20);  // a start far from uniform, shared by all three
+  dynamic_cast<TrainableEstimator&>(Estimator("plain")).SaveWeights(dir_ / "start.bin");
+  for (const char* name : {"with", "twin"}) {
+    Trainable(name).LoadWeights(dir_ / "start.bin");
+    Trainable(name).BeginTraining(1, 3e-3);
+  }
+  double error = 0;
+  for (size_t i = 0; i < images.size(); ++i) {
+    Frame frame;
+    frame.image = images[i];
+    Estimate e;
+    ASSERT_TRUE(Estimator("with").Locate(frame, e).ok());
+    error += 5 * (std::abs(e.point.u - points[i].u) + std::abs(e.point.v - points[i].v)) / double(images.size());
+  }
+  EXPECT_GT(error, 0.05);
+  const double plain = Trainable("plain").TrainBatch(images, points, cells);
+  const double with = Trainable("with").TrainBatch(images, points, cells);
+  EXPECT_NEAR(with - plain, 4 * error, 1e-4);
+  // The step: `twin` starts where `with` does and takes the step without the point loss.
+  EXPECT_NEAR(Trainable("twin").TrainBatch(images, points, cells), plain, 1e-6);
+  Estimate a, b;
+  Frame frame;
+  frame.image = images[0];
+  ASSERT_TRUE(Estimator("twin").Locate(frame, a).ok());
+  ASSERT_TRUE(Estimator("with").Locate(frame, b).ok());
+  EXPECT_GT(std::abs(a.point.u - b.point.u) + std::abs(a.point.v - b.point.v), 1e-6) << "the point loss moved no weight";
+}
+
 TEST_F(ImitationCnnTest, BadOptionsNameTheParameter) {
   EXPECT_THAT(BuildError("  cnn: {interface: estimator, plugin: imitation_cnn, params: {subcells: 0}}\n"),
               ::testing::HasSubstr("subcells"));
   EXPECT_THAT(BuildError("  cnn: {interface: estimator, plugin: imitation_cnn, params: {average: 1.5}}\n"),
               ::testing::HasSubstr("average"));
+  EXPECT_THAT(BuildError("  cnn: {interface: estimator, plugin: imitation_cnn, params: {point_loss: -1}}\n"),
+              ::testing::HasSubstr("point_loss"));
 }
 
 }  // namespace

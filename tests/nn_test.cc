@@ -277,6 +277,31 @@ TEST(Losses, SoftmaxCrossEntropyGradient) {
   EXPECT_THROW(SoftmaxCrossEntropy(logits, std::vector<int>{0, 1, 2, 9}, nullptr), Error);
 }
 
+TEST(Losses, HeatmapPointL1GradientAndValue) {
+  std::mt19937_64 rng(3);
+  Matrix logits(3, 9), targets(3, 2);
+  Randomize(logits, rng);
+  targets << 0.2f, 4.1f, 2.5f, 0.3f, 4.9f, 4.9f;  // a 3x3 map over a square of side 5
+  Matrix grad;
+  const double loss = HeatmapPointL1(logits, 3, 5.0, targets, &grad);
+  const float eps = 1e-3f;
+  for (Eigen::Index i = 0; i < logits.size(); ++i) {
+    Matrix up = logits, down = logits;
+    up.data()[i] += eps;
+    down.data()[i] -= eps;
+    const double numeric = (HeatmapPointL1(up, 3, 5.0, targets, nullptr) - HeatmapPointL1(down, 3, 5.0, targets, nullptr)) / (2 * eps);
+    EXPECT_NEAR(grad.data()[i], numeric, 1e-3);
+  }
+  // A map peaked on one cell puts the point on its centre: cell 5 (u 2, v 1) of side 5/3.
+  Matrix peaked = Matrix::Constant(1, 9, -40.0f), at(1, 2);
+  peaked(0, 5) = 40.0f;
+  at << float(2.5 * 5.0 / 3.0) + 0.25f, float(1.5 * 5.0 / 3.0) - 0.5f;
+  EXPECT_NEAR(HeatmapPointL1(peaked, 3, 5.0, at, nullptr), 0.75, 1e-5);
+  EXPECT_GT(loss, 0.0);
+  EXPECT_THROW(HeatmapPointL1(logits, 4, 5.0, targets, nullptr), Error);
+  EXPECT_THROW(HeatmapPointL1(logits, 3, 5.0, Matrix(2, 2), nullptr), Error);
+}
+
 TEST(Losses, SoftTargetCrossEntropyGradientAndOneHotAgreement) {
   std::mt19937_64 rng(2);
   Matrix logits(3, 4), targets(3, 4);

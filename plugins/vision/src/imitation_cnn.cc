@@ -26,6 +26,11 @@ ParamSchema ImitationCnn::Schema() {
                                 "over subcells) around the labelled point over the output cells' centres; "
                                 "0: the labelled cell only (the paper)")
       .Range(0, 5);
+  s.Double("point_loss", 0.0,
+           "add this weight times the mean absolute error of the map's expected point (u and v, in grid cells) "
+           "to the loss: a first-order signal for the point's sub-cell position, which the cross-entropy "
+           "alone gives only weakly (integral regression); 0: off")
+      .Range(0, 100);
   s.Double("average", 0.0,
            "keep an exponential moving average of the weights with this decay per training step (e.g. 0.998: "
            "about the last 500 steps) and use it to locate, validate and save; 0: the trained weights themselves")
@@ -45,6 +50,7 @@ ImitationCnn::ImitationCnn(const ComponentContext& ctx) {
   input_ = static_cast<int>(p.GetInt("input"));
   weight_decay_ = p.GetDouble("weight_decay");
   label_sigma_ = p.GetDouble("label_sigma");
+  point_loss_ = p.GetDouble("point_loss");
   subcells_ = static_cast<int>(p.GetInt("subcells"));
   outputs_ = grid_ * subcells_;
   const std::string where = "component '" + ctx.name() + "' (imitation_cnn)";
@@ -179,6 +185,12 @@ double ImitationCnn::TrainBatch(const std::vector<cv::Mat>& images, const std::v
     fine_cells_.resize(size_t(n));
     for (int i = 0; i < n; ++i) fine_cells_[size_t(i)] = CellOf(points[i].u, points[i].v, k);
     loss = nn::SoftmaxCrossEntropy(logits.m, fine_cells_, &grad_logits_);
+  }
+  if (point_loss_ > 0) {
+    point_targets_.resize(n, 2);
+    for (int i = 0; i < n; ++i) point_targets_.row(i) << float(points[i].u * grid_), float(points[i].v * grid_);
+    loss += point_loss_ * nn::HeatmapPointL1(logits.m, k, grid_, point_targets_, &grad_point_);
+    grad_logits_ += float(point_loss_) * grad_point_;
   }
   if (!std::isfinite(loss)) throw Error("imitation_cnn: the training loss is " + std::to_string(loss) + "; stopping (lower the learning rate?)");
   grad_.Resize(n, net_->output_shape());

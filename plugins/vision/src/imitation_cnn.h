@@ -46,6 +46,7 @@ class ImitationCnn : public PositionEstimator, public TrainableEstimator, public
   double weight_decay_;
   double average_decay_;  // 0: no averaged copy
   double label_sigma_;  // output cells; 0: one-hot targets
+  double point_loss_;   // weight of the expected point's L1 error; 0: off
   int subcells_;        // outputs per grid cell along each side
   int outputs_;         // grid_ * subcells_: the output lattice's side
   std::vector<int> fine_cells_;
@@ -59,7 +60,7 @@ class ImitationCnn : public PositionEstimator, public TrainableEstimator, public
   bool bf16_stale_ = false;
   // Workspace (no allocation per Locate once sized).
   nn::Tensor one_, batch_, grad_;
-  nn::Matrix probs_, grad_logits_, targets_;
+  nn::Matrix probs_, grad_logits_, targets_, point_targets_, grad_point_;
   cv::Mat resized_, floats_;
 };
 

@@ -49,6 +49,39 @@ double SoftmaxCrossEntropy(const Matrix& logits, const Matrix& targets, Matrix* 
   return loss;
 }
 
+double HeatmapPointL1(const Matrix& logits, int side, double span, const Matrix& targets, Matrix* grad) {
+  if (side <= 0 || logits.cols() != Eigen::Index(side) * side) {
+    throw Error("HeatmapPointL1: " + std::to_string(logits.cols()) + " logits per row are not a " +
+                std::to_string(side) + "x" + std::to_string(side) + " map");
+  }
+  if (targets.rows() != logits.rows() || targets.cols() != 2) {
+    throw Error("HeatmapPointL1: targets must be one (u, v) row per row of logits");
+  }
+  Matrix probs;
+  Softmax(logits, probs);
+  const Eigen::Index n = logits.rows(), k = logits.cols();
+  const double cell = span / side;
+  if (grad) grad->resize(n, k);
+  double loss = 0.0;
+  for (Eigen::Index i = 0; i < n; ++i) {
+    double eu = 0.0, ev = 0.0;
+    for (Eigen::Index j = 0; j < k; ++j) {
+      eu += probs(i, j) * (double(j % side) + 0.5) * cell;
+      ev += probs(i, j) * (double(j / side) + 0.5) * cell;
+    }
+    const double du = eu - targets(i, 0), dv = ev - targets(i, 1);
+    loss += std::abs(du) + std::abs(dv);
+    if (!grad) continue;
+    // d E / d logit_j = p_j (centre_j - E).
+    const double su = (du > 0) - (du < 0), sv = (dv > 0) - (dv < 0);
+    for (Eigen::Index j = 0; j < k; ++j) {
+      const double xu = (double(j % side) + 0.5) * cell, xv = (double(j / side) + 0.5) * cell;
+      (*grad)(i, j) = float(probs(i, j) * (su * (xu - eu) + sv * (xv - ev)) / double(n));
+    }
+  }
+  return loss / double(n);
+}
+
 double MeanSquaredError(const Matrix& pred, const Matrix& target, Matrix* grad) {
   if (pred.rows() != target.rows() || pred.cols() != target.cols()) {
     throw Error("MeanSquaredError: shapes differ");

@@ -22,6 +22,13 @@ double SoftmaxCrossEntropy(const Matrix& logits, const std::vector<int>& labels,
 // batch of -sum_k targets_k log softmax(logits)_k.
 double SoftmaxCrossEntropy(const Matrix& logits, const Matrix& targets, Matrix* grad);
 
+// The expected position of softmax heat maps (integral regression): each row of `logits` is a
+// side x side map, row-major from the top left, over a square of size `span` (cell j's centre is
+// ((j % side + 0.5), (j / side + 0.5)) * span / side). Mean over the batch of |E_u - u*| + |E_v - v*|,
+// E = sum_j softmax_j centre_j, for the targets' rows (u*, v*) in [0, span]; `grad` gets
+// d loss / d logits (zero where a coordinate is exact).
+double HeatmapPointL1(const Matrix& logits, int side, double span, const Matrix& targets, Matrix* grad);
+
 // Mean over all elements of (pred - target)^2; `grad` gets d loss / d pred.
 double MeanSquaredError(const Matrix& pred, const Matrix& target, Matrix* grad);
 

@@ -6,8 +6,13 @@
 # hand's box reaches down to the button, where the demonstration ends; human_demo shows a new
 # person (hand size, skin tone) every 30 frames, and collect moves the button behind the hands
 # every 30. The gripper, the harder of the two, gets twice the frames. The CNN learns a 20x20 heat
-# map summed into the 5x5 cells (subcells: 4) and keeps a moving average of its weights.
-#   build/bin/mimic run configs/estimator_large.yaml     (16,000 + 8,000 frames)
+# map summed into the 5x5 cells (subcells: 4), whose expected point is also trained directly
+# (point_loss: 4), and keeps a moving average of its weights. Two such networks from different
+# seeds (their names) are trained, each on its own split of the frames, and averaged by an
+# ensemble, which looks at the demonstration.
+#   build/bin/mimic run configs/estimator_large.yaml     (32,000 + 16,000 frames)
+# cnn_b trains on one thread: docs/RESULTS.md's figures come from the two networks trained at
+# once, one per core; with every core it would train faster, but not to the same bits.
 name: estimator_large
 seed: 1
 components:
@@ -34,12 +39,23 @@ components:
   cnn:
     interface: estimator
     plugin: imitation_cnn
-    params: {grid: 5, subcells: 4, label_sigma: 1.0, average: 0.998}
+    params: {grid: 5, subcells: 4, label_sigma: 1.0, point_loss: 4, average: 0.998}
+  cnn_b:
+    interface: estimator
+    plugin: imitation_cnn
+    params: {grid: 5, subcells: 4, label_sigma: 1.0, point_loss: 4, average: 0.998, threads: 1}
+  both:
+    interface: estimator
+    plugin: ensemble
+    params: {members: [cnn, cnn_b]}
 stages:
   - stage: collect
-    params: {robot: arm, robot_camera: camera, hand_camera: hands, robot_frames: 16000, hand_frames: 8000}
+    params: {robot: arm, robot_camera: camera, hand_camera: hands, robot_frames: 32000, hand_frames: 16000}
   - stage: train_estimator
-    params: {estimator: cnn, epochs: 45, patience: 8}
+    params: {estimator: cnn, epochs: 30, patience: 8}
+  - stage: train_estimator
+    name: train_b
+    params: {estimator: cnn_b, epochs: 30, patience: 8}
   - stage: preview
     name: demo_view
-    params: {camera: demo, estimator: cnn, frames: 181}
+    params: {camera: demo, estimator: both, frames: 181}

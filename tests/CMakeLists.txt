@@ -35,6 +35,7 @@ add_executable(mimic_tests
   loop_test.cc
   onnx_test.cc
   imitation_cnn_test.cc
+  ensemble_test.cc
   types_test.cc
 )
 target_link_libraries(mimic_tests PRIVATE mimic_core mimic::nn opencv_videoio GTest::gtest_main GTest::gmock)

@@ -27,6 +27,9 @@ std::string TypeText(const ParamSpec& s) {
   if (s.type == ParamType::kComponent) {
     return std::string("component(") + ToString(s.component_interface) + ")";
   }
+  if (s.type == ParamType::kComponentList) {
+    return std::string("list of component(") + ToString(s.component_interface) + ")";
+  }
   return ToString(s.type);
 }
 
@@ -68,7 +71,7 @@ nlohmann::json SchemaJson(const ParamSchema& schema) {
     if (!s.unit.empty()) p["unit"] = s.unit;
     if (!s.choices.empty()) p["choices"] = s.choices;
     if (s.size) p["size"] = *s.size;
-    if (s.type == ParamType::kComponent) p["interface"] = ToString(s.component_interface);
+    if (s.type == ParamType::kComponent || s.type == ParamType::kComponentList) p["interface"] = ToString(s.component_interface);
     out.push_back(std::move(p));
   }
   return out;

@@ -107,7 +107,8 @@ std::optional<ParamValue> ConvertParam(const ParamSpec& spec, const YAML::Node& 
       value = std::move(list);
       break;
     }
-    case ParamType::kStringList: {
+    case ParamType::kStringList:
+    case ParamType::kComponentList: {
       std::vector<std::string> list;
       if (node.IsScalar()) {
         list.push_back(node.Scalar());  // a single word is a list of one
@@ -218,6 +219,14 @@ class Validator {
         const std::string& target = std::get<std::string>(*value);
         if (!target.empty() && !CheckReference(owner, *spec, target, e.value_mark)) continue;
         if (!target.empty() && depends_on) depends_on->push_back(target);
+      }
+      if (spec->type == ParamType::kComponentList) {
+        bool ok = true;
+        for (const std::string& target : std::get<std::vector<std::string>>(*value)) {
+          ok = CheckReference(owner, *spec, target, e.value_mark) && ok;
+          if (depends_on) depends_on->push_back(target);
+        }
+        if (!ok) continue;
       }
       params.Set(e.key, std::move(*value));
     }

@@ -1,5 +1,5 @@
 mimic_add_plugin(mimic_vision
-  SOURCES src/register.cc src/color_marker.cc src/imitation_cnn.cc
+  SOURCES src/register.cc src/color_marker.cc src/ensemble.cc src/imitation_cnn.cc
   LINK opencv_core opencv_imgproc mimic::nn)
 
 # A library of its own: OpenCV DNN (and the protobuf runtime it carries) is loaded only by

@@ -65,12 +65,21 @@ Component* ComponentContext::ResolveRaw(const std::string& param) const {
   if (target.empty()) {
     throw Error("component '" + name_ + "': parameter '" + param + "' names no component");
   }
+  return Named(param, target);
+}
+
+Component* ComponentContext::Named(const std::string& param, const std::string& target) const {
   Component* c = lookup_ ? lookup_(target) : nullptr;
   if (c == nullptr) {
     throw Error("component '" + name_ + "': parameter '" + param + "' names '" + target +
                 "', which has not been built");
   }
   return c;
+}
+
+void ComponentContext::ThrowWrongType(const std::string& param, const std::string& target) const {
+  throw Error("component '" + name_ + "' (" + plugin_ + "): '" + target + "' in '" + param +
+              "' is not of the kind this plugin needs");
 }
 
 void ComponentContext::ThrowWrongType(const std::string& param) const {

@@ -17,6 +17,7 @@ const char* ToString(ParamType type) {
     case ParamType::kDoubleList: return "list of double";
     case ParamType::kStringList: return "list of string";
     case ParamType::kComponent: return "component";
+    case ParamType::kComponentList: return "list of component";
   }
   return "?";
 }
@@ -135,6 +136,13 @@ ParamSpec& ParamSchema::Component(const std::string& name, Interface interface,
   return Add(std::move(spec));
 }
 
+ParamSpec& ParamSchema::ComponentList(const std::string& name, Interface interface,
+                                      const std::string& doc) {
+  ParamSpec spec = MakeSpec(name, ParamType::kComponentList, doc, ParamValue(std::vector<std::string>{}));
+  spec.component_interface = interface;
+  return Add(std::move(spec));
+}
+
 const ParamSpec* ParamSchema::Find(const std::string& name) const {
   for (const ParamSpec& s : specs_) {
     if (s.name == name) return &s;
@@ -179,6 +187,7 @@ std::string CheckValue(const ParamSpec& spec, const ParamValue& value) {
       }
       break;
     case ParamType::kStringList:
+    case ParamType::kComponentList:
       if (auto* v = std::get_if<std::vector<std::string>>(&value)) {
         if (spec.size && v->size() != *spec.size) {
           return "list must have " + std::to_string(*spec.size) + " elements, got " +

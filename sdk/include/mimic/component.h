@@ -6,6 +6,7 @@
 #include <functional>
 #include <string>
 #include <utility>
+#include <vector>
 
 #include "mimic/error.h"
 #include "mimic/interface.h"
@@ -57,6 +58,19 @@ class ComponentContext {
     if (t == nullptr) ThrowWrongType(param);
     return *t;
   }
+  // The components named by kComponentList parameter `param`, in order, each as T (mimic::Error
+  // names the one that is not a T).
+  template <class T>
+  std::vector<T*> ResolveList(const std::string& param) const {
+    std::vector<T*> out;
+    for (const std::string& target : params_.GetStrings(param)) {
+      T* t = dynamic_cast<T*>(Named(param, target));
+      if (t == nullptr) ThrowWrongType(param, target);
+      out.push_back(t);
+    }
+    return out;
+  }
+
   // Like Resolve, but nullptr when an Optional() parameter is empty.
   template <class T>
   T* ResolveOptional(const std::string& param) const {
@@ -66,7 +80,9 @@ class ComponentContext {
 
  private:
   Component* ResolveRaw(const std::string& param) const;
+  Component* Named(const std::string& param, const std::string& target) const;
   [[noreturn]] void ThrowWrongType(const std::string& param) const;
+  [[noreturn]] void ThrowWrongType(const std::string& param, const std::string& target) const;
 
   std::string name_;
   std::string plugin_;

@@ -39,6 +39,7 @@ enum class ParamType {
   kDoubleList,  // [1.0, 2.0]; Range applies to every element
   kStringList,
   kComponent,   // the name of another component of the pipeline, of a given interface
+  kComponentList,  // names of other components, each of a given interface (a list of strings)
 };
 
 const char* ToString(ParamType type);
@@ -59,7 +60,7 @@ struct ParamSpec {
   std::string unit;                         // "px", "rad/s", "1" ...; shown by inspect
   std::vector<std::string> choices;         // allowed words of a kString (empty: any)
   std::optional<size_t> size;               // exact length of a list, if fixed
-  Interface component_interface = Interface::kCamera;  // for kComponent
+  Interface component_interface = Interface::kCamera;  // for kComponent and kComponentList
 
   bool required() const { return !default_value.has_value(); }
 
@@ -91,6 +92,8 @@ class ParamSchema {
   ParamSpec& StringList(const std::string& name, std::vector<std::string> default_value,
                         const std::string& doc);
   ParamSpec& Component(const std::string& name, Interface interface, const std::string& doc);
+  // Names of components of `interface` (default: none); the host builds them first.
+  ParamSpec& ComponentList(const std::string& name, Interface interface, const std::string& doc);
 
   const std::vector<ParamSpec>& specs() const { return specs_; }
   const ParamSpec* Find(const std::string& name) const;

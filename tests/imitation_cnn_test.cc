@@ -151,7 +151,7 @@ TEST_F(ImitationCnnTest, ThePointLossAddsTheExpectedPointsError) {
         "  twin: {interface: estimator, plugin: imitation_cnn, params: {input: 32, subcells: 2}}\n");
   std::mt19937_64 rng(3);
   TrainOnSquares(Trainable("plain"), rng, 20);  // a start far from uniform, shared by all three
-  dynamic_cast<TrainableEstimator&>(Estimator("plain")).SaveWeights(dir_ / "start.bin");
+  Trainable("plain").SaveWeights(dir_ / "start.bin");
   for (const char* name : {"with", "twin"}) {
     Trainable(name).LoadWeights(dir_ / "start.bin");
     Trainable(name).BeginTraining(1, 3e-3);

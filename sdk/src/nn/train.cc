@@ -61,13 +61,15 @@ double HeatmapPointL1(const Matrix& logits, int side, double span, const Matrix&
   Softmax(logits, probs);
   const Eigen::Index n = logits.rows(), k = logits.cols();
   const double cell = span / side;
+  auto cu = [&](Eigen::Index j) { return (double(j % side) + 0.5) * cell; };
+  auto cv = [&](Eigen::Index j) { return (double(j / side) + 0.5) * cell; };
   if (grad) grad->resize(n, k);
   double loss = 0.0;
   for (Eigen::Index i = 0; i < n; ++i) {
     double eu = 0.0, ev = 0.0;
     for (Eigen::Index j = 0; j < k; ++j) {
-      eu += probs(i, j) * (double(j % side) + 0.5) * cell;
-      ev += probs(i, j) * (double(j / side) + 0.5) * cell;
+      eu += probs(i, j) * cu(j);
+      ev += probs(i, j) * cv(j);
     }
     const double du = eu - targets(i, 0), dv = ev - targets(i, 1);
     loss += std::abs(du) + std::abs(dv);
@@ -75,8 +77,7 @@ double HeatmapPointL1(const Matrix& logits, int side, double span, const Matrix&
     // d E / d logit_j = p_j (centre_j - E).
     const double su = (du > 0) - (du < 0), sv = (dv > 0) - (dv < 0);
     for (Eigen::Index j = 0; j < k; ++j) {
-      const double xu = (double(j % side) + 0.5) * cell, xv = (double(j / side) + 0.5) * cell;
-      (*grad)(i, j) = float(probs(i, j) * (su * (xu - eu) + sv * (xv - ev)) / double(n));
+      (*grad)(i, j) = float(probs(i, j) * (su * (cu(j) - eu) + sv * (cv(j) - ev)) / double(n));
     }
   }
   return loss / double(n);

@@ -10,6 +10,7 @@
 #include <sstream>
 #include <thread>
 
+#include <mimic/csv.h>
 #include <mimic/dataset.h>
 #include <mimic/files.h>
 #include <mimic/stop.h>
@@ -204,6 +205,39 @@ TEST_F(TrainingTest, TheCnnLearnsAndTheRunFolderHasItsPictures) {
   EXPECT_EQ(preview["frames_off_borders"].get<double>(), off);
   EXPECT_DOUBLE_EQ(preview["cell_accuracy_off_borders"].get<double>(), double(off_hit) / off);
   EXPECT_TRUE(preview.contains("cell_accuracy_hand"));
+}
+
+// Fine-tuning: a second train_estimator stage on the same estimator starts from the weights the
+// first one kept, here on new frames from a second collect (the dataset the last collect made).
+// Its first epoch is then already as good as the first stage's end, where the first stage's own
+// first epoch, from random weights, was not.
+TEST_F(TrainingTest, ASecondTrainingOfTheSameEstimatorStartsFromItsWeights) {
+  std::string yaml = test::LearnPipeline(6);
+  const std::string more = R"(  - stage: collect
+    name: more
+    params: {hand_camera: cam, robot_frames: 0, hand_frames: 300, grid: 2}
+  - stage: train_estimator
+    name: tune
+    params: {estimator: cnn, epochs: 1, patience: 1000, learning_rate: 0.0003}
+)";
+  yaml.insert(yaml.find("  - stage: preview"), more);
+  ASSERT_EQ(Run(yaml), kExitOk);
+  const auto s = Summary();
+  ASSERT_EQ(s["stages"].size(), 5u);
+  const auto first_epoch_accuracy = [this](const char* stage) {
+    const auto rows = ReadCsvRows(dir_ / "run" / stage / "metrics.csv");
+    EXPECT_FALSE(rows.empty()) << stage;
+    return rows.empty() ? 0.0 : std::stod(rows.front().at(3));
+  };
+  const double scratch = first_epoch_accuracy("02_train_estimator");
+  const double trained = s["stages"][1]["metrics"]["val_accuracy"];
+  const double tuned = first_epoch_accuracy("04_tune");
+  RecordProperty("first_epoch_from_scratch", std::to_string(scratch));
+  RecordProperty("first_epoch_fine_tuned", std::to_string(tuned));
+  EXPECT_LT(scratch, trained - 0.1) << "one epoch from random weights should not have learnt it yet";
+  EXPECT_GT(tuned, trained - 0.05) << "the second training should start where the first ended";
+  EXPECT_NE(s["stages"][2]["artifacts"]["dataset"], s["stages"][0]["artifacts"]["dataset"]);
+  EXPECT_EQ(s["stages"][3]["metrics"]["train_frames"].get<double>() + s["stages"][3]["metrics"]["val_frames"].get<double>(), 300.0);
 }
 
 TEST_F(TrainingTest, AnInterruptedRunResumesFromItsLastCheckpoint) {

@@ -9,9 +9,10 @@
 # map summed into the 5x5 cells (subcells: 4), whose expected point is also trained directly
 # (point_loss: 4), and keeps a moving average of its weights. Two such networks from different
 # seeds (their names) are trained, each on its own split of the frames; then both are
-# fine-tuned on new frames (collect_more: 32,000 + 8,000 more, from its own seed) at a quarter of
-# the learning rate, and averaged by an ensemble, which looks at the demonstration.
-#   build/bin/mimic run configs/estimator_large.yaml     (48,000 + 40,000 frames; about 2.5 h here)
+# fine-tuned twice, each time on new frames (collect_more, collect_more_2: 32,000 + 8,000 more
+# each, from their own seeds) at a quarter, then an eighth of the first learning rate; an
+# ensemble averages the two, and looks at the demonstration.
+#   build/bin/mimic run configs/estimator_large.yaml     (48,000 + 2 x 40,000 frames; about 3 h here)
 # cnn_b trains on one thread: docs/RESULTS.md's figures come from the two networks trained at
 # once, one per core; with every core it would train faster, but not to the same bits.
 name: estimator_large
@@ -66,6 +67,15 @@ stages:
   - stage: train_estimator
     name: tune_b
     params: {estimator: cnn_b, epochs: 12, patience: 5, learning_rate: 0.00025}
+  - stage: collect
+    name: collect_more_2
+    params: {robot: arm, robot_camera: camera, hand_camera: hands, robot_frames: 32000, hand_frames: 8000}
+  - stage: train_estimator
+    name: tune_2
+    params: {estimator: cnn, epochs: 10, patience: 4, learning_rate: 0.000125}
+  - stage: train_estimator
+    name: tune_2_b
+    params: {estimator: cnn_b, epochs: 10, patience: 4, learning_rate: 0.000125}
   - stage: preview
     name: demo_view
     params: {camera: demo, estimator: both, frames: 181}

@@ -211,15 +211,18 @@ TEST_F(TrainingTest, TheCnnLearnsAndTheRunFolderHasItsPictures) {
 // first one kept, here on new frames from a second collect (the dataset the last collect made).
 // Its first epoch is then already as good as the first stage's end, where the first stage's own
 // first epoch, from random weights, was not.
-TEST_F(TrainingTest, ASecondTrainingOfTheSameEstimatorStartsFromItsWeights) {
-  std::string yaml = test::LearnPipeline(6);
-  const std::string more = R"(  - stage: collect
+// The stages of a fine-tuning (the names give the seeds).
+constexpr char kFineTuneStages[] = R"(  - stage: collect
     name: more
     params: {hand_camera: cam, robot_frames: 0, hand_frames: 300, grid: 2}
   - stage: train_estimator
     name: tune
     params: {estimator: cnn, epochs: 1, patience: 1000, learning_rate: 0.0003}
 )";
+
+TEST_F(TrainingTest, ASecondTrainingOfTheSameEstimatorStartsFromItsWeights) {
+  std::string yaml = test::LearnPipeline(6);
+  const std::string more = kFineTuneStages;
   yaml.insert(yaml.find("  - stage: preview"), more);
   ASSERT_EQ(Run(yaml), kExitOk);
   const auto s = Summary();
@@ -238,6 +241,35 @@ TEST_F(TrainingTest, ASecondTrainingOfTheSameEstimatorStartsFromItsWeights) {
   EXPECT_GT(tuned, trained - 0.05) << "the second training should start where the first ended";
   EXPECT_NE(s["stages"][2]["artifacts"]["dataset"], s["stages"][0]["artifacts"]["dataset"]);
   EXPECT_EQ(s["stages"][3]["metrics"]["train_frames"].get<double>() + s["stages"][3]["metrics"]["val_frames"].get<double>(), 300.0);
+}
+
+// What docs/RESULTS.md's fine-tuning figures rest on: a fine-tuning run as a pipeline of its own,
+// the component given the first training's weights.bin, gives the bits the same stages give at
+// the end of the whole pipeline (the same weights.bin, the same metrics), the collected frames
+// included: the seeds come from the names, and Reset reseeds the camera.
+TEST_F(TrainingTest, FineTuningFromWeightsFileMatchesTheStagesInOnePipeline) {
+  std::string whole = test::LearnPipeline(3);
+  whole.insert(whole.find("  - stage: preview"), kFineTuneStages);
+  ASSERT_EQ(Run(whole), kExitOk);
+  fs::rename(dir_ / "run", dir_ / "whole");
+
+  std::string alone = test::LearnPipeline(3);
+  const std::string hidden = "hidden: 16}";
+  ASSERT_NE(alone.find(hidden), std::string::npos);
+  alone.replace(alone.find(hidden), hidden.size(),
+                "hidden: 16, weights: " + (dir_ / "whole/02_train_estimator/weights.bin").string() + "}");
+  alone = alone.substr(0, alone.find("stages:\n") + 8) + kFineTuneStages;
+  ASSERT_EQ(Run(alone), kExitOk);
+
+  EXPECT_EQ(ReadFile(dir_ / "whole/03_more/dataset/labels.csv"), ReadFile(dir_ / "run/01_more/dataset/labels.csv"));
+  EXPECT_TRUE(ReadFile(dir_ / "whole/03_more/dataset/images/000000.png") == ReadFile(dir_ / "run/01_more/dataset/images/000000.png"))
+      << "the first collected frame differs";
+  EXPECT_TRUE(ReadFile(dir_ / "whole/04_tune/weights.bin") == ReadFile(dir_ / "run/02_tune/weights.bin")) << "weights.bin differ";
+  const auto a = ReadCsvRows(dir_ / "whole/04_tune/metrics.csv"), b = ReadCsvRows(dir_ / "run/02_tune/metrics.csv");
+  ASSERT_EQ(a.size(), 1u);
+  ASSERT_EQ(b.size(), 1u);
+  EXPECT_EQ(std::vector<std::string>(a[0].begin(), a[0].end() - 1), std::vector<std::string>(b[0].begin(), b[0].end() - 1))
+      << "every column but the seconds";
 }
 
 TEST_F(TrainingTest, AnInterruptedRunResumesFromItsLastCheckpoint) {

@@ -207,11 +207,8 @@ TEST_F(TrainingTest, TheCnnLearnsAndTheRunFolderHasItsPictures) {
   EXPECT_TRUE(preview.contains("cell_accuracy_hand"));
 }
 
-// Fine-tuning: a second train_estimator stage on the same estimator starts from the weights the
-// first one kept, here on new frames from a second collect (the dataset the last collect made).
-// Its first epoch is then already as good as the first stage's end, where the first stage's own
-// first epoch, from random weights, was not.
-// The stages of a fine-tuning (the names give the seeds).
+// The stages of a fine-tuning: new frames, then a second training of `cnn` (the names give the
+// seeds).
 constexpr char kFineTuneStages[] = R"(  - stage: collect
     name: more
     params: {hand_camera: cam, robot_frames: 0, hand_frames: 300, grid: 2}
@@ -220,10 +217,13 @@ constexpr char kFineTuneStages[] = R"(  - stage: collect
     params: {estimator: cnn, epochs: 1, patience: 1000, learning_rate: 0.0003}
 )";
 
+// Fine-tuning: a second train_estimator stage on the same estimator starts from the weights the
+// first one kept, here on new frames from a second collect (the dataset the last collect made).
+// Its first epoch is then already as good as the first stage's end, where the first stage's own
+// first epoch, from random weights, was not.
 TEST_F(TrainingTest, ASecondTrainingOfTheSameEstimatorStartsFromItsWeights) {
   std::string yaml = test::LearnPipeline(6);
-  const std::string more = kFineTuneStages;
-  yaml.insert(yaml.find("  - stage: preview"), more);
+  yaml.insert(yaml.find("  - stage: preview"), kFineTuneStages);
   ASSERT_EQ(Run(yaml), kExitOk);
   const auto s = Summary();
   ASSERT_EQ(s["stages"].size(), 5u);

@@ -79,6 +79,51 @@ TEST(Pipeline, ResolvedYamlRoundTrips) {
   }
 }
 
+// Lists of paths and maps: relative paths are the pipeline folder's (/configs), a map of numbers
+// may also be given as a list, and every value is checked against the range.
+TEST(Pipeline, PathListsAndMapsAreResolvedCheckedAndRoundTrip) {
+  std::string yaml = kValid;
+  yaml.replace(yaml.find("gain: 0.5}"), 10,
+               "gain: 0.5, dirs: [a/b, /abs], levels: {elbow: 1.5, wrist: -2}, places: {drake: ../share}}");
+  ValidatedPipeline p;
+  auto d = Check(yaml, &p);
+  ASSERT_TRUE(d.empty()) << FormatDiagnostic(d[0]);
+  const Params& params = p.components[0].params;
+  const std::vector<std::filesystem::path> dirs = params.GetPaths("dirs");
+  ASSERT_EQ(dirs.size(), 2u);
+  EXPECT_EQ(dirs[0], "/configs/a/b");
+  EXPECT_EQ(dirs[1], "/abs");
+  EXPECT_FALSE(params.IsList("levels"));
+  EXPECT_EQ(params.GetDoubleMap("levels"), (DoubleMap{{"elbow", 1.5}, {"wrist", -2.0}}));
+  EXPECT_EQ(params.GetPathMap("places"), (StringMap{{"drake", "/share"}}));
+  const std::string resolved = ResolvedYaml(p);
+  ValidatedPipeline again;
+  d = Check(resolved, &again);
+  ASSERT_TRUE(d.empty()) << FormatDiagnostic(d[0]) << "\n" << resolved;
+  EXPECT_EQ(again.components[0].params.values(), params.values());
+
+  std::string as_list = kValid;
+  as_list.replace(as_list.find("gain: 0.5}"), 10, "gain: 0.5, levels: [1, 2.5]}");
+  ASSERT_TRUE(Check(as_list, &p).empty());
+  EXPECT_TRUE(p.components[0].params.IsList("levels"));
+  EXPECT_EQ(p.components[0].params.GetDoubles("levels"), (std::vector<double>{1.0, 2.5}));
+}
+
+TEST(Pipeline, BadMapsNameTheKeyAndTheValue) {
+  const auto with = [](const std::string& extra) {
+    std::string yaml = kValid;
+    yaml.replace(yaml.find("gain: 0.5}"), 10, "gain: 0.5, " + extra + "}");
+    return Check(yaml);
+  };
+  ExpectOne(with("levels: {elbow: high}"), 7, 45,
+            "parameter 'levels' (map of double) must be a map {name: number}, but 'elbow' is 'high'");
+  ExpectOne(with("levels: {elbow: 9}"), 7, 45, "parameter 'levels' (map of double) 'elbow' must be <= 5, got 9");
+  ExpectOne(with("levels: 3"), 7, 45, "must be a map {name: number} or a list of numbers, got '3'");
+  ExpectOne(with("levels: [1, x]"), 7, 45, "element 1 is 'x'");
+  ExpectOne(with("places: [a]"), 7, 45, "parameter 'places' (map of path) must be a map {name: path}, got a list");
+  ExpectOne(with("dirs: {a: b}"), 7, 43, "parameter 'dirs' (list of path) must be a list of paths, got a map");
+}
+
 TEST(Pipeline, YamlSyntaxError) {
   ExpectOne(Check("components:\n  cam: [1, 2\n"), 3, 1, "YAML syntax");
 }

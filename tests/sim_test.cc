@@ -104,7 +104,7 @@ TEST(Urdf, JointsAndEndEffectorByName) {
   auto arm = MakeArm(kData / "all_joints.urdf",
                      {{"joints", std::vector<std::string>{"slide", "yaw"}},
                       {"end_effector", std::string("l2")},
-                      {"package_dirs", std::vector<std::string>{"tests/data/urdf/pkg"}}});
+                      {"package_dirs", std::vector<std::string>{(kData / "pkg").string()}}});
   ASSERT_EQ(arm->Info().joints.size(), 2u);
   EXPECT_EQ(arm->Info().joints[0].name, "slide");
   EXPECT_EQ(arm->Info().joints[0].type, JointType::kPrismatic);
@@ -146,7 +146,7 @@ TEST(Physics, EveryJointOfTheDefaultArmFollowsItsCommand) {
 }
 
 TEST(Physics, PositionLimitsHold) {
-  auto arm = MakeArm(kData / "all_joints.urdf", {{"package_dirs", std::vector<std::string>{"tests/data/urdf/pkg"}}});
+  auto arm = MakeArm(kData / "all_joints.urdf", {{"package_dirs", std::vector<std::string>{(kData / "pkg").string()}}});
   Hold(*arm, {1.0, 1.0, 1.0}, 90);  // 3 s: far past every limit
   const JointState s = arm->State();
   EXPECT_LE(s.position[0], 1.0 + 0.01);    // revolute
@@ -180,7 +180,7 @@ TEST(Physics, TheButtonDoesNotPressWhenNotPushed) {
 // the surface the tool sweeps.
 TEST(Physics, TheTwoJointArmOfPushButtonPressesTheButtonWhenPitchedDown) {
   auto arm = MakeArm(kArm, {{"joints", std::vector<std::string>{"shoulder_yaw", "shoulder_pitch"}},
-                            {"hold", Words({"1.87", "0.0", "0.70", "0.0"})},
+                            {"hold", std::vector<double>{1.87, 0.0, 0.70, 0.0}},
                             {"tool_offset", std::vector<double>{0.0, 0.0, 0.01}},
                             {"initial", std::vector<double>{0.0, 0.2}}});
   ASSERT_EQ(arm->Info().joints.size(), 2u);
@@ -197,8 +197,8 @@ TEST(Physics, TheTwoJointArmOfPushButtonPressesTheButtonWhenPitchedDown) {
 
 TEST(Physics, ToolOffsetAndHoldAreCheckedAndApplied) {
   const std::vector<std::string> two = {"shoulder_yaw", "shoulder_pitch"};
-  auto plain = MakeArm(kArm, {{"joints", two}, {"hold", Words({"1.0", "0.0", "0.5", "0.0"})}});
-  auto offset = MakeArm(kArm, {{"joints", two}, {"hold", Words({"1.0", "0.0", "0.5", "0.0"})},
+  auto plain = MakeArm(kArm, {{"joints", two}, {"hold", std::vector<double>{1.0, 0.0, 0.5, 0.0}}});
+  auto offset = MakeArm(kArm, {{"joints", two}, {"hold", std::vector<double>{1.0, 0.0, 0.5, 0.0}},
                                {"tool_offset", std::vector<double>{0.0, 0.0, 0.05}}});
   EXPECT_NEAR((offset->EndEffectorPosition() - plain->EndEffectorPosition()).norm(), 0.05, 1e-9);
   auto straight = MakeArm(kArm, {{"joints", two}});
@@ -211,9 +211,9 @@ TEST(Physics, ToolOffsetAndHoldAreCheckedAndApplied) {
     }
     return std::string("(built)");
   };
-  EXPECT_THAT(error({{"joints", two}, {"hold", Words({"1.0"})}}),
+  EXPECT_THAT(error({{"joints", two}, {"hold", std::vector<double>{1.0}}}),
               HasSubstr("parameter 'hold' has 1 values for the 4 joints that are not controlled (elbow, wrist_roll, wrist_pitch, tool_roll)"));
-  EXPECT_THAT(error({{"joints", two}, {"hold", Words({"9.0", "0.0", "0.0", "0.0"})}}),
+  EXPECT_THAT(error({{"joints", two}, {"hold", std::vector<double>{9.0, 0.0, 0.0, 0.0}}}),
               HasSubstr("parameter 'hold': 9.000000 for joint 'elbow' is outside its limits [-2.500000, 2.500000]"));
 }
 
@@ -443,10 +443,11 @@ TEST(Packages, APackageIsFoundByItsPackageXmlNameNotItsFolder) {
   PackagePaths map;
   map.packages["drake"] = kWs / "share/drake_models";
   EXPECT_NO_THROW(LoadUrdf(kData / "drake_like.urdf", map));
-  // Through the component: package_dirs relative to the pipeline's folder, packages as NAME=FOLDER.
-  EXPECT_NO_THROW(MakeArm(kData / "drake_like.urdf", {{"packages", Words({"drake=tests/data/urdf/ros_ws/share/drake_models"})}}));
-  EXPECT_THAT(ArmError(kData / "drake_like.urdf", {{"packages", Words({"drake"})}}),
-              HasSubstr("parameter 'packages': entry 'drake' is not NAME=FOLDER"));
+  // Through the component: packages as a map {name: folder} (the host resolves relative folders:
+  // Pipeline.PathListsAndMapsAreResolvedCheckedAndRoundTrip).
+  EXPECT_NO_THROW(MakeArm(kData / "drake_like.urdf", {{"packages", StringMap{{"drake", (kWs / "share/drake_models").string()}}}}));
+  EXPECT_THAT(ArmError(kData / "drake_like.urdf", {{"packages", StringMap{{"drake", (kWs / "nowhere").string()}}}}),
+              HasSubstr("drake"));
 }
 
 // Item 4: every missing file in one error, each with its URI, the paths tried and the cause.
@@ -477,10 +478,6 @@ TEST(Packages, PreflightFindsEveryMissingFileWithoutBuilding) {
   EXPECT_THAT(many[0].message, HasSubstr("nope.stl"));
   EXPECT_TRUE(problems(kData / "ur5_like.urdf", {{"package_dirs", Words({kWs.c_str()})}}).empty());
   EXPECT_THAT(problems(kData / "nonexistent.urdf", {}).at(0).message, HasSubstr("the file does not exist"));
-  const auto hold = problems(kArm, {{"hold", Words({"elbow=abc"})}});
-  ASSERT_EQ(hold.size(), 1u);
-  EXPECT_EQ(hold[0].param, "hold");
-  EXPECT_THAT(hold[0].message, HasSubstr("'abc' is not a finite number"));
 }
 
 // Item 5: an unreadable visual mesh is a warning; an unreadable collision mesh an error saying why.
@@ -577,7 +574,7 @@ TEST(Effort, LimitsHoldUnderAHeavyLink) {
 
 // Item 2: the default scene fits the arm; a user's initial pose inside the scene is named.
 TEST(Scene, TheBaseIsRaisedSoThatNoLinkStartsInsideTheTable) {
-  auto arm = MakeArm(kData / "ur5_like.urdf", {{"package_dirs", Words({"tests/data/urdf/ros_ws"})}});
+  auto arm = MakeArm(kData / "ur5_like.urdf", {{"package_dirs", std::vector<std::string>{(kData / "ros_ws").string()}}});
   EXPECT_NEAR(arm->base_lift(), 0.049 + 0.002, 1e-3);  // the wrist hung 49 mm below the table
   const auto low = LowestPoints(arm->model(), std::vector<double>(6, 0.0), arm->world().spec().base_position);
   for (const Eigen::Vector3d& p : low) EXPECT_GE(p.z(), 0.0);
@@ -585,7 +582,7 @@ TEST(Scene, TheBaseIsRaisedSoThatNoLinkStartsInsideTheTable) {
   EXPECT_LT(DriftUnderZeroCommand(*arm, 1.0), 0.01);
   auto plain = MakeArm(kArm);
   EXPECT_EQ(plain->base_lift(), 0.0);  // the default arm stands on the table already
-  auto off = MakeArm(kData / "ur5_like.urdf", {{"package_dirs", Words({"tests/data/urdf/ros_ws"})}, {"fit_base", false}});
+  auto off = MakeArm(kData / "ur5_like.urdf", {{"package_dirs", std::vector<std::string>{(kData / "ros_ws").string()}}, {"fit_base", false}});
   EXPECT_EQ(off->base_lift(), 0.0);
 }
 
@@ -657,16 +654,17 @@ TEST(Command, AnEffortMovesAJointAsTheTorqueSaysAndGravityActs) {
   EXPECT_NEAR(stopped, 1.0, 0.02);
 }
 
-TEST(Hold, HoldTakesJointValuePairsAsWellAsAList) {
+TEST(Hold, HoldTakesAMapOfJointsAsWellAsAList) {
   const std::vector<std::string> two = {"shoulder_yaw", "shoulder_pitch"};
-  auto list = MakeArm(kArm, {{"joints", two}, {"hold", Words({"1.87", "0.0", "0.70", "0.0"})}});
-  auto named = MakeArm(kArm, {{"joints", two}, {"hold", Words({"wrist_pitch=0.70", "elbow=1.87"})}});
+  auto list = MakeArm(kArm, {{"joints", two}, {"hold", std::vector<double>{1.87, 0.0, 0.70, 0.0}}});
+  auto named = MakeArm(kArm, {{"joints", two}, {"hold", DoubleMap{{"wrist_pitch", 0.70}, {"elbow", 1.87}}}});
   EXPECT_LT((list->EndEffectorPosition() - named->EndEffectorPosition()).norm(), 1e-12);
-  EXPECT_THAT(ArmError(kArm, {{"joints", two}, {"hold", Words({"elbw=1"})}}),
+  EXPECT_THAT(ArmError(kArm, {{"joints", two}, {"hold", DoubleMap{{"elbw", 1.0}}}}),
               HasSubstr("parameter 'hold' names 'elbw', which the URDF does not have (joints that are not controlled: elbow, wrist_roll, wrist_pitch, tool_roll)"));
-  EXPECT_THAT(ArmError(kArm, {{"joints", two}, {"hold", Words({"shoulder_yaw=1"})}}),
+  EXPECT_THAT(ArmError(kArm, {{"joints", two}, {"hold", DoubleMap{{"shoulder_yaw", 1.0}}}}),
               HasSubstr("which is controlled"));
-  EXPECT_THAT(ArmError(kArm, {{"joints", two}, {"hold", Words({"1.0", "elbow=1"})}}), HasSubstr("use one form"));
+  EXPECT_THAT(ArmError(kArm, {{"joints", two}, {"hold", DoubleMap{{"elbow", 9.0}}}}),
+              HasSubstr("parameter 'hold': 9.000000 for joint 'elbow' is outside its limits"));
 }
 
 // FNV-1a over the bytes of every joint position and velocity after each step.
@@ -692,7 +690,7 @@ uint64_t TrajectoryHash(BulletArm& arm, int steps, uint64_t seed) {
 // move them.
 TEST(Golden, VelocityCommandTrajectoriesAreUnchanged) {
   auto push = MakeArm(kArm, {{"joints", std::vector<std::string>{"shoulder_yaw", "shoulder_pitch"}},
-                             {"hold", Words({"1.87", "0.0", "0.70", "0.0"})},
+                             {"hold", std::vector<double>{1.87, 0.0, 0.70, 0.0}},
                              {"tool_offset", std::vector<double>{0.0, 0.0, 0.01}},
                              {"initial", std::vector<double>{-0.78, -0.43}},
                              {"init_noise", 0.05}});

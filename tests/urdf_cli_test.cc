@@ -95,6 +95,58 @@ TEST(UrdfCli, CheckNamesEveryMissingFileAtTheParameterWithoutBuilding) {
   fs::remove_all(ok);
 }
 
+// Package folders relative to the pipeline file are the pipeline's, for `mimic check` as for the
+// build: the ros_ws fixture copied beside p.yaml and named relatively is found, and a relative
+// folder that does not exist there is reported at the parameter, naming the folder searched.
+TEST(UrdfCli, RelativePackageFoldersAreThePipelinesForCheckToo) {
+  const std::string arm = "name: rel\ncomponents:\n  arm:\n    interface: robot\n    plugin: bullet_arm\n    params:\n"
+                          "      urdf: " + kUrdf + "ur5_like.urdf\n";
+  const fs::path d = Pipeline(arm + "      package_dirs: [ws]\nstages:\n  - stage: exercise\n    params: {robot: arm}\n");
+  fs::copy(kUrdf + "ros_ws", d / "ws", fs::copy_options::recursive);
+  const Result good = Mimic("check " + (d / "p.yaml").string());
+  EXPECT_EQ(good.status, 0) << good.output;
+  const fs::path bad = Pipeline(arm + "      package_dirs: [nowhere]\nstages:\n  - stage: exercise\n    params: {robot: arm}\n");
+  const Result r = Mimic("check " + (bad / "p.yaml").string());
+  EXPECT_NE(r.status, 0) << r.output;
+  EXPECT_THAT(r.output, HasSubstr("p.yaml:7:13: error: component 'arm' (bullet_arm): parameter 'urdf'"));
+  EXPECT_THAT(r.output, HasSubstr((bad / "nowhere").string()));
+  fs::remove_all(d);
+  fs::remove_all(bad);
+}
+
+// `mimic inspect PIPELINE` builds the components and shows each robot's joints with their limits
+// and efforts, saying which effort is a default because the URDF gives none (issue 19, item 3).
+TEST(UrdfCli, InspectAPipelineShowsEveryJointsEffortAndWhereItCameFrom) {
+  const fs::path d = Pipeline(
+      "name: heavy\ncomponents:\n  arm:\n    interface: robot\n    plugin: bullet_arm\n"
+      "    params: {urdf: " + kUrdf + "heavy_arm.urdf, table: false, button: false}\n"
+      "stages:\n  - stage: exercise\n    params: {robot: arm}\n");
+  const Result r = Mimic("inspect " + (d / "p.yaml").string());
+  ASSERT_EQ(r.status, 0) << r.output;
+  EXPECT_THAT(r.output, HasSubstr("arm  (robot, bullet_arm)"));
+  EXPECT_THAT(r.output, HasSubstr("max effort"));
+  EXPECT_THAT(r.output, HasSubstr("effort: a default, the URDF gives none"));
+  const Result j = Mimic("inspect --json " + (d / "p.yaml").string());
+  ASSERT_EQ(j.status, 0) << j.output;
+  const nlohmann::json built = nlohmann::json::parse(j.output.substr(j.output.find("[\n")));
+  ASSERT_EQ(built.size(), 1u);
+  int defaults = 0;
+  for (const auto& joint : built[0]["joints"]) {
+    EXPECT_GT(joint["max_effort"].get<double>(), 0.0) << joint.dump();
+    defaults += joint.contains("note");
+  }
+  EXPECT_GT(defaults, 0) << j.output;
+  // A pipeline whose arm cannot be built: the file, the parameter and the reason, exit status 2.
+  std::ofstream(d / "bad.yaml") << "name: bad\ncomponents:\n  arm:\n    interface: robot\n    plugin: bullet_arm\n"
+                                   "    params: {urdf: " + kUrdf + "mass_nan.urdf}\n"
+                                   "stages:\n  - stage: exercise\n    params: {robot: arm}\n";
+  const Result bad = Mimic("inspect " + (d / "bad.yaml").string());
+  EXPECT_EQ(bad.status, 2) << bad.output;
+  EXPECT_THAT(bad.output, HasSubstr("bad.yaml:6:20: error: component 'arm' (bullet_arm): parameter 'urdf'"));
+  EXPECT_THAT(bad.output, HasSubstr("link 'bad_link'"));
+  fs::remove_all(d);
+}
+
 TEST(UrdfCli, ExerciseLogsEveryJointAndSwingsTowardTheRoom) {
   const fs::path d = Pipeline(
       "name: limits\nseed: 1\ncomponents:\n  arm:\n    interface: robot\n    plugin: bullet_arm\n"

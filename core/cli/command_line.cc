@@ -95,8 +95,9 @@ CommandLine::CommandLine()
 
   // inspect
   inspect = app.add_subcommand(
-      "inspect", "describe a component kind or a stage and its parameters");
-  inspect->add_option("name", inspect_name, "e.g. bullet_arm, preview")->required();
+      "inspect", "describe a component kind or a stage and its parameters; or, given a pipeline file, "
+                 "build its components and show what they report (a robot's joints, limits and efforts)");
+  inspect->add_option("name", inspect_name, "e.g. bullet_arm, preview, configs/push_button.yaml")->required();
   inspect->add_flag("--json", inspect_json, "machine-readable output");
 
   // record

@@ -344,6 +344,27 @@ int main(int argc, char** argv) {
       return kExitOk;
     }
     if (*inspect) {
+      const fs::path as_file(inspect_name);
+      const std::string ext = as_file.extension().string();
+      std::error_code ec;
+      if (ext == ".yaml" || ext == ".yml" || fs::is_regular_file(as_file, ec)) {
+        Registry registry;
+        ValidatedPipeline pipeline;
+        if (!Load(g, as_file, registry, pipeline)) return kExitInvalid;
+        ComponentSet components;
+        try {
+          BuildComponents(pipeline, components);
+        } catch (const std::exception& e) {
+          std::cerr << as_file.string() << ": error: " << e.what() << "\n";
+          return kExitInvalid;
+        }
+        if (inspect_json) {
+          std::cout << BuiltJson(pipeline, components).dump(2) << "\n";
+        } else {
+          std::cout << DescribeBuilt(pipeline, components);
+        }
+        return kExitOk;
+      }
       Registry registry = ScanFor(g, {});
       std::string text;
       if (DescribeComponentOrStage(registry, inspect_name, inspect_json, text)) {

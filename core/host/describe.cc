@@ -3,7 +3,9 @@
 #include <algorithm>
 #include <sstream>
 
+#include <mimic/camera.h>
 #include <mimic/plugin.h>
+#include <mimic/robot.h>
 
 #include "text.h"
 
@@ -33,7 +35,87 @@ std::string TypeText(const ParamSpec& s) {
   return ToString(s.type);
 }
 
+std::string Num(double x, int digits = 3) {
+  std::ostringstream out;
+  out.setf(std::ios::fixed);
+  out.precision(digits);
+  out << x;
+  return out.str();
+}
+
 }  // namespace
+
+nlohmann::json BuiltJson(const ValidatedPipeline& pipeline, const ComponentSet& components) {
+  nlohmann::json out = nlohmann::json::array();
+  for (const ResolvedComponent& rc : pipeline.components) {
+    Component* c = components.Find(rc.name);
+    if (c == nullptr) continue;
+    nlohmann::json j = {{"name", rc.name}, {"plugin", rc.kind.info->name},
+                        {"interface", ToString(rc.kind.info->interface)}};
+    if (auto* robot = dynamic_cast<Robot*>(c)) {
+      const RobotInfo info = robot->Info();
+      j["command"] = ToString(info.command);
+      j["control_period_s"] = info.control_period_s;
+      j["end_effector"] = info.end_effector;
+      nlohmann::json joints = nlohmann::json::array();
+      for (const JointInfo& ji : info.joints) {
+        nlohmann::json jj = {{"name", ji.name}, {"type", ToString(ji.type)},
+                             {"max_velocity", ji.max_velocity}, {"max_effort", ji.max_effort}};
+        if (ji.type != JointType::kContinuous) {
+          jj["lower"] = ji.lower;
+          jj["upper"] = ji.upper;
+        }
+        if (!ji.note.empty()) jj["note"] = ji.note;
+        joints.push_back(std::move(jj));
+      }
+      j["joints"] = std::move(joints);
+    }
+    if (auto* camera = dynamic_cast<Camera*>(c)) {
+      const CameraInfo info = camera->Info();
+      j["width"] = info.width;
+      j["height"] = info.height;
+      j["fps"] = info.fps;
+      j["live"] = info.live;
+    }
+    out.push_back(std::move(j));
+  }
+  return out;
+}
+
+std::string DescribeBuilt(const ValidatedPipeline& pipeline, const ComponentSet& components) {
+  std::ostringstream s;
+  s << pipeline.spec.file.string() << ": " << pipeline.components.size() << " components, built\n";
+  for (const nlohmann::json& c : BuiltJson(pipeline, components)) {
+    s << "\n" << c["name"].get<std::string>() << "  (" << c["interface"].get<std::string>() << ", "
+      << c["plugin"].get<std::string>() << ")\n";
+    if (c.contains("joints")) {
+      s << "  command " << c["command"].get<std::string>() << ", control period "
+        << Num(c["control_period_s"].get<double>(), 4) << " s, tool link '"
+        << c["end_effector"].get<std::string>() << "'\n";
+      size_t name_w = 5;
+      for (const auto& j : c["joints"]) name_w = std::max(name_w, j["name"].get<std::string>().size());
+      const auto pad = [](std::string t, size_t w) { return t + std::string(w > t.size() ? w - t.size() : 0, ' '); };
+      s << "  " << pad("joint", name_w + 2) << pad("type", 12) << pad("limits", 20) << pad("max speed", 14)
+        << "max effort\n";
+      for (const auto& j : c["joints"]) {
+        const bool prismatic = j["type"] == "prismatic";
+        const std::string limits = j.contains("lower")
+            ? "[" + Num(j["lower"].get<double>()) + ", " + Num(j["upper"].get<double>()) + "]"
+            : "none";
+        std::string line = "  " + pad(j["name"].get<std::string>(), name_w + 2) + pad(j["type"].get<std::string>(), 12) +
+                           pad(limits, 20) + pad(Num(j["max_velocity"].get<double>()) + (prismatic ? " m/s" : " rad/s"), 14) +
+                           Num(j["max_effort"].get<double>(), 2) + (prismatic ? " N" : " N m");
+        if (j.contains("note")) line += "  (" + j["note"].get<std::string>() + ")";
+        s << line << "\n";
+      }
+    }
+    if (c.contains("width")) {
+      s << "  " << c["width"].get<int>() << "x" << c["height"].get<int>() << " px at "
+        << Num(c["fps"].get<double>(), 1) << " fps" << (c["live"].get<bool>() ? ", live" : "") << "\n";
+    }
+  }
+  return s.str();
+}
 
 std::string DescribeSchema(const ParamSchema& schema) {
   if (schema.specs().empty()) return "  (no parameters)\n";

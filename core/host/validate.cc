@@ -108,8 +108,61 @@ std::optional<ParamValue> ConvertParam(const ParamSpec& spec, const YAML::Node& 
       value = std::move(list);
       break;
     }
+    case ParamType::kDoubleMap: {
+      if (spec.or_list && node.IsSequence()) {
+        ParamSpec as_list = spec;
+        as_list.type = ParamType::kDoubleList;
+        return ConvertParam(as_list, node, base_dir, why);
+      }
+      if (!node.IsMap()) {
+        return fail(spec.or_list ? "a map {name: number} or a list of numbers"
+                                 : "a map {name: number}");
+      }
+      DoubleMap map;
+      for (const auto& item : node) {
+        const std::string key = item.first.IsScalar() ? item.first.Scalar() : std::string();
+        double d;
+        if (key.empty()) {
+          why = "must be a map {name: number}, but a key is " + Show(item.first);
+          return std::nullopt;
+        }
+        if (!item.second.IsScalar() || !ParseDouble(item.second.Scalar(), d)) {
+          why = "must be a map {name: number}, but '" + key + "' is " + Show(item.second);
+          return std::nullopt;
+        }
+        if (!map.emplace(key, d).second) {
+          why = "names '" + key + "' twice";
+          return std::nullopt;
+        }
+      }
+      value = std::move(map);
+      break;
+    }
+    case ParamType::kPathMap: {
+      if (!node.IsMap()) return fail("a map {name: path}");
+      StringMap map;
+      for (const auto& item : node) {
+        const std::string key = item.first.IsScalar() ? item.first.Scalar() : std::string();
+        if (key.empty()) {
+          why = "must be a map {name: path}, but a key is " + Show(item.first);
+          return std::nullopt;
+        }
+        if (!item.second.IsScalar() || item.second.Scalar().empty()) {
+          why = "must be a map {name: path}, but '" + key + "' is " + Show(item.second);
+          return std::nullopt;
+        }
+        const fs::path p(item.second.Scalar());
+        if (!map.emplace(key, p.is_absolute() ? p.string() : (base_dir / p).lexically_normal().string()).second) {
+          why = "names '" + key + "' twice";
+          return std::nullopt;
+        }
+      }
+      value = std::move(map);
+      break;
+    }
     case ParamType::kStringList:
-    case ParamType::kComponentList: {
+    case ParamType::kComponentList:
+    case ParamType::kPathList: {
       std::vector<std::string> list;
       if (node.IsScalar()) {
         list.push_back(node.Scalar());  // a single word is a list of one
@@ -123,7 +176,13 @@ std::optional<ParamValue> ConvertParam(const ParamSpec& spec, const YAML::Node& 
           list.push_back(item.Scalar());
         }
       } else {
-        return fail("a list of strings");
+        return fail(spec.type == ParamType::kPathList ? "a list of paths" : "a list of strings");
+      }
+      if (spec.type == ParamType::kPathList) {
+        for (std::string& item : list) {
+          const fs::path p(item);
+          if (!p.empty() && !p.is_absolute()) item = (base_dir / p).lexically_normal().string();
+        }
       }
       value = std::move(list);
       break;
@@ -434,6 +493,16 @@ void EmitValue(YAML::Emitter& out, const ParamValue& value) {
       out << YAML::Flow << YAML::BeginSeq;
       for (const std::string& s : v) out << s;
       out << YAML::EndSeq;
+    }
+    void operator()(const DoubleMap& m) const {
+      out << YAML::Flow << YAML::BeginMap;
+      for (const auto& [k, d] : m) out << YAML::Key << k << YAML::Value << d;
+      out << YAML::EndMap;
+    }
+    void operator()(const StringMap& m) const {
+      out << YAML::Flow << YAML::BeginMap;
+      for (const auto& [k, s] : m) out << YAML::Key << k << YAML::Value << s;
+      out << YAML::EndMap;
     }
   };
   std::visit(Visitor{out}, value);

@@ -18,6 +18,9 @@ const char* ToString(ParamType type) {
     case ParamType::kStringList: return "list of string";
     case ParamType::kComponent: return "component";
     case ParamType::kComponentList: return "list of component";
+    case ParamType::kPathList: return "list of path";
+    case ParamType::kDoubleMap: return "map of double";
+    case ParamType::kPathMap: return "map of path";
   }
   return "?";
 }
@@ -48,6 +51,16 @@ std::string FormatValue(const ParamValue& value) {
       std::string out = "[";
       for (size_t i = 0; i < v.size(); ++i) out += (i ? ", \"" : "\"") + v[i] + "\"";
       return out + "]";
+    }
+    std::string operator()(const DoubleMap& m) const {
+      std::string out = "{";
+      for (const auto& [k, v] : m) out += (out.size() > 1 ? ", " : "") + k + ": " + FormatNumber(v);
+      return out + "}";
+    }
+    std::string operator()(const StringMap& m) const {
+      std::string out = "{";
+      for (const auto& [k, v] : m) out += (out.size() > 1 ? ", " : "") + k + ": \"" + v + "\"";
+      return out + "}";
     }
   };
   return std::visit(Visitor{}, value);
@@ -84,6 +97,11 @@ ParamSpec& ParamSpec::Required() {
 }
 ParamSpec& ParamSpec::Optional() {
   default_value = std::string();
+  return *this;
+}
+ParamSpec& ParamSpec::OrList() {
+  if (type != ParamType::kDoubleMap) throw Error("parameter '" + name + "': OrList() is for a DoubleMap");
+  or_list = true;
   return *this;
 }
 
@@ -128,6 +146,16 @@ ParamSpec& ParamSchema::DoubleList(const std::string& name, std::vector<double> 
 ParamSpec& ParamSchema::StringList(const std::string& name, std::vector<std::string> value,
                                    const std::string& doc) {
   return Add(MakeSpec(name, ParamType::kStringList, doc, ParamValue(std::move(value))));
+}
+ParamSpec& ParamSchema::PathList(const std::string& name, const std::string& doc) {
+  return Add(MakeSpec(name, ParamType::kPathList, doc, ParamValue(std::vector<std::string>{})));
+}
+ParamSpec& ParamSchema::DoubleMap(const std::string& name, mimic::DoubleMap value,
+                                  const std::string& doc) {
+  return Add(MakeSpec(name, ParamType::kDoubleMap, doc, ParamValue(std::move(value))));
+}
+ParamSpec& ParamSchema::PathMap(const std::string& name, const std::string& doc) {
+  return Add(MakeSpec(name, ParamType::kPathMap, doc, ParamValue(StringMap{})));
 }
 ParamSpec& ParamSchema::Component(const std::string& name, Interface interface,
                                   const std::string& doc) {
@@ -174,6 +202,15 @@ std::string CheckValue(const ParamSpec& spec, const ParamValue& value) {
     case ParamType::kDouble:
       if (auto* d = std::get_if<double>(&value)) return CheckNumber(spec, *d, "");
       break;
+    case ParamType::kDoubleMap:
+      if (auto* m = std::get_if<mimic::DoubleMap>(&value)) {
+        for (const auto& [key, x] : *m) {
+          std::string why = CheckNumber(spec, x, "'" + key + "' ");
+          if (!why.empty()) return why;
+        }
+        break;
+      }
+      [[fallthrough]];  // OrList(): a list of numbers
     case ParamType::kDoubleList:
       if (auto* v = std::get_if<std::vector<double>>(&value)) {
         if (spec.size && v->size() != *spec.size) {
@@ -188,6 +225,7 @@ std::string CheckValue(const ParamSpec& spec, const ParamValue& value) {
       break;
     case ParamType::kStringList:
     case ParamType::kComponentList:
+    case ParamType::kPathList:
       if (auto* v = std::get_if<std::vector<std::string>>(&value)) {
         if (spec.size && v->size() != *spec.size) {
           return "list must have " + std::to_string(*spec.size) + " elements, got " +
@@ -278,6 +316,24 @@ const std::vector<std::string>& Params::GetStrings(const std::string& name) cons
   const ParamValue& v = At(name, "list of string");
   if (auto* l = std::get_if<std::vector<std::string>>(&v)) return *l;
   WrongType(name, "list of string", v);
+}
+std::vector<std::filesystem::path> Params::GetPaths(const std::string& name) const {
+  const ParamValue& v = At(name, "list of path");
+  if (auto* l = std::get_if<std::vector<std::string>>(&v)) return {l->begin(), l->end()};
+  WrongType(name, "list of path", v);
+}
+const DoubleMap& Params::GetDoubleMap(const std::string& name) const {
+  const ParamValue& v = At(name, "map of double");
+  if (auto* m = std::get_if<DoubleMap>(&v)) return *m;
+  WrongType(name, "map of double", v);
+}
+const StringMap& Params::GetPathMap(const std::string& name) const {
+  const ParamValue& v = At(name, "map of path");
+  if (auto* m = std::get_if<StringMap>(&v)) return *m;
+  WrongType(name, "map of path", v);
+}
+bool Params::IsList(const std::string& name) const {
+  return std::holds_alternative<std::vector<double>>(At(name, "map or list"));
 }
 
 }  // namespace mimic

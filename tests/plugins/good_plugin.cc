@@ -28,6 +28,9 @@ class TestCamera : public Camera {
     s.String("mode", "cells", "unused; for choice tests").Choices({"cells", "still"});
     s.DoubleList("offset", {0, 0}, "unused; for list tests").Size(2);
     s.Bool("flag", false, "unused; for bool tests");
+    s.PathList("dirs", "unused; for path-list tests");
+    s.DoubleMap("levels", {}, "unused; for map tests").OrList().Range(-5, 5);
+    s.PathMap("places", "unused; for path-map tests");
     return s;
   }
   CameraInfo Info() const override { return {size_, size_, 30.0, false}; }

@@ -22,75 +22,12 @@ std::string Fixed(double x, int digits) {
   return buffer;
 }
 
-// "NAME=VALUE" split at the first '='; false if there is none or a side is empty.
-bool SplitPair(const std::string& entry, std::string& name, std::string& value) {
-  const size_t eq = entry.find('=');
-  if (eq == std::string::npos || eq == 0 || eq + 1 >= entry.size()) return false;
-  name = entry.substr(0, eq);
-  value = entry.substr(eq + 1);
-  return true;
-}
-
-bool ParseNumber(const std::string& text, double& out) {
-  if (text.empty()) return false;
-  char* end = nullptr;
-  out = std::strtod(text.c_str(), &end);
-  return end == text.c_str() + text.size() && std::isfinite(out);
-}
-
-// `hold`: either numbers (the held joints in tree order) or JOINT=VALUE entries.
-struct HoldSpec {
-  std::vector<double> list;
-  std::vector<std::pair<std::string, double>> named;
-};
-
-std::optional<HoldSpec> ParseHold(const std::vector<std::string>& entries, std::string& why) {
-  HoldSpec out;
-  for (const std::string& e : entries) {
-    std::string name, value;
-    double x;
-    if (SplitPair(e, name, value)) {
-      if (!ParseNumber(value, x)) {
-        why = "entry '" + e + "': '" + value + "' is not a finite number";
-        return std::nullopt;
-      }
-      out.named.emplace_back(name, x);
-    } else if (ParseNumber(e, x)) {
-      out.list.push_back(x);
-    } else {
-      why = "entry '" + e + "' is neither a number nor JOINT=VALUE";
-      return std::nullopt;
-    }
-  }
-  if (!out.list.empty() && !out.named.empty()) {
-    why = "mixes plain numbers (tree order) with JOINT=VALUE entries; use one form";
-    return std::nullopt;
-  }
-  return out;
-}
-
-// package_dirs and packages as PackagePaths; relative folders are taken from `base_dir` (the
-// pipeline file's folder). An empty `base_dir` (a preflight check, which does not know it)
-// leaves them relative and sets `relative`.
-PackagePaths PackagesFrom(const Params& p, const fs::path& base_dir, std::string& why,
-                          bool& relative) {
+// package_dirs and packages as PackagePaths (the host has resolved relative folders against the
+// pipeline file's folder).
+PackagePaths PackagesFrom(const Params& p) {
   PackagePaths out;
-  relative = false;
-  const auto place = [&](const std::string& d) {
-    const fs::path dir(d);
-    if (dir.is_absolute()) return dir;
-    if (base_dir.empty()) relative = true;
-    return base_dir.empty() ? dir : base_dir / dir;
-  };
-  for (const std::string& d : p.GetStrings("package_dirs")) out.package_dirs.push_back(place(d));
-  for (const std::string& e : p.GetStrings("packages")) {
-    std::string name, folder;
-    if (!SplitPair(e, name, folder)) {
-      why = "entry '" + e + "' is not NAME=FOLDER";
-      continue;
-    }
-    out.packages[name] = place(folder);
-  }
+  for (const fs::path& d : p.GetPaths("package_dirs")) out.package_dirs.push_back(d);
+  for (const auto& [name, folder] : p.GetPathMap("packages")) out.packages[name] = folder;
   return out;
 }
 
@@ -101,9 +38,9 @@ const char* DriveWord(CommandKind kind) { return ToString(kind); }
 ParamSchema BulletArm::Schema() {
   ParamSchema s;
   s.Path("urdf", "the robot's URDF (configs/urdf/mimic_arm.urdf is the default 6-DOF arm)");
-  s.StringList("package_dirs", {}, "folders searched (recursively) for the package.xml of each package:// mesh URI's package, "
+  s.PathList("package_dirs", "folders searched (recursively) for the package.xml of each package:// mesh URI's package, "
                                    "as ROS_PACKAGE_PATH is; a folder named as the package also counts");
-  s.StringList("packages", {}, "explicit packages, NAME=FOLDER each (e.g. drake=/opt/drake/share/drake); they win over package_dirs");
+  s.PathMap("packages", "explicit packages, {name: folder} (e.g. {drake: /opt/drake/share/drake}); they win over package_dirs");
   s.String("command", "velocity", "what a command value means: velocity (x max_velocity), position (a goal over the "
                                   "joint's range, reached at <= max_velocity) or effort (x max_effort, motors released)")
       .Choices({"velocity", "position", "effort"});
@@ -111,9 +48,10 @@ ParamSchema BulletArm::Schema() {
   s.String("end_effector", "", "link whose origin is the tool point; empty: the deepest link");
   s.DoubleList("tool_offset", {0.0, 0.0, 0.0}, "the tool point in the end-effector link's frame (e.g. between the fingertips)")
       .Size(3).Unit("m");
-  s.StringList("hold", {}, "where the joints that are not controlled are held: numbers for all of them in URDF tree "
-                           "order (<mimic> followers excluded), or JOINT=VALUE for some (e.g. [elbow=1.87]); others: 0 "
-                           "clipped to limits")
+  s.DoubleMap("hold", {}, "where the joints that are not controlled are held: a map {joint: value} for some of them "
+                          "(e.g. {elbow: 1.87}), or a list of numbers for all of them in URDF tree order (<mimic> "
+                          "followers excluded); others: 0 clipped to limits")
+      .OrList()
       .Unit("rad or m");
   s.Double("control_period", 1.0 / 30.0, "how long one command is held").Range(1e-3, 1.0).Unit("s");
   s.Int("substeps", 8, "physics steps per control period (8 at 1/30 s is 240 Hz)").Range(1, 1000);
@@ -138,11 +76,7 @@ ParamSchema BulletArm::Schema() {
 
 BulletArm::BulletArm(const ComponentContext& ctx) {
   const Params& p = ctx.params();
-  std::string why;
-  bool relative = false;
-  const PackagePaths packages = PackagesFrom(p, ctx.base_dir(), why, relative);
-  if (!why.empty()) throw Error("component '" + ctx.name() + "': parameter 'packages': " + why);
-  model_ = std::make_shared<const RobotModel>(LoadUrdf(p.GetPath("urdf"), packages));
+  model_ = std::make_shared<const RobotModel>(LoadUrdf(p.GetPath("urdf"), PackagesFrom(p)));
   const RobotModel& m = *model_;
   const std::string where = "component '" + ctx.name() + "' (URDF " + m.file.string() + ")";
   warnings_ = m.warnings;
@@ -199,6 +133,9 @@ BulletArm::BulletArm(const ComponentContext& ctx) {
     ji.upper = jm.upper;
     ji.max_velocity = jm.max_velocity > 0 ? jm.max_velocity : 1.0;
     ji.max_effort = jm.max_effort;
+    if (jm.effort_source == EffortSource::kDefault) {
+      ji.note = "effort: a default, the URDF gives none (twice the gravity load it carries, at least 1)";
+    }
     info_.joints.push_back(ji);
   }
 
@@ -208,8 +145,6 @@ BulletArm::BulletArm(const ComponentContext& ctx) {
       initial_[j] = std::clamp(0.0, m.joints[j].lower, m.joints[j].upper);
     }
   }
-  const std::optional<HoldSpec> hold = ParseHold(p.GetStrings("hold"), why);
-  if (!hold) throw Error(where + ": parameter 'hold': " + why);
   std::vector<int> held;
   std::string names_held;
   for (int j : m.DrivableJoints()) {
@@ -218,14 +153,18 @@ BulletArm::BulletArm(const ComponentContext& ctx) {
     names_held += (names_held.empty() ? "" : ", ") + m.joints[j].name;
   }
   std::vector<std::pair<int, double>> hold_at;
-  if (!hold->list.empty()) {
-    if (hold->list.size() != held.size()) {
-      throw Error(where + ": parameter 'hold' has " + std::to_string(hold->list.size()) + " values for the " + std::to_string(held.size()) +
+  const std::vector<double> no_list;
+  const std::vector<double>& hold_list = p.IsList("hold") ? p.GetDoubles("hold") : no_list;
+  const DoubleMap no_map;
+  const DoubleMap& hold_named = p.IsList("hold") ? no_map : p.GetDoubleMap("hold");
+  if (!hold_list.empty()) {
+    if (hold_list.size() != held.size()) {
+      throw Error(where + ": parameter 'hold' has " + std::to_string(hold_list.size()) + " values for the " + std::to_string(held.size()) +
                   " joints that are not controlled" + (held.empty() ? "" : " (" + names_held + ")"));
     }
-    for (size_t i = 0; i < held.size(); ++i) hold_at.emplace_back(held[i], hold->list[i]);
+    for (size_t i = 0; i < held.size(); ++i) hold_at.emplace_back(held[i], hold_list[i]);
   }
-  for (const auto& [name, value] : hold->named) {
+  for (const auto& [name, value] : hold_named) {
     const int j = m.FindJoint(name);
     if (j < 0 || std::find(held.begin(), held.end(), j) == held.end()) {
       const std::string what = j < 0 ? "which the URDF does not have"
@@ -352,20 +291,7 @@ std::vector<double> BulletArm::WithFollowers(std::vector<double> q) const {
 
 std::vector<ParamProblem> BulletArm::Preflight(const Params& p) {
   std::vector<ParamProblem> out;
-  std::string why;
-  bool relative = false;
-  const PackagePaths packages = PackagesFrom(p, {}, why, relative);
-  if (!why.empty()) out.push_back({"packages", why});
-  why.clear();
-  if (!ParseHold(p.GetStrings("hold"), why)) out.push_back({"hold", why});
-  std::vector<std::string> files = CheckUrdfFiles(p.GetPath("urdf"), packages);
-  if (relative) {
-    // Relative package folders are the pipeline folder's, which a preflight check does not
-    // know: leave "package not found" to the build.
-    files.erase(std::remove_if(files.begin(), files.end(),
-                               [](const std::string& f) { return f.find("' is not in ") != std::string::npos; }),
-                files.end());
-  }
+  const std::vector<std::string> files = CheckUrdfFiles(p.GetPath("urdf"), PackagesFrom(p));
   if (files.size() == 1) out.push_back({"urdf", files[0]});
   if (files.size() > 1) {
     const std::string prefix = "URDF " + p.GetPath("urdf").string() + ": ";

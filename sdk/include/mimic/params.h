@@ -40,14 +40,21 @@ enum class ParamType {
   kStringList,
   kComponent,   // the name of another component of the pipeline, of a given interface
   kComponentList,  // names of other components, each of a given interface (a list of strings)
+  kPathList,    // [a, b]; each relative path resolved against the pipeline file's folder
+  kDoubleMap,   // {name: number, ...}; Range applies to every value. With OrList(), a list of
+                // numbers is accepted too (held as a kDoubleList value: Params::IsList)
+  kPathMap,     // {name: path, ...}; relative paths resolved against the pipeline file's folder
 };
 
 const char* ToString(ParamType type);
 
+using DoubleMap = std::map<std::string, double>;
+using StringMap = std::map<std::string, std::string>;
 using ParamValue = std::variant<bool, int64_t, double, std::string, std::vector<double>,
-                                std::vector<std::string>>;
+                                std::vector<std::string>, DoubleMap, StringMap>;
 
-// Human-readable form of a value, as YAML would spell it ("0.5", "[1, 2]", "\"abc\"").
+// Human-readable form of a value, as YAML would spell it ("0.5", "[1, 2]", "\"abc\"",
+// "{elbow: 1.87}").
 std::string FormatValue(const ParamValue& value);
 
 struct ParamSpec {
@@ -61,6 +68,7 @@ struct ParamSpec {
   std::vector<std::string> choices;         // allowed words of a kString (empty: any)
   std::optional<size_t> size;               // exact length of a list, if fixed
   Interface component_interface = Interface::kCamera;  // for kComponent and kComponentList
+  bool or_list = false;                     // a kDoubleMap that also takes a list of numbers
 
   bool required() const { return !default_value.has_value(); }
 
@@ -73,6 +81,7 @@ struct ParamSpec {
   ParamSpec& Size(size_t n);
   ParamSpec& Required();  // drop the default
   ParamSpec& Optional();  // a kComponent or kPath that may be left out (default: empty string)
+  ParamSpec& OrList();    // a kDoubleMap that also takes a plain list of numbers
 };
 
 class Params;
@@ -91,6 +100,10 @@ class ParamSchema {
                         const std::string& doc);
   ParamSpec& StringList(const std::string& name, std::vector<std::string> default_value,
                         const std::string& doc);
+  ParamSpec& PathList(const std::string& name, const std::string& doc);  // default: empty
+  ParamSpec& DoubleMap(const std::string& name, mimic::DoubleMap default_value,
+                       const std::string& doc);
+  ParamSpec& PathMap(const std::string& name, const std::string& doc);  // default: empty
   ParamSpec& Component(const std::string& name, Interface interface, const std::string& doc);
   // Names of components of `interface` (default: none); the host builds them first.
   ParamSpec& ComponentList(const std::string& name, Interface interface, const std::string& doc);
@@ -130,6 +143,11 @@ class Params {
   std::filesystem::path GetPath(const std::string& name) const;
   const std::vector<double>& GetDoubles(const std::string& name) const;
   const std::vector<std::string>& GetStrings(const std::string& name) const;
+  std::vector<std::filesystem::path> GetPaths(const std::string& name) const;  // a kPathList
+  const DoubleMap& GetDoubleMap(const std::string& name) const;
+  const StringMap& GetPathMap(const std::string& name) const;  // values are resolved paths
+  // A kDoubleMap declared OrList() that was given as a list: read it with GetDoubles.
+  bool IsList(const std::string& name) const;
 
   const std::map<std::string, ParamValue>& values() const { return values_; }
 

@@ -79,6 +79,9 @@ struct JointInfo {
   double upper = 0.0;
   double max_velocity = 1.0;  // rad/s or m/s: a command of +1 asks for this speed
   double max_effort = 0.0;    // N*m or N; 0 if unknown
+  // Where a figure came from when the robot had to choose it ("effort: a default, the URDF gives
+  // none"), or any other remark `mimic inspect PIPELINE` should show beside the joint; may be empty.
+  std::string note;
 };
 
 // What a robot's command means (the command interfaces of ros2_control). Every command value is

@@ -77,7 +77,9 @@ target_compile_definitions(mimic_cli_tests PRIVATE
   MIMIC_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
   MIMIC_TEST_GOOD_DIR="${good_dir}"
   MIMIC_TEST_BROKEN_DIR="${broken_dir}")
-gtest_discover_tests(mimic_cli_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 120)
+# 300 s: the kill-and-resume tests train a small CNN several times over; under the sanitizers on a
+# loaded machine one took more than 120 s (19 s in Release at load 8).
+gtest_discover_tests(mimic_cli_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
 
 add_executable(mimic_hostile_cli_tests hostile_cli_test.cc)
 target_link_libraries(mimic_hostile_cli_tests PRIVATE GTest::gtest_main GTest::gmock nlohmann_json::nlohmann_json)

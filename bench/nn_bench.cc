@@ -102,7 +102,10 @@ void CnnTrainSteps(benchmark::State& state, bool averaged, Precision precision =
     average.CopyFrom(net);
   }
   net.SetThreads(static_cast<int>(state.range(1)));
-  Adam adam(net.Parameters(), {1e-3});
+  if (averaged) average.SetThreads(net.threads());
+  AdamOptions options;
+  options.threads = net.threads();
+  Adam adam(net.Parameters(), options);
   const int n = static_cast<int>(state.range(0));
   const Tensor x = Input(n);
   std::vector<int> labels(n);

@@ -139,6 +139,63 @@ TEST(Gradients, Conv2dSharedAmongThreadsGivesTheSameResults) {
   EXPECT_NE(g1[2], g2[2]) << "the batch was not shared among threads";
 }
 
+// The memory-bound passes (ReLU, max-pooling of either kind, Flatten, ZeroGrad, Adam, the soft
+// update) are elementwise or per channel: shared among threads they give the one-thread bits.
+TEST(Gradients, ElementwisePassesSharedAmongThreadsGiveTheSameBits) {
+  struct Result {
+    Matrix out, input_grad;
+    std::vector<Matrix> values;
+  };
+  const auto run = [](int threads, int window) {
+    Network net;  // 6 x 16 x 48 x 48: 221,184 elements, more than two threads' minimum share
+    net.Add<ReLU>();
+    net.Add<MaxPool2d>(window);
+    net.Add<Flatten>();
+    net.Add<Linear>(16 * (48 / window) * (48 / window), 8);
+    net.Add<ReLU>();
+    net.Build({16, 48, 48});
+    net.Initialize(3);
+    Network average;
+    average.Add<ReLU>();
+    average.Add<MaxPool2d>(window);
+    average.Add<Flatten>();
+    average.Add<Linear>(16 * (48 / window) * (48 / window), 8);
+    average.Add<ReLU>();
+    average.Build({16, 48, 48});
+    average.Initialize(4);
+    net.SetThreads(threads);
+    average.SetThreads(threads);
+    AdamOptions options;
+    options.learning_rate = 1e-5;  // small steps: the outputs stay positive, the gradients non-zero
+    options.threads = threads;
+    options.weight_decay = 1e-4;
+    Adam adam(net.Parameters(), options);
+    const Tensor x = RandomInput(6, {16, 48, 48}, 9);
+    Result r;
+    for (int step = 0; step < 2; ++step) {
+      net.ZeroGrad();
+      r.out = net.Forward(x).m;
+      Tensor g;
+      g.Resize(x.n, net.output_shape());
+      g.m = r.out;
+      r.input_grad = net.Backward(g, true)->m;
+      adam.Step();
+      average.SoftUpdateFrom(net, 0.1f);
+    }
+    for (Parameter* p : net.Parameters()) r.values.push_back(p->value);
+    for (Parameter* p : average.Parameters()) r.values.push_back(p->value);
+    return r;
+  };
+  for (const int window : {2, 3}) {
+    const Result one = run(1, window), two = run(2, window);
+    EXPECT_EQ(one.out, two.out) << "window " << window;
+    EXPECT_EQ(one.input_grad, two.input_grad) << "window " << window;
+    EXPECT_GT(one.input_grad.cwiseAbs().maxCoeff(), 0.0f);
+    ASSERT_EQ(one.values.size(), two.values.size());
+    for (size_t i = 0; i < one.values.size(); ++i) EXPECT_EQ(one.values[i], two.values[i]) << "parameter " << i;
+  }
+}
+
 // A small layer stays on one thread whatever SetThreads says: bit for bit the one-thread result.
 TEST(Gradients, ASmallConv2dStaysOnOneThread) {
   const auto grads = [](int threads) {

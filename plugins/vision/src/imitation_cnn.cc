@@ -126,6 +126,7 @@ ImitationCnn::ImitationCnn(const ComponentContext& ctx) {
   }
   const int threads = static_cast<int>(p.GetInt("threads"));
   net_->SetThreads(threads > 0 ? threads : int(std::max(1u, std::thread::hardware_concurrency())));
+  if (average_) average_->SetThreads(net_->threads());
   if (p.GetString("training") == "bf16") {
     try {
       net_->SetPrecision(nn::Precision::kBf16);
@@ -197,6 +198,7 @@ void ImitationCnn::BeginTraining(uint64_t seed, double learning_rate) {
   nn::AdamOptions options;
   options.learning_rate = learning_rate;
   options.weight_decay = weight_decay_;
+  options.threads = net_->threads();  // the update's passes over 2 M weights, shared like the batch
   adam_ = std::make_unique<nn::Adam>(net_->Parameters(), options);
 }
 

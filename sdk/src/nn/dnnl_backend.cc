@@ -141,8 +141,10 @@ struct Staged {
   // mimic's activation layout to "n h w c" or "n C h w 16c" by layouts.h instead of the reorder.
   enum Fast { kNone, kFp32, kBf16 } fast = kNone;
   layouts::Geometry geo{};
+  int threads = 1;  // the conversions' (the primitive's)
   void Make(const memory::desc& user_desc, const memory::desc& want, bool in, bool out,
-            const dnnl::primitive_attr& out_attr = dnnl::primitive_attr()) {
+            const dnnl::primitive_attr& out_attr = dnnl::primitive_attr(), int conversion_threads = 1) {
+    threads = conversion_threads;
     user = memory(user_desc, Engine(), DNNL_MEMORY_NONE);
     same = user_desc == want;
     if (same) return;
@@ -166,16 +168,17 @@ struct Staged {
     }
   }
   // The memory the primitive uses, after filling it from `data`.
-  // Conversions run on the calling thread alone: they are memory-bound, and each parallel region
-  // ends in a barrier, which costs a time slice when the cores are busy with other processes.
+  // Conversions share the batch's samples among the primitive's threads (layouts.h: only when
+  // the batch is large); they were a serial 13% of a training step, which two threads cannot
+  // halve while it stays serial.
   memory& In(const float* data) {
     user.set_data_handle(const_cast<float*>(data));
     if (same) return user;
-    ScopedThreads one(1);
+    ScopedThreads t(threads);
     if (fast == kFp32) {
-      layouts::ToGrouped(geo, data, static_cast<float*>(inner.get_data_handle()));
+      layouts::ToGrouped(geo, data, static_cast<float*>(inner.get_data_handle()), threads);
     } else if (fast == kBf16) {
-      layouts::ToGroupedBf16(geo, data, static_cast<uint16_t*>(inner.get_data_handle()));
+      layouts::ToGroupedBf16(geo, data, static_cast<uint16_t*>(inner.get_data_handle()), threads);
     } else {
       to_inner.execute(Stream(), user, inner);
     }
@@ -188,10 +191,11 @@ struct Staged {
   }
   void Done() {
     if (same) return;
-    ScopedThreads one(1);
+    ScopedThreads t(threads);
     if (fast == kFp32) {
       Stream().wait();
-      layouts::FromGrouped(geo, static_cast<const float*>(inner.get_data_handle()), static_cast<float*>(user.get_data_handle()));
+      layouts::FromGrouped(geo, static_cast<const float*>(inner.get_data_handle()), static_cast<float*>(user.get_data_handle()),
+                           threads);
     } else {
       to_user.execute(Stream(), inner, user);
     }
@@ -251,10 +255,10 @@ Convolution::Plan& Convolution::PlanFor(int n, const Shape& in, int threads) {
                                           {pad_, pad_}, {pad_, pad_});
   p->fwd_pd = dnnl::convolution_forward::primitive_desc(d, Engine());
   p->fwd = dnnl::convolution_forward(p->fwd_pd);
-  p->src.Make(p->src_user, p->fwd_pd.src_desc(), true, false);
+  p->src.Make(p->src_user, p->fwd_pd.src_desc(), true, false, {}, threads);
   p->src.Activation(n, in_c_, in.h, in.w);
-  p->weights.Make(p->weights_user, p->fwd_pd.weights_desc(), true, false);
-  p->dst.Make(p->dst_user, p->fwd_pd.dst_desc(), false, true);
+  p->weights.Make(p->weights_user, p->fwd_pd.weights_desc(), true, false, {}, threads);
+  p->dst.Make(p->dst_user, p->fwd_pd.dst_desc(), false, true, {}, threads);
   p->dst.Activation(n, out_c_, oh, ow);
   p->bias = memory(bias_desc, Engine(), DNNL_MEMORY_NONE);
   plans_.push_back(std::move(p));
@@ -274,19 +278,19 @@ void Convolution::MakeBackward(Plan& p) {
                                                  diff_dst_any, {stride_, stride_}, {pad_, pad_}, {pad_, pad_});
   const dnnl::convolution_backward_data::primitive_desc data_pd(dd, Engine(), p.fwd_pd);
   p.bwd_data = dnnl::convolution_backward_data(data_pd);
-  p.data_diff_dst.Make(p.dst_user, data_pd.diff_dst_desc(), true, false);
+  p.data_diff_dst.Make(p.dst_user, data_pd.diff_dst_desc(), true, false, {}, p.threads);
   p.data_diff_dst.Activation(p.n, out_c_, oh, ow);
-  p.data_weights.Make(p.weights_user, data_pd.weights_desc(), true, false);
-  p.diff_src.Make(p.src_user, data_pd.diff_src_desc(), false, true);
+  p.data_weights.Make(p.weights_user, data_pd.weights_desc(), true, false, {}, p.threads);
+  p.diff_src.Make(p.src_user, data_pd.diff_src_desc(), false, true, {}, p.threads);
   p.diff_src.Activation(p.n, in_c_, p.in.h, p.in.w);
   const dnnl::convolution_backward_weights::desc wd(dnnl::algorithm::convolution_direct, src_any,
                                                     diff_weights_any, bias_desc, diff_dst_any, {stride_, stride_}, {pad_, pad_},
                                                     {pad_, pad_});
   const dnnl::convolution_backward_weights::primitive_desc weights_pd(wd, Engine(), p.fwd_pd);
   p.bwd_weights = dnnl::convolution_backward_weights(weights_pd);
-  p.weights_src.Make(p.src_user, weights_pd.src_desc(), true, false);
+  p.weights_src.Make(p.src_user, weights_pd.src_desc(), true, false, {}, p.threads);
   p.weights_src.Activation(p.n, in_c_, p.in.h, p.in.w);
-  p.weights_diff_dst.Make(p.dst_user, weights_pd.diff_dst_desc(), true, false);
+  p.weights_diff_dst.Make(p.dst_user, weights_pd.diff_dst_desc(), true, false, {}, p.threads);
   p.weights_diff_dst.Activation(p.n, out_c_, oh, ow);
   p.reuse_src = weights_pd.src_desc() == p.fwd_pd.src_desc() && !p.src.same;
   p.share_diff_dst = weights_pd.diff_dst_desc() == data_pd.diff_dst_desc() && !p.data_diff_dst.same;
@@ -295,7 +299,7 @@ void Convolution::MakeBackward(Plan& p) {
   sum.append_sum(1.0f);
   dnnl::primitive_attr add;
   add.set_post_ops(sum);
-  p.diff_weights.Make(p.weights_user, weights_pd.diff_weights_desc(), false, true, add);
+  p.diff_weights.Make(p.weights_user, weights_pd.diff_weights_desc(), false, true, add, p.threads);
   p.diff_bias_values.assign(size_t(out_c_), 0.0f);
   p.diff_bias = memory(weights_pd.diff_bias_desc(), Engine(), p.diff_bias_values.data());
   p.backward_made = true;

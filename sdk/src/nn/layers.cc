@@ -6,6 +6,7 @@
 
 #include "dnnl_backend.h"
 #include "mimic/error.h"
+#include "parallel.h"
 
 #ifdef _OPENMP
 #include <omp.h>
@@ -253,11 +254,13 @@ void MaxPool2d::Forward(const Tensor& in, Tensor& out) {
   out.Resize(in.n, os);
   argmax_.resize(static_cast<size_t>(out.m.size()));
   const int ih = in.shape.h, iw = in.shape.w;
-  int* arg = argmax_.data();
+  const Eigen::Index per_channel = out.m.rows();
+  // Each channel's outputs and winners apart: channels are shared among the threads.
   if (k_ == 2) {  // the CNN's pools: four reads, selects instead of branches
-    for (int c = 0; c < in.shape.c; ++c) {
+    parallel::ForEach(threads_, in.shape.c, in.m.size(), [&](int c) {
       const float* src = in.m.col(c).data();
       float* dst = out.m.col(c).data();
+      int* arg = argmax_.data() + c * per_channel;
       for (int s = 0; s < in.n; ++s) {
         for (int oy = 0; oy < os.h; ++oy) {
           const int r0 = static_cast<int>(static_cast<Eigen::Index>(s) * ih * iw) + 2 * oy * iw;
@@ -273,12 +276,13 @@ void MaxPool2d::Forward(const Tensor& in, Tensor& out) {
           }
         }
       }
-    }
+    });
     return;
   }
-  for (int c = 0; c < in.shape.c; ++c) {
+  parallel::ForEach(threads_, in.shape.c, in.m.size(), [&](int c) {
     const float* src = in.m.col(c).data();
     float* dst = out.m.col(c).data();
+    int* arg = argmax_.data() + c * per_channel;
     for (int s = 0; s < in.n; ++s) {
       const Eigen::Index base = static_cast<Eigen::Index>(s) * ih * iw;
       for (int oy = 0; oy < os.h; ++oy) {
@@ -299,20 +303,20 @@ void MaxPool2d::Forward(const Tensor& in, Tensor& out) {
         }
       }
     }
-  }
+  });
 }
 
 void MaxPool2d::Backward(const Tensor& in, const Tensor& out, const Tensor& grad_out, Tensor* grad_in) {
   if (grad_in == nullptr) return;
   grad_in->Resize(in.n, in.shape);
-  grad_in->m.setZero();
   const Eigen::Index per_channel = out.m.rows();
-  for (int c = 0; c < in.shape.c; ++c) {
+  parallel::ForEach(threads_, in.shape.c, in.m.size(), [&](int c) {
     const float* g = grad_out.m.col(c).data();
     float* dst = grad_in->m.col(c).data();
+    std::fill(dst, dst + grad_in->m.rows(), 0.0f);
     const int* arg = argmax_.data() + c * per_channel;
     for (Eigen::Index i = 0; i < per_channel; ++i) dst[arg[i]] += g[i];
-  }
+  });
 }
 
 // ---- Linear ---------------------------------------------------------------------------------
@@ -393,15 +397,29 @@ void Linear::Backward(const Tensor& in, const Tensor& out, const Tensor& grad_ou
 
 // ---- ReLU, Tanh, Flatten --------------------------------------------------------------------
 
+// Flat views of a tensor's elements [begin, end) (a column-major matrix is one array).
+namespace {
+Eigen::Map<const Eigen::ArrayXf> Span(const Matrix& m, int64_t begin, int64_t end) {
+  return Eigen::Map<const Eigen::ArrayXf>(m.data() + begin, end - begin);
+}
+Eigen::Map<Eigen::ArrayXf> Span(Matrix& m, int64_t begin, int64_t end) {
+  return Eigen::Map<Eigen::ArrayXf>(m.data() + begin, end - begin);
+}
+}  // namespace
+
 void ReLU::Forward(const Tensor& in, Tensor& out) {
   out.Resize(in.n, in.shape);
-  out.m = in.m.cwiseMax(0.0f);
+  parallel::ForRange(threads_, in.m.size(), [&](int64_t b, int64_t e) {
+    Span(out.m, b, e) = Span(in.m, b, e).max(0.0f);
+  });
 }
 
 void ReLU::Backward(const Tensor& in, const Tensor& out, const Tensor& grad_out, Tensor* grad_in) {
   if (grad_in == nullptr) return;
   grad_in->Resize(in.n, in.shape);
-  grad_in->m = (in.m.array() > 0.0f).select(grad_out.m, 0.0f);
+  parallel::ForRange(threads_, in.m.size(), [&](int64_t b, int64_t e) {
+    Span(grad_in->m, b, e) = (Span(in.m, b, e) > 0.0f).select(Span(grad_out.m, b, e), 0.0f);
+  });
 }
 
 void Tanh::Forward(const Tensor& in, Tensor& out) {
@@ -422,13 +440,13 @@ void Flatten::Forward(const Tensor& in, Tensor& out) {
     std::copy(in.m.data(), in.m.data() + in.m.size(), out.m.data());
     return;
   }
-  for (int c = 0; c < in.shape.c; ++c) {
+  parallel::ForEach(threads_, in.shape.c, in.m.size(), [&](int c) {
     const float* src = in.m.col(c).data();
     for (int p = 0; p < hw; ++p) {
       float* dst = out.m.col(c * hw + p).data();
       for (int s = 0; s < in.n; ++s) dst[s] = src[static_cast<Eigen::Index>(s) * hw + p];
     }
-  }
+  });
 }
 
 void Flatten::Backward(const Tensor& in, const Tensor& out, const Tensor& grad_out, Tensor* grad_in) {
@@ -439,13 +457,13 @@ void Flatten::Backward(const Tensor& in, const Tensor& out, const Tensor& grad_o
     std::copy(grad_out.m.data(), grad_out.m.data() + grad_out.m.size(), grad_in->m.data());
     return;
   }
-  for (int c = 0; c < in.shape.c; ++c) {
+  parallel::ForEach(threads_, in.shape.c, in.m.size(), [&](int c) {
     float* dst = grad_in->m.col(c).data();
     for (int p = 0; p < hw; ++p) {
       const float* src = grad_out.m.col(c * hw + p).data();
       for (int s = 0; s < in.n; ++s) dst[static_cast<Eigen::Index>(s) * hw + p] = src[s];
     }
-  }
+  });
 }
 
 }  // namespace mimic::nn

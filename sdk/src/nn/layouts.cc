@@ -5,6 +5,8 @@
 
 #include <immintrin.h>
 
+#include "parallel.h"
+
 namespace mimic::nn::layouts {
 
 #define MIMIC_AVX512 __attribute__((target("avx512f,avx512bw,avx512vl,avx512bf16")))
@@ -84,13 +86,14 @@ uint16_t RoundBf16(float x) {
 
 // For each (sample, group): src rows j = channel, stride plane_stride, pixels contiguous;
 // dst rows p = pixel, g channels each.
+// One sample s.
 template <bool kBf16>
-MIMIC_AVX512 void ToGroupedImpl(const Geometry& geo, const float* src, void* out) {
+MIMIC_AVX512 void ToGroupedImpl(const Geometry& geo, const float* src, void* out, int s) {
   const Order& order = TheOrder();
   const size_t plane = size_t(geo.n) * geo.hw;  // from one channel's plane to the next
   const int groups = geo.c / geo.g;
   const int full = geo.hw / 16 * 16;
-  for (int s = 0; s < geo.n; ++s) {
+  {
     for (int gr = 0; gr < groups; ++gr) {
       const float* from = src + size_t(gr) * geo.g * plane + size_t(s) * geo.hw;
       const size_t base = (size_t(s) * groups + gr) * geo.hw * geo.g;
@@ -120,12 +123,12 @@ MIMIC_AVX512 void ToGroupedImpl(const Geometry& geo, const float* src, void* out
   }
 }
 
-MIMIC_AVX512 void FromGroupedImpl(const Geometry& geo, const float* src, float* dst) {
+MIMIC_AVX512 void FromGroupedImpl(const Geometry& geo, const float* src, float* dst, int s) {
   const Order& order = TheOrder();
   const size_t plane = size_t(geo.n) * geo.hw;
   const int groups = geo.c / geo.g;
   const int full = geo.hw / 16 * 16;
-  for (int s = 0; s < geo.n; ++s) {
+  {
     for (int gr = 0; gr < groups; ++gr) {
       float* to = dst + size_t(gr) * geo.g * plane + size_t(s) * geo.hw;
       const float* from = src + (size_t(s) * groups + gr) * geo.hw * geo.g;
@@ -146,8 +149,21 @@ MIMIC_AVX512 void FromGroupedImpl(const Geometry& geo, const float* src, float* 
 
 }  // namespace
 
-void ToGrouped(const Geometry& geo, const float* src, float* dst) { ToGroupedImpl<false>(geo, src, dst); }
-void ToGroupedBf16(const Geometry& geo, const float* src, uint16_t* dst) { ToGroupedImpl<true>(geo, src, dst); }
-void FromGrouped(const Geometry& geo, const float* src, float* dst) { FromGroupedImpl(geo, src, dst); }
+// Samples are converted apart: shared among the threads.
+void ToGrouped(const Geometry& geo, const float* src, float* dst, int threads) {
+  TheOrder();  // made before the threads start
+  const int64_t elements = int64_t(geo.n) * geo.c * geo.hw;
+  parallel::ForEach(threads, geo.n, elements, [&](int s) { ToGroupedImpl<false>(geo, src, dst, s); });
+}
+void ToGroupedBf16(const Geometry& geo, const float* src, uint16_t* dst, int threads) {
+  TheOrder();
+  const int64_t elements = int64_t(geo.n) * geo.c * geo.hw;
+  parallel::ForEach(threads, geo.n, elements, [&](int s) { ToGroupedImpl<true>(geo, src, dst, s); });
+}
+void FromGrouped(const Geometry& geo, const float* src, float* dst, int threads) {
+  TheOrder();
+  const int64_t elements = int64_t(geo.n) * geo.c * geo.hw;
+  parallel::ForEach(threads, geo.n, elements, [&](int s) { FromGroupedImpl(geo, src, dst, s); });
+}
 
 }  // namespace mimic::nn::layouts

@@ -19,10 +19,11 @@ struct Geometry {
   int n, c, hw, g;
 };
 
-// mimic -> grouped, fp32 or rounded to bf16 (round to nearest even, as oneDNN's reorder).
-void ToGrouped(const Geometry& geo, const float* src, float* dst);
-void ToGroupedBf16(const Geometry& geo, const float* src, uint16_t* dst);
+// mimic -> grouped, fp32 or rounded to bf16 (round to nearest even, as oneDNN's reorder). The
+// samples are shared among up to `threads` threads when the batch is large (parallel.h).
+void ToGrouped(const Geometry& geo, const float* src, float* dst, int threads = 1);
+void ToGroupedBf16(const Geometry& geo, const float* src, uint16_t* dst, int threads = 1);
 // grouped fp32 -> mimic.
-void FromGrouped(const Geometry& geo, const float* src, float* dst);
+void FromGrouped(const Geometry& geo, const float* src, float* dst, int threads = 1);
 
 }  // namespace mimic::nn::layouts

@@ -2,6 +2,7 @@
 
 #include "mimic/error.h"
 #include "mimic/nn/blob_file.h"
+#include "parallel.h"
 
 namespace mimic::nn {
 
@@ -55,6 +56,7 @@ const Tensor* Network::Backward(const Tensor& grad_output, bool input_gradient) 
 }
 
 void Network::SetThreads(int threads) {
+  threads_ = std::max(1, threads);
   for (auto& l : layers_) l->SetThreads(threads);
 }
 
@@ -63,7 +65,10 @@ void Network::SetPrecision(Precision precision) {
 }
 
 void Network::ZeroGrad() {
-  for (Parameter* p : Parameters()) p->grad.setZero();
+  for (Parameter* p : Parameters()) {
+    float* g = p->grad.data();
+    parallel::ForRange(threads_, p->grad.size(), [&](int64_t b, int64_t e) { std::fill(g + b, g + e, 0.0f); });
+  }
 }
 
 std::vector<Parameter*> Network::Parameters() {
@@ -146,7 +151,12 @@ void Network::CopyFrom(Network& other) {
 void Network::SoftUpdateFrom(Network& other, float tau) {
   auto mine = Parameters(), theirs = other.Parameters();
   for (size_t i = 0; i < mine.size(); ++i) {
-    mine[i]->value = tau * theirs[i]->value + (1.0f - tau) * mine[i]->value;
+    float* w = mine[i]->value.data();
+    const float* o = theirs[i]->value.data();
+    parallel::ForRange(threads_, mine[i]->value.size(), [&](int64_t b, int64_t e) {
+      Eigen::Map<Eigen::ArrayXf> a(w + b, e - b);
+      a = tau * Eigen::Map<const Eigen::ArrayXf>(o + b, e - b) + (1.0f - tau) * a;
+    });
   }
 }
 

@@ -3,6 +3,7 @@
 #include <cmath>
 
 #include "mimic/error.h"
+#include "parallel.h"
 
 namespace mimic::nn {
 
@@ -118,15 +119,16 @@ void Adam::Step() {
     float* __restrict g = p.grad.data();
     float* __restrict m = m_[i].data();
     float* __restrict v = v_[i].data();
-    const Eigen::Index n = p.value.size();
-    if (decay > 0) {
-      for (Eigen::Index k = 0; k < n; ++k) g[k] += decay * w[k];
-    }
-    for (Eigen::Index k = 0; k < n; ++k) {
-      m[k] = b1 * m[k] + keep1 * g[k];
-      v[k] = b2 * v[k] + keep2 * (g[k] * g[k]);
-      w[k] -= step * m[k] / (std::sqrt(v[k]) + eps);
-    }
+    parallel::ForRange(options_.threads, p.value.size(), [&](int64_t begin, int64_t end) {
+      if (decay > 0) {
+        for (int64_t k = begin; k < end; ++k) g[k] += decay * w[k];
+      }
+      for (int64_t k = begin; k < end; ++k) {
+        m[k] = b1 * m[k] + keep1 * g[k];
+        v[k] = b2 * v[k] + keep2 * (g[k] * g[k]);
+        w[k] -= step * m[k] / (std::sqrt(v[k]) + eps);
+      }
+    });
   }
 }
 

@@ -45,7 +45,7 @@ class Layer {
                         Tensor* grad_in) = 0;
   virtual std::vector<Parameter*> Parameters() { return {}; }
   virtual void Initialize(std::mt19937_64& rng) {}
-  // Threads a batch may be shared among (layers that can: Conv2d); 1 by default.
+  // Threads a batch may be shared among (Conv2d, Linear, ReLU, MaxPool2d, Flatten); 1 by default.
   virtual void SetThreads(int threads) {}
   // The precision of the layer's products (layers that have a choice: Conv2d); kFp32 by default.
   // Throws mimic::Error when this CPU or path (kernels.h) cannot run it.
@@ -100,9 +100,12 @@ class MaxPool2d : public Layer {
   void Forward(const Tensor& in, Tensor& out) override;
   void Backward(const Tensor& in, const Tensor& out, const Tensor& grad_out, Tensor* grad_in) override;
   int window() const { return k_; }
+  // Shares a large batch's channels among this many threads (the same result for any count).
+  void SetThreads(int threads) override { threads_ = std::max(1, threads); }
 
  private:
   int k_;
+  int threads_ = 1;
   std::vector<int> argmax_;  // per output element: the row of the input that won
 };
 
@@ -141,6 +144,11 @@ class ReLU : public Layer {
   Shape OutputShape(const Shape& input) const override { return input; }
   void Forward(const Tensor& in, Tensor& out) override;
   void Backward(const Tensor& in, const Tensor& out, const Tensor& grad_out, Tensor* grad_in) override;
+  // Shares a large batch among this many threads (the same result for any count).
+  void SetThreads(int threads) override { threads_ = std::max(1, threads); }
+
+ private:
+  int threads_ = 1;
 };
 
 class Tanh : public Layer {
@@ -158,6 +166,11 @@ class Flatten : public Layer {
   Shape OutputShape(const Shape& input) const override { return {input.size(), 1, 1}; }
   void Forward(const Tensor& in, Tensor& out) override;
   void Backward(const Tensor& in, const Tensor& out, const Tensor& grad_out, Tensor* grad_in) override;
+  // Shares a large batch's channels among this many threads.
+  void SetThreads(int threads) override { threads_ = std::max(1, threads); }
+
+ private:
+  int threads_ = 1;
 };
 
 }  // namespace mimic::nn

@@ -36,9 +36,11 @@ class Network {
   // until the next Backward): what DDPG's actor update needs from the critic.
   const Tensor* Backward(const Tensor& grad_output, bool input_gradient = false);
   void ZeroGrad();
-  // Lets the layers that can (Conv2d) share a batch among this many threads; 1 by default. The
-  // same thread count gives the same results; another may differ in the last bits (sum order).
+  // Lets the layers share a batch among this many threads (and ZeroGrad, SoftUpdateFrom their
+  // passes over the weights); 1 by default. The same thread count gives the same results;
+  // another may differ in the last bits (the products' sum order).
   void SetThreads(int threads);
+  int threads() const { return threads_; }
   // Every layer's product precision (Layer::SetPrecision); throws mimic::Error, changing nothing,
   // when this CPU cannot run it.
   void SetPrecision(Precision precision);
@@ -76,6 +78,7 @@ class Network {
   Tensor input_grad_;
   const Tensor* last_input_ = nullptr;
   bool built_ = false;
+  int threads_ = 1;
 };
 
 }  // namespace mimic::nn

@@ -38,6 +38,9 @@ struct AdamOptions {
   double beta2 = 0.999;
   double epsilon = 1e-8;
   double weight_decay = 0.0;  // L2, added to the gradient
+  // Threads a large parameter's update is shared among (elementwise: the same result for any
+  // count); a network's, Network::SetThreads.
+  int threads = 1;
 };
 
 // Adam (Kingma & Ba), with bias correction.

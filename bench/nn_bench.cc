@@ -10,6 +10,7 @@
 #include <immintrin.h>
 
 #include <mimic/nn/bf16.h>
+#include <mimic/nn/inference.h>
 #include <mimic/nn/kernels.h>
 #include <mimic/nn/network.h>
 #include <mimic/nn/onnx.h>
@@ -148,6 +149,31 @@ void BM_CnnInference(benchmark::State& state) {
                                                  benchmark::Counter::kIsIterationInvariantRate);
 }
 BENCHMARK(BM_CnnInference)->Arg(1)->Arg(32)->Unit(benchmark::kMillisecond);
+
+// One image through mimic::nn::Inference (the planned chain imitation_cnn's Locate runs in fp32:
+// activations in oneDNN's layouts, ReLU inside the convolutions, the first fully connected layer
+// reading only its non-zero inputs' weights). Counter `zeros`: that layer's share of zero inputs
+// here (uniform random images; the loop's camera frames give 0.49).
+void BM_CnnInferencePlanned(benchmark::State& state) {
+  Network net;
+  BuildReference(net);
+  Inference fast(net);
+  if (!fast.planned()) {
+    state.SkipWithError(("not planned on this path: " + KernelsDescription()).c_str());
+    return;
+  }
+  const Tensor x = Input(1);
+  for (auto _ : state) benchmark::DoNotOptimize(fast.Forward(x).m.data());
+  Tensor a = x, b;  // the flat input of the first fully connected layer (after layer 8, Flatten)
+  for (size_t i = 0; i < 9; ++i) {
+    net.layer(i).Forward(a, b);
+    std::swap(a, b);
+  }
+  state.counters["zeros"] = double((a.m.array() == 0.0f).count()) / double(a.m.size());
+  state.SetItemsProcessed(state.iterations());
+  state.counters["GFLOP/s"] = benchmark::Counter(2.0 * net.ForwardMacs() * 1e-9, benchmark::Counter::kIsIterationInvariantRate);
+}
+BENCHMARK(BM_CnnInferencePlanned)->Unit(benchmark::kMillisecond);
 
 // The same network through mimic::nn::Bf16Inference (AVX512_BF16 dot products, fp32 sums):
 // what imitation_cnn runs with `inference: bf16`. GFLOP/s counts the fp32-equivalent work.

@@ -35,6 +35,7 @@ add_library(mimic_nn SHARED
   src/nn/bf16.cc
   src/nn/blob_file.cc
   src/nn/dnnl_backend.cc
+  src/nn/inference.cc
   src/nn/layers.cc
   src/nn/layouts.cc
   src/nn/network.cc

@@ -15,6 +15,7 @@
 #include <mimic/error.h>
 #include <mimic/nn/bf16.h>
 #include <mimic/nn/blob_file.h>
+#include <mimic/nn/inference.h>
 #include <mimic/nn/kernels.h>
 #include <mimic/nn/network.h>
 #include <mimic/nn/train.h>
@@ -698,6 +699,87 @@ TEST(Bf16, RefreshReadsChangedWeights) {
   const Matrix& exact = net.Forward(x).m;
   EXPECT_LT((after - exact).cwiseAbs().maxCoeff(), 0.05f * (1.0f + exact.cwiseAbs().maxCoeff()));
   EXPECT_GT((after - before).cwiseAbs().maxCoeff(), 0.5f * before.cwiseAbs().maxCoeff());
+}
+
+// ---- One sample's planned forward pass (mimic/nn/inference.h) ---------------------------------
+
+// The imitation CNN's shape of network (a stride-2 convolution too, and a Tanh on flat features):
+// one sample through the planned chain against Network::Forward, to float rounding; other batch
+// sizes are Network::Forward's own result.
+TEST(Inference, OneSampleMatchesTheNetwork) {
+  Network net;
+  net.Add<Conv2d>(3, 16, 5, 1, 2);
+  net.Add<ReLU>();
+  net.Add<MaxPool2d>(2);
+  net.Add<Conv2d>(16, 32, 3, 2, 1);
+  net.Add<ReLU>();
+  net.Add<Conv2d>(32, 64, 3, 1, 1);
+  net.Add<ReLU>();
+  net.Add<MaxPool2d>(2);
+  net.Add<Flatten>();
+  net.Add<Linear>(64 * 4 * 4, 136);  // large: the sparse product (128 outputs, then 8)
+  net.Add<Tanh>();                    // every output counts
+  net.Add<Linear>(136, 40);          // small: Eigen's, then a ReLU
+  net.Add<ReLU>();
+  net.Add<Linear>(40, 25, Init::kXavier);
+  net.Build({3, 32, 32});
+  net.Initialize(6);
+  Inference fast(net);
+  EXPECT_EQ(fast.planned(), ActiveKernels() != Kernels::kEigen) << KernelsDescription();
+  for (uint64_t seed : {1, 2, 3}) {
+    const Tensor x = RandomInput(1, {3, 32, 32}, seed);
+    const Matrix got = fast.Forward(x).m;
+    const Matrix& want = net.Forward(x).m;
+    ASSERT_EQ(got.rows(), 1);
+    ASSERT_EQ(got.cols(), 25);
+    const float scale = want.cwiseAbs().maxCoeff();
+    EXPECT_GT(scale, 0.01f);
+    EXPECT_LT((got - want).cwiseAbs().maxCoeff(), 1e-5f * (1.0f + scale)) << "seed " << seed;
+  }
+  const Tensor batch = RandomInput(3, {3, 32, 32}, 4);
+  const Matrix got = fast.Forward(batch).m;
+  EXPECT_EQ(got, net.Forward(batch).m);
+}
+
+// The chain keeps its own reordered weights until Refresh; then it follows the network again.
+TEST(Inference, RefreshReadsChangedWeights) {
+  Network net;
+  net.Add<Conv2d>(1, 16, 3, 1, 1);
+  net.Add<ReLU>();
+  net.Add<Flatten>();
+  net.Add<Linear>(16 * 16 * 16, 24);  // the sparse product, then a ReLU
+  net.Add<ReLU>();
+  net.Add<Linear>(24, 8);
+  net.Build({1, 16, 16});
+  net.Initialize(3);
+  Inference fast(net);
+  if (!fast.planned()) GTEST_SKIP() << "the Eigen path runs Network::Forward: " << KernelsDescription();
+  const Tensor x = RandomInput(1, {1, 16, 16}, 4);
+  const Matrix before = fast.Forward(x).m;
+  for (Parameter* p : net.Parameters()) p->value *= 2.0f;  // three layers x2: outputs ~x8
+  EXPECT_EQ(fast.Forward(x).m, before);
+  fast.Refresh();
+  const Matrix after = fast.Forward(x).m;
+  const Matrix& exact = net.Forward(x).m;
+  EXPECT_LT((after - exact).cwiseAbs().maxCoeff(), 1e-5f * (1.0f + exact.cwiseAbs().maxCoeff()));
+  EXPECT_GT((after - before).cwiseAbs().maxCoeff(), 0.5f * before.cwiseAbs().maxCoeff());
+}
+
+// A layer the chain does not plan (a Tanh on a convolution's maps: oneDNN's own approximation)
+// leaves the whole network to Network::Forward: the same bits.
+TEST(Inference, AnUnplannedLayerRunsTheNetworkItself) {
+  Network net;
+  net.Add<Conv2d>(3, 8, 3, 1, 1);
+  net.Add<Tanh>();
+  net.Add<Flatten>();
+  net.Add<Linear>(8 * 8 * 8, 4);
+  net.Build({3, 8, 8});
+  net.Initialize(2);
+  Inference fast(net);
+  EXPECT_FALSE(fast.planned());
+  const Tensor x = RandomInput(1, {3, 8, 8}, 5);
+  const Matrix got = fast.Forward(x).m;
+  EXPECT_EQ(got, net.Forward(x).m);
 }
 
 // ---- Run-time dispatch (mimic/nn/kernels.h) ---------------------------------------------------

@@ -143,6 +143,7 @@ ImitationCnn::ImitationCnn(const ComponentContext& ctx) {
       throw Error(where + ": parameter 'inference' is bf16: " + e.what());
     }
   }
+  if (!bf16_) fp32_ = std::make_unique<nn::Inference>(inference());
 }
 
 void ImitationCnn::Preprocess(const cv::Mat& image, int index, nn::Tensor& batch) {
@@ -175,11 +176,12 @@ Status ImitationCnn::Locate(const Frame& frame, Estimate& out) {
   }
   one_.Resize(1, inference().input_shape());
   Preprocess(frame.image, 0, one_);
-  if (bf16_ && bf16_stale_) {
-    bf16_->Refresh();
-    bf16_stale_ = false;
+  if (stale_) {
+    if (bf16_) bf16_->Refresh();
+    if (fp32_) fp32_->Refresh();
+    stale_ = false;
   }
-  const nn::Tensor& logits = bf16_ ? bf16_->Forward(one_) : inference().Forward(one_);
+  const nn::Tensor& logits = bf16_ ? bf16_->Forward(one_) : fp32_->Forward(one_);
   nn::Softmax(logits.m, probs_);
   if (!probs_.allFinite()) return Status::Failure("imitation_cnn: the network's output is not finite");
   out.grid = grid_;
@@ -251,7 +253,7 @@ double ImitationCnn::TrainBatch(const std::vector<cv::Mat>& images, const std::v
     const double t = double(adam_->steps());
     average_->SoftUpdateFrom(*net_, float(1.0 - std::min(average_decay_, (1.0 + t) / (10.0 + t))));
   }
-  bf16_stale_ = true;
+  stale_ = true;
   return loss;
 }
 
@@ -263,7 +265,7 @@ void ImitationCnn::SaveWeights(const std::filesystem::path& path) const { infere
 void ImitationCnn::LoadWeights(const std::filesystem::path& path) {
   net_->Load(path);
   if (average_) average_->CopyFrom(*net_);
-  bf16_stale_ = true;
+  stale_ = true;
 }
 
 std::string ImitationCnn::ExportOnnx(const std::filesystem::path& path) const {
@@ -328,7 +330,7 @@ void ImitationCnn::LoadCheckpoint(const std::filesystem::path& path) {
       averaged[i]->value = *m;
     }
   }
-  bf16_stale_ = true;
+  stale_ = true;
   if (!adam_) BeginTraining(0, 1e-3);
   const nn::Matrix* t = file.Find("adam.t");
   adam_->SetState(t ? int64_t((*t)(0, 0)) : 0, file.blobs);

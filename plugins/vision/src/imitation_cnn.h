@@ -6,6 +6,7 @@
 #include <memory>
 
 #include <mimic/nn/bf16.h>
+#include <mimic/nn/inference.h>
 #include <mimic/nn/network.h>
 #include <mimic/nn/train.h>
 #include <mimic/position_estimator.h>
@@ -58,9 +59,11 @@ class ImitationCnn : public PositionEstimator, public TrainableEstimator, public
   // every step; what validation sees and what is saved.
   std::unique_ptr<nn::Network> average_;
   std::unique_ptr<nn::Adam> adam_;
-  // `inference: bf16`: Locate runs this copy of the weights, refreshed when they have changed.
+  // `inference: bf16`: Locate runs this copy of the weights; else fp32's planned chain
+  // (mimic/nn/inference.h). Either is refreshed when the weights have changed.
   std::unique_ptr<nn::Bf16Inference> bf16_;
-  bool bf16_stale_ = false;
+  std::unique_ptr<nn::Inference> fp32_;
+  bool stale_ = false;
   // Workspace (no allocation per Locate once sized).
   nn::Tensor one_, batch_, grad_;
   nn::Matrix probs_, grad_logits_, targets_, point_targets_, grad_point_;

@@ -43,6 +43,9 @@ add_library(mimic_nn SHARED
   src/nn/train.cc
 )
 add_library(mimic::nn ALIAS mimic_nn)
+# Adam's square roots vectorised: without it GCC keeps a scalar sqrtss per weight (errno on a
+# negative argument, which a second moment never is), 7% of a training step.
+set_source_files_properties(src/nn/train.cc PROPERTIES COMPILE_OPTIONS -fno-math-errno)
 set_target_properties(mimic_nn PROPERTIES OUTPUT_NAME mimic_nn EXPORT_NAME nn
   VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR}.${PROJECT_VERSION_MINOR})
 target_link_libraries(mimic_nn PUBLIC mimic_sdk Eigen3::Eigen)

@@ -1,5 +1,7 @@
 #include "mimic/nn/layers.h"
 
+#include <immintrin.h>
+
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -238,6 +240,47 @@ void Conv2d::Backward(const Tensor& in, const Tensor& out, const Tensor& grad_ou
 
 // ---- MaxPool2d ------------------------------------------------------------------------------
 
+namespace {
+
+bool HasAvx512() { return __builtin_cpu_supports("avx512f"); }
+
+// One output row of a 2x2 pool, 16 outputs at a time: the two input rows' even and odd columns
+// apart (two permutes each), then the scalar loop's comparisons as masked blends in the same
+// order (a later tap wins only when strictly greater: the first max in scan order, the same
+// values and arg-max). Returns the outputs done; the caller does the rest (< 16).
+__attribute__((target("avx512f"))) int Pool2Row512(const float* src, int iw, int r0, int ow, float* dst, int* arg) {
+  const __m512i even = _mm512_setr_epi32(0, 2, 4, 6, 8, 10, 12, 14, 16, 18, 20, 22, 24, 26, 28, 30);
+  const __m512i odd = _mm512_add_epi32(even, _mm512_set1_epi32(1));
+  const __m512i one = _mm512_set1_epi32(1), down = _mm512_set1_epi32(iw), diagonal = _mm512_set1_epi32(iw + 1);
+  int ox = 0;
+  for (; ox + 16 <= ow; ox += 16) {
+    const int i = r0 + 2 * ox;
+    const float* top = src + i;
+    const float* bottom = top + iw;
+    const __m512 t0 = _mm512_loadu_ps(top), t1 = _mm512_loadu_ps(top + 16);
+    const __m512 b0 = _mm512_loadu_ps(bottom), b1 = _mm512_loadu_ps(bottom + 16);
+    const __m512 a = _mm512_permutex2var_ps(t0, even, t1), b = _mm512_permutex2var_ps(t0, odd, t1);
+    const __m512 c = _mm512_permutex2var_ps(b0, even, b1), d = _mm512_permutex2var_ps(b0, odd, b1);
+    const __m512i at0 = _mm512_add_epi32(_mm512_set1_epi32(i), even);  // the top-left taps
+    __m512 best = a;
+    __m512i at = at0;
+    __mmask16 m = _mm512_cmp_ps_mask(b, best, _CMP_GT_OQ);
+    best = _mm512_mask_blend_ps(m, best, b);
+    at = _mm512_mask_blend_epi32(m, at, _mm512_add_epi32(at0, one));
+    m = _mm512_cmp_ps_mask(c, best, _CMP_GT_OQ);
+    best = _mm512_mask_blend_ps(m, best, c);
+    at = _mm512_mask_blend_epi32(m, at, _mm512_add_epi32(at0, down));
+    m = _mm512_cmp_ps_mask(d, best, _CMP_GT_OQ);
+    best = _mm512_mask_blend_ps(m, best, d);
+    at = _mm512_mask_blend_epi32(m, at, _mm512_add_epi32(at0, diagonal));
+    _mm512_storeu_ps(dst + ox, best);
+    _mm512_storeu_si512(arg + ox, at);
+  }
+  return ox;
+}
+
+}  // namespace
+
 MaxPool2d::MaxPool2d(int window) : k_(window) {
   if (k_ <= 0) throw Error("MaxPool2d: the window must be positive");
 }
@@ -257,6 +300,7 @@ void MaxPool2d::Forward(const Tensor& in, Tensor& out) {
   const Eigen::Index per_channel = out.m.rows();
   // Each channel's outputs and winners apart: channels are shared among the threads.
   if (k_ == 2) {  // the CNN's pools: four reads, selects instead of branches
+    const bool avx512 = HasAvx512();
     parallel::ForEach(threads_, in.shape.c, in.m.size(), [&](int c) {
       const float* src = in.m.col(c).data();
       float* dst = out.m.col(c).data();
@@ -264,7 +308,10 @@ void MaxPool2d::Forward(const Tensor& in, Tensor& out) {
       for (int s = 0; s < in.n; ++s) {
         for (int oy = 0; oy < os.h; ++oy) {
           const int r0 = static_cast<int>(static_cast<Eigen::Index>(s) * ih * iw) + 2 * oy * iw;
-          for (int ox = 0; ox < os.w; ++ox) {
+          const int done = avx512 ? Pool2Row512(src, iw, r0, os.w, dst, arg) : 0;
+          dst += done;
+          arg += done;
+          for (int ox = done; ox < os.w; ++ox) {
             const int i = r0 + 2 * ox;  // first max in scan order, like the general case
             float best = src[i];
             int at = i;

@@ -113,21 +113,27 @@ void Adam::Step() {
   const float keep1 = 1.0f - b1, keep2 = 1.0f - b2;
   // One pass over each parameter's four arrays (value, gradient, moments): the optimiser reads and
   // writes ~35 MB per step for the CNN's 2.2 M weights, so passes cost more than arithmetic.
+  // (The arrays as restrict pointers of the loop's own: through the lambda's captures GCC sees
+  // possible aliasing and keeps it scalar.)
+  const auto update = [=](float* __restrict w, float* __restrict g, float* __restrict m, float* __restrict v,
+                          int64_t n) {
+    if (decay > 0) {
+      for (int64_t k = 0; k < n; ++k) g[k] += decay * w[k];
+    }
+    for (int64_t k = 0; k < n; ++k) {
+      m[k] = b1 * m[k] + keep1 * g[k];
+      v[k] = b2 * v[k] + keep2 * (g[k] * g[k]);
+      w[k] -= step * m[k] / (std::sqrt(v[k]) + eps);
+    }
+  };
   for (size_t i = 0; i < params_.size(); ++i) {
     Parameter& p = *params_[i];
-    float* __restrict w = p.value.data();
-    float* __restrict g = p.grad.data();
-    float* __restrict m = m_[i].data();
-    float* __restrict v = v_[i].data();
+    float* w = p.value.data();
+    float* g = p.grad.data();
+    float* m = m_[i].data();
+    float* v = v_[i].data();
     parallel::ForRange(options_.threads, p.value.size(), [&](int64_t begin, int64_t end) {
-      if (decay > 0) {
-        for (int64_t k = begin; k < end; ++k) g[k] += decay * w[k];
-      }
-      for (int64_t k = begin; k < end; ++k) {
-        m[k] = b1 * m[k] + keep1 * g[k];
-        v[k] = b2 * v[k] + keep2 * (g[k] * g[k]);
-        w[k] -= step * m[k] / (std::sqrt(v[k]) + eps);
-      }
+      update(w + begin, g + begin, m + begin, v + begin, end - begin);
     });
   }
 }

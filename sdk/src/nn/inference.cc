@@ -144,7 +144,13 @@ bool IsRelu(Network& net, size_t i) { return i < net.layer_count() && net.layer(
 
 }  // namespace
 
-Inference::Inference(Network& net) : net_(net) {
+Inference::Inference(Network& net) : net_(net) {}
+
+// Made at the first use: oneDNN's primitives are compiled then (milliseconds), not when a
+// component is built (`mimic check` builds every component and runs none).
+void Inference::MakePlan() {
+  tried_ = true;
+  Network& net = net_;
   if (!dnnl_backend::Enabled() || net.layer_count() == 0) return;
   if (dynamic_cast<const Conv2d*>(&net.layer(0)) == nullptr) return;  // convolutional networks only
   auto plan = std::make_unique<Plan>();
@@ -286,11 +292,15 @@ Inference::Inference(Network& net) : net_(net) {
 
 Inference::~Inference() = default;
 
-bool Inference::planned() const { return plan_ != nullptr; }
+bool Inference::planned() {
+  if (!tried_) MakePlan();
+  return plan_ != nullptr;
+}
 
 void Inference::Refresh() {
-  stale_ = false;
+  stale_ = true;  // read again when the plan is used
   if (!plan_) return;
+  stale_ = false;
   dnnl_backend::ScopedThreads one(1);
   for (Plan::Step& s : plan_->steps) {
     if (s.conv != nullptr) {
@@ -313,6 +323,7 @@ void Inference::Refresh() {
 }
 
 const Tensor& Inference::Forward(const Tensor& input) {
+  if (!tried_ && input.n == 1) MakePlan();
   if (!plan_ || input.n != 1 || input.shape != net_.input_shape()) return net_.Forward(input);
   if (stale_) Refresh();
   Plan& p = *plan_;

@@ -28,16 +28,19 @@ class Inference {
   ~Inference();
 
   void Refresh();
-  // The result stays valid until the next Forward. Allocates nothing for one sample once planned.
+  // The result stays valid until the next Forward. The chain is planned at the first sample;
+  // after that nothing is allocated.
   const Tensor& Forward(const Tensor& input);
-  // True when one sample runs the planned chain (false: Network::Forward).
-  bool planned() const;
+  // True when one sample runs the planned chain (false: Network::Forward). Plans it if not yet.
+  bool planned();
 
   struct Plan;  // the chain (inference.cc)
 
  private:
+  void MakePlan();
   Network& net_;
   std::unique_ptr<Plan> plan_;
+  bool tried_ = false;
   bool stale_ = true;
 };
 

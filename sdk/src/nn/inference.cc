@@ -152,6 +152,8 @@ void Inference::MakePlan() {
   tried_ = true;
   Network& net = net_;
   if (!dnnl_backend::Enabled() || net.layer_count() == 0) return;
+  // One thread: oneDNN fixes a primitive's thread count when it is made (omp_get_max_threads()).
+  dnnl_backend::ScopedThreads one(1);
   if (dynamic_cast<const Conv2d*>(&net.layer(0)) == nullptr) return;  // convolutional networks only
   auto plan = std::make_unique<Plan>();
   Plan& p = *plan;

@@ -9,6 +9,7 @@
 #include <oneapi/dnnl/dnnl.hpp>
 
 #include "dnnl_backend.h"
+#include "mimic/nn/kernels.h"
 #include "mimic/nn/layers.h"
 
 namespace mimic::nn {
@@ -32,7 +33,9 @@ bool Sparse(int in, int out) { return double(in) * out >= 65536.0; }
 
 #define MIMIC_AVX512 __attribute__((target("avx512f")))
 
-bool HasAvx512() { return __builtin_cpu_supports("avx512f"); }
+// MIMIC_NN_ISA=avx2 stands for a CPU without AVX-512 (kernels.h): this code too then takes the
+// path such a CPU would.
+bool HasAvx512() { return __builtin_cpu_supports("avx512f") && ActiveKernels() != Kernels::kAvx2; }
 
 MIMIC_AVX512 int NonZeros(const float* x, int n, int* idx) {
   int count = 0, i = 0;

@@ -7,6 +7,7 @@
 #include <limits>
 
 #include "dnnl_backend.h"
+#include "mimic/nn/kernels.h"
 #include "mimic/error.h"
 #include "parallel.h"
 
@@ -242,7 +243,9 @@ void Conv2d::Backward(const Tensor& in, const Tensor& out, const Tensor& grad_ou
 
 namespace {
 
-bool HasAvx512() { return __builtin_cpu_supports("avx512f"); }
+// MIMIC_NN_ISA=avx2 stands for a CPU without AVX-512 (kernels.h): this code too then takes the
+// path such a CPU would.
+bool HasAvx512() { return __builtin_cpu_supports("avx512f") && ActiveKernels() != Kernels::kAvx2; }
 
 // One output row of a 2x2 pool, 16 outputs at a time: the two input rows' even and odd columns
 // apart (two permutes each), then the scalar loop's comparisons as masked blends in the same

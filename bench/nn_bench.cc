@@ -10,6 +10,7 @@
 #include <immintrin.h>
 
 #include <mimic/nn/bf16.h>
+#include <mimic/nn/inference.h>
 #include <mimic/nn/kernels.h>
 #include <mimic/nn/network.h>
 #include <mimic/nn/onnx.h>
@@ -102,7 +103,10 @@ void CnnTrainSteps(benchmark::State& state, bool averaged, Precision precision =
     average.CopyFrom(net);
   }
   net.SetThreads(static_cast<int>(state.range(1)));
-  Adam adam(net.Parameters(), {1e-3});
+  if (averaged) average.SetThreads(net.threads());
+  AdamOptions options;
+  options.threads = net.threads();
+  Adam adam(net.Parameters(), options);
   const int n = static_cast<int>(state.range(0));
   const Tensor x = Input(n);
   std::vector<int> labels(n);
@@ -129,7 +133,7 @@ void BM_CnnTrainStepAveraged(benchmark::State& state) { CnnTrainSteps(state, tru
 void BM_CnnTrainStepBf16(benchmark::State& state) { CnnTrainSteps(state, false, Precision::kBf16); }
 // Steady state: the first steps of a new network touch ~100 MB of fresh activations (page
 // faults, ~30% of a 0.5 s measurement here), which training pays once.
-// Args: batch, threads (the convolutions share the batch's samples).
+// Args: batch, threads (every layer shares the batch, and Adam its pass over the weights).
 BENCHMARK(BM_CnnTrainStep)->Args({32, 1})->Args({32, 2})->ArgNames({"batch", "threads"})->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_CnnTrainStepBf16)->Args({32, 1})->Args({32, 2})->ArgNames({"batch", "threads"})->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_CnnTrainStepAveraged)->Args({32, 1})->ArgNames({"batch", "threads"})->MinWarmUpTime(1)->MinTime(3)->Unit(benchmark::kMillisecond)->Repetitions(3)->ReportAggregatesOnly(true);
@@ -145,6 +149,31 @@ void BM_CnnInference(benchmark::State& state) {
                                                  benchmark::Counter::kIsIterationInvariantRate);
 }
 BENCHMARK(BM_CnnInference)->Arg(1)->Arg(32)->Unit(benchmark::kMillisecond);
+
+// One image through mimic::nn::Inference (the planned chain imitation_cnn's Locate runs in fp32:
+// activations in oneDNN's layouts, ReLU inside the convolutions, the first fully connected layer
+// reading only its non-zero inputs' weights). Counter `zeros`: that layer's share of zero inputs
+// here (uniform random images; the loop's camera frames give 0.49).
+void BM_CnnInferencePlanned(benchmark::State& state) {
+  Network net;
+  BuildReference(net);
+  Inference fast(net);
+  if (!fast.planned()) {
+    state.SkipWithError(("not planned on this path: " + KernelsDescription()).c_str());
+    return;
+  }
+  const Tensor x = Input(1);
+  for (auto _ : state) benchmark::DoNotOptimize(fast.Forward(x).m.data());
+  Tensor a = x, b;  // the flat input of the first fully connected layer (after layer 8, Flatten)
+  for (size_t i = 0; i < 9; ++i) {
+    net.layer(i).Forward(a, b);
+    std::swap(a, b);
+  }
+  state.counters["zeros"] = double((a.m.array() == 0.0f).count()) / double(a.m.size());
+  state.SetItemsProcessed(state.iterations());
+  state.counters["GFLOP/s"] = benchmark::Counter(2.0 * net.ForwardMacs() * 1e-9, benchmark::Counter::kIsIterationInvariantRate);
+}
+BENCHMARK(BM_CnnInferencePlanned)->Unit(benchmark::kMillisecond);
 
 // The same network through mimic::nn::Bf16Inference (AVX512_BF16 dot products, fp32 sums):
 // what imitation_cnn runs with `inference: bf16`. GFLOP/s counts the fp32-equivalent work.

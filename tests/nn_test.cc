@@ -15,6 +15,7 @@
 #include <mimic/error.h>
 #include <mimic/nn/bf16.h>
 #include <mimic/nn/blob_file.h>
+#include <mimic/nn/inference.h>
 #include <mimic/nn/kernels.h>
 #include <mimic/nn/network.h>
 #include <mimic/nn/train.h>
@@ -137,6 +138,63 @@ TEST(Gradients, Conv2dSharedAmongThreadsGivesTheSameResults) {
   // The weight gradients were summed in two parts: not the same bits as one thread's sum.
   EXPECT_NE(g1[0], g2[0]) << "the batch was not shared among threads";
   EXPECT_NE(g1[2], g2[2]) << "the batch was not shared among threads";
+}
+
+// The memory-bound passes (ReLU, max-pooling of either kind, Flatten, ZeroGrad, Adam, the soft
+// update) are elementwise or per channel: shared among threads they give the one-thread bits.
+TEST(Gradients, ElementwisePassesSharedAmongThreadsGiveTheSameBits) {
+  struct Result {
+    Matrix out, input_grad;
+    std::vector<Matrix> values;
+  };
+  const auto run = [](int threads, int window) {
+    Network net;  // 6 x 16 x 48 x 48: 221,184 elements, more than two threads' minimum share
+    net.Add<ReLU>();
+    net.Add<MaxPool2d>(window);
+    net.Add<Flatten>();
+    net.Add<Linear>(16 * (48 / window) * (48 / window), 8);
+    net.Add<ReLU>();
+    net.Build({16, 48, 48});
+    net.Initialize(3);
+    Network average;
+    average.Add<ReLU>();
+    average.Add<MaxPool2d>(window);
+    average.Add<Flatten>();
+    average.Add<Linear>(16 * (48 / window) * (48 / window), 8);
+    average.Add<ReLU>();
+    average.Build({16, 48, 48});
+    average.Initialize(4);
+    net.SetThreads(threads);
+    average.SetThreads(threads);
+    AdamOptions options;
+    options.learning_rate = 1e-5;  // small steps: the outputs stay positive, the gradients non-zero
+    options.threads = threads;
+    options.weight_decay = 1e-4;
+    Adam adam(net.Parameters(), options);
+    const Tensor x = RandomInput(6, {16, 48, 48}, 9);
+    Result r;
+    for (int step = 0; step < 2; ++step) {
+      net.ZeroGrad();
+      r.out = net.Forward(x).m;
+      Tensor g;
+      g.Resize(x.n, net.output_shape());
+      g.m = r.out;
+      r.input_grad = net.Backward(g, true)->m;
+      adam.Step();
+      average.SoftUpdateFrom(net, 0.1f);
+    }
+    for (Parameter* p : net.Parameters()) r.values.push_back(p->value);
+    for (Parameter* p : average.Parameters()) r.values.push_back(p->value);
+    return r;
+  };
+  for (const int window : {2, 3}) {
+    const Result one = run(1, window), two = run(2, window);
+    EXPECT_EQ(one.out, two.out) << "window " << window;
+    EXPECT_EQ(one.input_grad, two.input_grad) << "window " << window;
+    EXPECT_GT(one.input_grad.cwiseAbs().maxCoeff(), 0.0f);
+    ASSERT_EQ(one.values.size(), two.values.size());
+    for (size_t i = 0; i < one.values.size(); ++i) EXPECT_EQ(one.values[i], two.values[i]) << "parameter " << i;
+  }
 }
 
 // A small layer stays on one thread whatever SetThreads says: bit for bit the one-thread result.
@@ -641,6 +699,87 @@ TEST(Bf16, RefreshReadsChangedWeights) {
   const Matrix& exact = net.Forward(x).m;
   EXPECT_LT((after - exact).cwiseAbs().maxCoeff(), 0.05f * (1.0f + exact.cwiseAbs().maxCoeff()));
   EXPECT_GT((after - before).cwiseAbs().maxCoeff(), 0.5f * before.cwiseAbs().maxCoeff());
+}
+
+// ---- One sample's planned forward pass (mimic/nn/inference.h) ---------------------------------
+
+// The imitation CNN's shape of network (a stride-2 convolution too, and a Tanh on flat features):
+// one sample through the planned chain against Network::Forward, to float rounding; other batch
+// sizes are Network::Forward's own result.
+TEST(Inference, OneSampleMatchesTheNetwork) {
+  Network net;
+  net.Add<Conv2d>(3, 16, 5, 1, 2);
+  net.Add<ReLU>();
+  net.Add<MaxPool2d>(2);
+  net.Add<Conv2d>(16, 32, 3, 2, 1);
+  net.Add<ReLU>();
+  net.Add<Conv2d>(32, 64, 3, 1, 1);
+  net.Add<ReLU>();
+  net.Add<MaxPool2d>(2);
+  net.Add<Flatten>();
+  net.Add<Linear>(64 * 4 * 4, 136);  // large: the sparse product (128 outputs, then 8)
+  net.Add<Tanh>();                    // every output counts
+  net.Add<Linear>(136, 40);          // small: Eigen's, then a ReLU
+  net.Add<ReLU>();
+  net.Add<Linear>(40, 25, Init::kXavier);
+  net.Build({3, 32, 32});
+  net.Initialize(6);
+  Inference fast(net);
+  EXPECT_EQ(fast.planned(), ActiveKernels() != Kernels::kEigen) << KernelsDescription();
+  for (uint64_t seed : {1, 2, 3}) {
+    const Tensor x = RandomInput(1, {3, 32, 32}, seed);
+    const Matrix got = fast.Forward(x).m;
+    const Matrix& want = net.Forward(x).m;
+    ASSERT_EQ(got.rows(), 1);
+    ASSERT_EQ(got.cols(), 25);
+    const float scale = want.cwiseAbs().maxCoeff();
+    EXPECT_GT(scale, 0.01f);
+    EXPECT_LT((got - want).cwiseAbs().maxCoeff(), 1e-5f * (1.0f + scale)) << "seed " << seed;
+  }
+  const Tensor batch = RandomInput(3, {3, 32, 32}, 4);
+  const Matrix got = fast.Forward(batch).m;
+  EXPECT_EQ(got, net.Forward(batch).m);
+}
+
+// The chain keeps its own reordered weights until Refresh; then it follows the network again.
+TEST(Inference, RefreshReadsChangedWeights) {
+  Network net;
+  net.Add<Conv2d>(1, 16, 3, 1, 1);
+  net.Add<ReLU>();
+  net.Add<Flatten>();
+  net.Add<Linear>(16 * 16 * 16, 24);  // the sparse product, then a ReLU
+  net.Add<ReLU>();
+  net.Add<Linear>(24, 8);
+  net.Build({1, 16, 16});
+  net.Initialize(3);
+  Inference fast(net);
+  if (!fast.planned()) GTEST_SKIP() << "the Eigen path runs Network::Forward: " << KernelsDescription();
+  const Tensor x = RandomInput(1, {1, 16, 16}, 4);
+  const Matrix before = fast.Forward(x).m;
+  for (Parameter* p : net.Parameters()) p->value *= 2.0f;  // three layers x2: outputs ~x8
+  EXPECT_EQ(fast.Forward(x).m, before);
+  fast.Refresh();
+  const Matrix after = fast.Forward(x).m;
+  const Matrix& exact = net.Forward(x).m;
+  EXPECT_LT((after - exact).cwiseAbs().maxCoeff(), 1e-5f * (1.0f + exact.cwiseAbs().maxCoeff()));
+  EXPECT_GT((after - before).cwiseAbs().maxCoeff(), 0.5f * before.cwiseAbs().maxCoeff());
+}
+
+// A layer the chain does not plan (a Tanh on a convolution's maps: oneDNN's own approximation)
+// leaves the whole network to Network::Forward: the same bits.
+TEST(Inference, AnUnplannedLayerRunsTheNetworkItself) {
+  Network net;
+  net.Add<Conv2d>(3, 8, 3, 1, 1);
+  net.Add<Tanh>();
+  net.Add<Flatten>();
+  net.Add<Linear>(8 * 8 * 8, 4);
+  net.Build({3, 8, 8});
+  net.Initialize(2);
+  Inference fast(net);
+  EXPECT_FALSE(fast.planned());
+  const Tensor x = RandomInput(1, {3, 8, 8}, 5);
+  const Matrix got = fast.Forward(x).m;
+  EXPECT_EQ(got, net.Forward(x).m);
 }
 
 // ---- Run-time dispatch (mimic/nn/kernels.h) ---------------------------------------------------

@@ -23,7 +23,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     out.write(reinterpret_cast<const char*>(data), static_cast<std::streamsize>(size));
   }
   try {
-    auto model = std::make_shared<const mimic::sim::RobotModel>(mimic::sim::LoadUrdf(path, {}));
+    auto model = std::make_shared<const mimic::sim::RobotModel>(mimic::sim::LoadUrdf(path, mimic::sim::PackagePaths{}));
     std::vector<double> q(model->joints.size(), 0.0);
     mimic::sim::WorldSpec spec;
     mimic::sim::BulletWorld world(model, spec, q);

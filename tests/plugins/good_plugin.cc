@@ -94,7 +94,7 @@ class TestRobot : public Robot {
   explicit TestRobot(const ComponentContext& ctx) {
     const int n = static_cast<int>(ctx.params().GetInt("joints"));
     for (int i = 0; i < n; ++i) {
-      info_.joints.push_back({"j" + std::to_string(i), JointType::kRevolute, -1.0, 1.0, 1.0, 1.0});
+      info_.joints.push_back({"j" + std::to_string(i), JointType::kRevolute, -1.0, 1.0, 1.0, 1.0, ""});
     }
     state_.position.assign(n, 0.0);
     state_.velocity.assign(n, 0.0);

@@ -615,6 +615,30 @@ TEST(Divergence, AJointAtTheVelocityCapFailsTheStep) {
   EXPECT_TRUE(arm->Apply({0.0}).ok());
 }
 
+// Issue 17: the velocity servo asks for no more than the joint's speed limit, and does not wind
+// up while something holds the joint back (the gripper's roll, held by the table's friction and
+// let go, was snapped to Bullet's velocity cap: 100 rad/s).
+TEST(Servo, AReversedCommandNeverDrivesAJointPastItsSpeedLimit) {
+  auto arm = MakeArm(kData / "lever.urdf", {{"table", false}, {"button", false}});
+  const double limit = arm->Info().joints[0].max_velocity;  // 2 rad/s
+  double peak = 0.0;
+  for (int i = 0; i < 40; ++i) {  // full speed one way, then the other, every 0.1 s
+    ASSERT_TRUE(arm->Apply({(i / 3) % 2 ? -1.0 : 1.0}).ok());
+    peak = std::max(peak, std::fabs(arm->State().velocity[0]));
+  }
+  EXPECT_GT(peak, 0.9 * limit);
+  EXPECT_LE(peak, 1.02 * limit);
+}
+
+TEST(Servo, AJointHeldBackAnswersTheNextCommandAtOnce) {
+  auto arm = MakeArm(kData / "pusher.urdf", {{"button", false}});  // the plunger over the table
+  Hold(*arm, {-1.0}, 60);  // 2 s down at 0.1 m/s: on the table after 0.9 s, then pressed into it
+  const double blocked = arm->State().position[0];
+  EXPECT_NEAR(blocked, -0.09, 0.005);  // its bottom on the table top (the plunger is 6 cm long)
+  Hold(*arm, {1.0}, 6);  // 0.2 s up: 2 cm, less the 0.05 s the servo may lead by
+  EXPECT_GT(arm->State().position[0] - blocked, 0.012);
+}
+
 // Issue 16 item 3: command kinds.
 TEST(Command, APositionGoalIsReachedAtNoMoreThanTheSpeedLimit) {
   auto arm = MakeArm(kArm, {{"command", std::string("position")}, {"initial", std::vector<double>{0, 0.4, 0.8, 0, 0.5, 0}}});
@@ -688,8 +712,10 @@ uint64_t TrajectoryHash(BulletArm& arm, int steps, uint64_t seed) {
 }
 
 // The trajectories of configs/push_button.yaml's arm and of the six-joint default arm under seeded
-// random velocity commands, hashed bit for bit: recorded before issue 19's changes, which must not
-// move them.
+// random velocity commands, hashed bit for bit: recorded before issue 19's changes, which did not
+// move them; recorded again with issue 17's servo speed clamp (setRhsClamp), which does: a joint
+// that lags its reference no longer catches up faster than its speed limit. The two-joint main
+// job measured again with it: docs/RESULTS.md, issue 17.
 TEST(Golden, VelocityCommandTrajectoriesAreUnchanged) {
   auto push = MakeArm(kArm, {{"joints", std::vector<std::string>{"shoulder_yaw", "shoulder_pitch"}},
                              {"hold", Words({"1.87", "0.0", "0.70", "0.0"})},
@@ -697,8 +723,8 @@ TEST(Golden, VelocityCommandTrajectoriesAreUnchanged) {
                              {"initial", std::vector<double>{-0.78, -0.43}},
                              {"init_noise", 0.05}});
   auto six = MakeArm(kArm, {{"init_noise", 0.3}}, 5);
-  EXPECT_EQ(TrajectoryHash(*push, 300, 7), 14944211338338012577ull);
-  EXPECT_EQ(TrajectoryHash(*six, 300, 8), 18030711512339913239ull);
+  EXPECT_EQ(TrajectoryHash(*push, 300, 7), 12761801887714260879ull);
+  EXPECT_EQ(TrajectoryHash(*six, 300, 8), 13584484236244704127ull);
 }
 }  // namespace
 }  // namespace mimic::sim

@@ -45,11 +45,11 @@ double EvaluatedError(const nlohmann::json& summary, size_t stage) {
   return summary["stages"][stage]["metrics"]["true_error_cells_mean"].get<double>();
 }
 
-// Disabled: since bullet_arm checks itself for divergence (issue 19), this run stops at t = 1.8 s
-// of a training episode with tool_roll (the 0.08 kg gripper) at Bullet's velocity cap under a
-// 2.35 rad/s command; on the branch it was written on (without that check) it learned. To be
-// found out with issue 17: run with --gtest_also_run_disabled_tests.
-TEST(SixJoints, DISABLED_DdpgWithTheHeuristicLearnsToFollowTheHand) {
+// Since bullet_arm checks itself for divergence (issue 19) this run stopped at t = 1.8 s with
+// tool_roll at Bullet's velocity cap: the table's friction held the gripper's roll back while its
+// servo's reference ran on, and once let go the servo snapped it back at 0.2 * error / dt (up to
+// 97 rad/s). The servo now neither winds up nor asks for more than the speed limit (issue 17).
+TEST(SixJoints, DdpgWithTheHeuristicLearnsToFollowTheHand) {
   const fs::path dir = test::FreshTestDir("mimic_sixdof");
   Registry registry;
   registry.Scan({{MIMIC_BUILTIN_PLUGIN_DIR, "built-in"}, {MIMIC_TEST_GOOD_DIR, "test"}});  // label_oracle
@@ -68,7 +68,8 @@ stages:
   ASSERT_EQ(test::RunYaml(dir, yaml, registry), kExitOk);
   const nlohmann::json s = test::RunSummary(dir);
   const double still = EvaluatedError(s, 1), learned = EvaluatedError(s, 3);
-  // Measured (seed 1, 2026-12-16): the arm that does not move 2.44 cells, learned 0.58 cells.
+  // Measured (seed 1, 2026-12-16, the servo of issue 17): the arm that does not move 2.44 cells,
+  // learned 0.71 cells.
   EXPECT_LT(learned, 0.5 * still) << "the arm that does not move: " << still << " cells";
   EXPECT_LT(learned, 1.0);
   std::printf("six joints: still %.3f cells, learned %.3f cells\n", still, learned);

@@ -240,6 +240,12 @@ BulletWorld::BulletWorld(std::shared_ptr<const RobotModel> model, const WorldSpe
     const double effort = j.max_effort > 0 ? j.max_effort : 10.0;
     w.max_impulse[i] = effort * spec_.substep_s;
     auto motor = std::make_unique<btMultiBodyJointMotor>(w.arm.get(), i, 0.0, w.max_impulse[i]);
+    // The motor never asks for more than the joint's speed limit (pybullet's maxVelocity in
+    // position control does the same: btMultiBodyJointMotor::setRhsClamp). Without it the servo's
+    // position term asks for 0.2 * error / dt: a link held back by a contact and then let go is
+    // snapped toward its reference at up to 48 rad/s per rad of error, which the light gripper
+    // (2e-5 kg m^2 about tool_roll) reaches in one step: Bullet's velocity cap (issue 17).
+    if (j.max_velocity > 0) motor->setRhsClamp(j.max_velocity);
     w.motors[i] = motor.get();
     w.world->addMultiBodyConstraint(motor.get());
     w.constraints.push_back(std::move(motor));
@@ -359,6 +365,7 @@ void BulletWorld::Step() {
   // Position gain of the servo, as a fraction of the error corrected per step (pybullet's
   // position control uses the same velocity-level form); the velocity term feeds forward.
   constexpr double kPositionGain = 0.2;
+  constexpr double kMaxLeadS = 0.05;  // s of travel at the joint's speed limit
   const double dt = spec_.substep_s;
   for (size_t i = 0; i < w.motors.size(); ++i) {
     if (w.motors[i] == nullptr) continue;
@@ -367,6 +374,12 @@ void BulletWorld::Step() {
     switch (w.drive[i]) {
       case Drive::kVelocity: {
         double r = w.reference[i] + w.velocity[i] * dt;
+        // A velocity servo does not wind up: while a contact holds the joint back, the reference
+        // stays within kMaxLeadS of travel of where the joint is, so that once let go the joint
+        // answers the command again instead of catching up with a reference seconds ahead.
+        const double lead = kMaxLeadS * (j.max_velocity > 0 ? j.max_velocity : 1.0);
+        const double q = w.arm->getJointPos(static_cast<int>(i));
+        r = std::clamp(r, q - lead, q + lead);
         if (limited) r = std::clamp(r, j.lower, j.upper);
         w.reference[i] = r;
         const bool at_limit = limited && (r <= j.lower || r >= j.upper);

@@ -38,11 +38,16 @@ double Evaluate(Ddpg& ddpg, int episodes, uint64_t seed) {
   return total / episodes;
 }
 
-std::unique_ptr<Ddpg> Train(int steps, uint64_t seed) {
-  auto ddpg = std::make_unique<Ddpg>(Context(Defaults(Ddpg::Schema(), {
+const std::map<std::string, ParamValue> kTd3 = {
+    {"twin_critics", true}, {"target_noise", 0.2}, {"target_noise_clip", 0.5}, {"policy_delay", int64_t{2}}};
+
+std::unique_ptr<Ddpg> Train(int steps, uint64_t seed, std::map<std::string, ParamValue> extra = {}) {
+  std::map<std::string, ParamValue> set = {
       {"actor_hidden", std::vector<double>{64, 64}}, {"critic_hidden", std::vector<double>{64, 64}},
       {"actor_lr", 1e-3}, {"critic_lr", 1e-3}, {"batch", int64_t{64}}, {"warmup", int64_t{1000}},
-      {"gamma", 0.98}, {"tau", 0.01}}), seed));
+      {"gamma", 0.98}, {"tau", 0.01}};
+  for (const auto& [k, v] : extra) set[k] = v;
+  auto ddpg = std::make_unique<Ddpg>(Context(Defaults(Ddpg::Schema(), set), seed));
   ddpg->Configure({3, 1, seed});
   GaussianExplorer noise(Context(Defaults(GaussianExplorer::Schema(), {{"sigma", 0.2}, {"fade", false}}), seed));
   test::Pendulum env(seed);
@@ -78,6 +83,39 @@ TEST(Ddpg, LearnsToSwingUpThePendulum) {
   EXPECT_GT(after, -400) << "before " << before;
   RecordProperty("return_before", std::to_string(before));
   RecordProperty("return_after", std::to_string(after));
+}
+
+// TD3's three changes (twin critics, target smoothing, delayed actor): the same swing-up, the
+// same bound; a checkpoint holds the second critic and is refused by a DDPG without it.
+TEST(Ddpg, Td3LearnsToSwingUpThePendulumAndItsCheckpointsHoldBothCritics) {
+  auto td3 = Train(12000, 3, kTd3);
+  const double after = Evaluate(*td3, 5, 100);
+  EXPECT_GT(after, -400);
+  RecordProperty("return_after", std::to_string(after));
+  std::vector<double> a, b;
+  td3->Act({0.2, 0.9, -0.5}, a);
+  auto again = Train(12000, 3, kTd3);
+  again->Act({0.2, 0.9, -0.5}, b);
+  EXPECT_EQ(a, b);  // seeded: the smoothing noise too
+  auto ddpg = Train(12000, 3);
+  ddpg->Act({0.2, 0.9, -0.5}, b);
+  EXPECT_NE(a, b);  // the options change the learning
+
+  const fs::path dir = fs::temp_directory_path() / ("mimic_td3_" + std::to_string(::getpid()));
+  td3->Save(dir);
+  std::map<std::string, ParamValue> set = kTd3;
+  set["actor_hidden"] = std::vector<double>{64, 64};
+  set["critic_hidden"] = std::vector<double>{64, 64};
+  Ddpg other(Context(Defaults(Ddpg::Schema(), set), 9));
+  other.Configure({3, 1, 9});
+  other.Load(dir);
+  other.Act({0.2, 0.9, -0.5}, b);
+  EXPECT_EQ(a, b);
+  Ddpg single(Context(Defaults(Ddpg::Schema(), {{"actor_hidden", std::vector<double>{64, 64}},
+                                                 {"critic_hidden", std::vector<double>{64, 64}}}), 9));
+  single.Configure({3, 1, 9});
+  EXPECT_THROW(single.Load(dir), Error);
+  fs::remove_all(dir);
 }
 
 TEST(Ddpg, CheckpointRoundTripGivesTheSameActions) {

@@ -1,5 +1,6 @@
 #include "ddpg.h"
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <sstream>
@@ -24,6 +25,13 @@ ParamSchema Ddpg::Schema() {
   s.Int("buffer", 1000000, "replay buffer capacity, transitions").Range(1, 100000000);
   s.Int("warmup", 1000, "transitions in the buffer before updates begin").Range(1, 100000000);
   s.DoubleList("observation_scale", {}, "per-entry factors applied to observations; empty: 1");
+  s.Bool("twin_critics", false, "TD3's clipped double Q: two critics, the target is the smaller of their two "
+                                 "targets (Fujimoto et al., arXiv:1802.09477)");
+  s.Double("target_noise", 0.0, "TD3's target policy smoothing: the std of the Gaussian noise on the target "
+                                "actor's action, in action units; 0: none (DDPG)").Range(0, 10);
+  s.Double("target_noise_clip", 0.5, "the smoothing noise is clipped to +- this").Range(0, 10);
+  s.Int("policy_delay", 1, "TD3's delayed updates: the actor and the targets are updated once every this many "
+                           "critic updates; 1: every update (DDPG)").Range(1, 1000);
   s.Bool("save_replay", true, "checkpoints include the replay buffer and the minibatch sampler's state, so that a "
                               "resumed run continues exactly as one never stopped; false: smaller checkpoints, "
                               "the buffer starts empty after a resume");
@@ -47,6 +55,10 @@ Ddpg::Ddpg(const ComponentContext& ctx) : name_(ctx.name()), seed_(ctx.seed()) {
   warmup_ = std::max<int64_t>(p.GetInt("warmup"), 1);
   obs_scale_ = p.GetDoubles("observation_scale");
   save_replay_ = p.GetBool("save_replay");
+  twin_critics_ = p.GetBool("twin_critics");
+  target_noise_ = p.GetDouble("target_noise");
+  target_noise_clip_ = p.GetDouble("target_noise_clip");
+  policy_delay_ = p.GetInt("policy_delay");
 }
 
 void Ddpg::BuildMlp(nn::Network& net, int in, int out, const std::vector<double>& hidden, bool tanh_out) {
@@ -79,12 +91,24 @@ void Ddpg::Configure(const PolicySpec& spec) {
   critic_->Initialize(rng_());
   actor_target_->CopyFrom(*actor_);
   critic_target_->CopyFrom(*critic_);
+  critic2_.reset();
+  critic2_target_.reset();
+  critic2_adam_.reset();
+  if (twin_critics_) {
+    critic2_ = std::make_unique<nn::Network>();
+    critic2_target_ = std::make_unique<nn::Network>();
+    BuildMlp(*critic2_, spec.observation_size + spec.action_size, 1, critic_hidden_, false);
+    BuildMlp(*critic2_target_, spec.observation_size + spec.action_size, 1, critic_hidden_, false);
+    critic2_->Initialize(rng_());
+    critic2_target_->CopyFrom(*critic2_);
+  }
   nn::AdamOptions a, c;
   a.learning_rate = actor_lr_;
   c.learning_rate = critic_lr_;
   c.weight_decay = critic_decay_;
   actor_adam_ = std::make_unique<nn::Adam>(actor_->Parameters(), a);
   critic_adam_ = std::make_unique<nn::Adam>(critic_->Parameters(), c);
+  if (twin_critics_) critic2_adam_ = std::make_unique<nn::Adam>(critic2_->Parameters(), c);
   replay_ = std::make_unique<ReplayBuffer>(size_t(capacity_), spec.observation_size, spec.action_size);
   updates_ = 0;
 }
@@ -122,27 +146,40 @@ UpdateStats Ddpg::Update() {
   const int os = spec_.observation_size, as = spec_.action_size;
   replay_->Sample(size_t(n), rng_, obs_, action_, reward_, next_obs_, not_terminal_);
 
-  // Critic: y = r + gamma * (1 - terminal) * Q'(s', mu'(s')).
+  // Critic: y = r + gamma * (1 - terminal) * Q'(s', mu'(s')) (TD3: mu'(s') + clipped noise, and
+  // the smaller of the two target critics).
   next_t_.Resize(n, actor_target_->input_shape());
   next_t_.m = next_obs_;
-  const nn::Tensor& next_action = actor_target_->Forward(next_t_);
+  next_action_ = actor_target_->Forward(next_t_).m;
+  if (target_noise_ > 0) {
+    std::normal_distribution<double> noise(0.0, target_noise_);
+    for (Eigen::Index k = 0; k < next_action_.size(); ++k) {
+      const double e = std::clamp(noise(rng_), -target_noise_clip_, target_noise_clip_);
+      next_action_.data()[k] = float(std::clamp(double(next_action_.data()[k]) + e, -1.0, 1.0));
+    }
+  }
   target_in_.Resize(n, critic_target_->input_shape());
   target_in_.m.leftCols(os) = next_obs_;
-  target_in_.m.rightCols(as) = next_action.m;
+  target_in_.m.rightCols(as) = next_action_;
   const nn::Tensor& q_next = critic_target_->Forward(target_in_);
-  y_ = reward_.array() + float(gamma_) * not_terminal_.array() * q_next.m.array();
+  if (twin_critics_) {
+    q_next2_ = q_next.m;
+    const nn::Tensor& q_next_b = critic2_target_->Forward(target_in_);
+    q_next2_ = q_next2_.cwiseMin(q_next_b.m);
+    y_ = reward_.array() + float(gamma_) * not_terminal_.array() * q_next2_.array();
+  } else {
+    y_ = reward_.array() + float(gamma_) * not_terminal_.array() * q_next.m.array();
+  }
 
   critic_in_.Resize(n, critic_->input_shape());
   critic_in_.m.leftCols(os) = obs_;
   critic_in_.m.rightCols(as) = action_;
-  critic_->ZeroGrad();
-  const nn::Tensor& q = critic_->Forward(critic_in_);
-  const double critic_loss = nn::MeanSquaredError(q.m, y_, &grad_);
-  if (!std::isfinite(critic_loss)) throw Error("component '" + name_ + "' (ddpg): the critic's loss is not finite; lower critic_lr or scale the rewards");
-  grad_t_.Resize(n, critic_->output_shape());
-  grad_t_.m = grad_;
-  critic_->Backward(grad_t_);
-  critic_adam_->Step();
+  const double critic_loss = FitCritic(*critic_, *critic_adam_);
+  if (twin_critics_) FitCritic(*critic2_, *critic2_adam_);
+  ++updates_;
+  if (updates_ % policy_delay_ != 0) {
+    return {{"critic_loss", critic_loss}, {"actor_q", last_actor_q_}, {"updates", double(updates_)}};
+  }
 
   // Actor: ascend Q(s, mu(s)); d(-mean Q)/da flows back through the critic into the actor.
   obs_t_.Resize(n, actor_->input_shape());
@@ -151,7 +188,7 @@ UpdateStats Ddpg::Update() {
   const nn::Tensor& mu = actor_->Forward(obs_t_);
   critic_in_.m.rightCols(as) = mu.m;
   const nn::Tensor& q_mu = critic_->Forward(critic_in_);
-  const double actor_q = q_mu.m.mean();
+  const double actor_q = last_actor_q_ = q_mu.m.mean();
   grad_t_.m.setConstant(-1.0f / float(n));
   const nn::Tensor* dq_dinput = critic_->Backward(grad_t_, true);
   grad_t_.Resize(n, actor_->output_shape());
@@ -161,8 +198,26 @@ UpdateStats Ddpg::Update() {
 
   actor_target_->SoftUpdateFrom(*actor_, float(tau_));
   critic_target_->SoftUpdateFrom(*critic_, float(tau_));
-  ++updates_;
+  if (twin_critics_) critic2_target_->SoftUpdateFrom(*critic2_, float(tau_));
   return {{"critic_loss", critic_loss}, {"actor_q", actor_q}, {"updates", double(updates_)}};
+}
+
+double Ddpg::FitCritic(nn::Network& critic, nn::Adam& adam) {
+  critic.ZeroGrad();
+  const nn::Tensor& q = critic.Forward(critic_in_);
+  const double loss = nn::MeanSquaredError(q.m, y_, &grad_);
+  if (!std::isfinite(loss)) throw Error("component '" + name_ + "' (ddpg): the critic's loss is not finite; lower critic_lr or scale the rewards");
+  grad_t_.Resize(int(q.m.rows()), critic.output_shape());
+  grad_t_.m = grad_;
+  critic.Backward(grad_t_);
+  adam.Step();
+  return loss;
+}
+
+std::string Ddpg::Description() const {
+  std::string d = actor_->Describe() + " || " + critic_->Describe();
+  if (twin_critics_) d += " || twin " + critic2_->Describe();
+  return d;
 }
 
 namespace {
@@ -212,8 +267,13 @@ void Ddpg::Save(const fs::path& dir) const {
   for (auto& b : Blobs(*self.critic_, critic_adam_.get(), "critic", s2)) blobs.push_back(b);
   for (auto& b : Blobs(*self.actor_target_, nullptr, "actor_target", s3)) blobs.push_back(b);
   for (auto& b : Blobs(*self.critic_target_, nullptr, "critic_target", s4)) blobs.push_back(b);
+  nn::Matrix s5, s6;
+  if (twin_critics_) {
+    for (auto& b : Blobs(*self.critic2_, critic2_adam_.get(), "critic2", s5)) blobs.push_back(b);
+    for (auto& b : Blobs(*self.critic2_target_, nullptr, "critic2_target", s6)) blobs.push_back(b);
+  }
   blobs.emplace_back("updates", &counters);
-  nn::SaveBlobFile(dir / "ddpg.bin", "ddpg", actor_->Describe() + " || " + critic_->Describe(), blobs);
+  nn::SaveBlobFile(dir / "ddpg.bin", "ddpg", Description(), blobs);
   if (save_replay_) {
     replay_->Save(dir / "replay.bin");
     std::ostringstream sampler;
@@ -226,12 +286,16 @@ void Ddpg::Load(const fs::path& dir) {
   if (!actor_adam_) throw Error("component '" + name_ + "' (ddpg): Load before Configure");
   const fs::path path = dir / "ddpg.bin";
   const nn::BlobFile f = nn::LoadBlobFile(path);
-  const std::string expected = actor_->Describe() + " || " + critic_->Describe();
+  const std::string expected = Description();
   if (f.description != expected) throw Error(path.string() + ": saved from networks \"" + f.description + "\", not \"" + expected + "\"");
   Restore(*actor_, actor_adam_.get(), "actor", f, path);
   Restore(*critic_, critic_adam_.get(), "critic", f, path);
   Restore(*actor_target_, nullptr, "actor_target", f, path);
   Restore(*critic_target_, nullptr, "critic_target", f, path);
+  if (twin_critics_) {
+    Restore(*critic2_, critic2_adam_.get(), "critic2", f, path);
+    Restore(*critic2_target_, nullptr, "critic2_target", f, path);
+  }
   if (const nn::Matrix* u = f.Find("updates")) updates_ = int64_t((*u)(0, 0));
   if (save_replay_ && fs::exists(dir / "replay.bin")) {
     replay_->Load(dir / "replay.bin");

@@ -1,7 +1,9 @@
 // ddpg: Deep Deterministic Policy Gradient (Lillicrap et al., arXiv:1509.02971): an actor
 // mu(s) with a tanh output, a critic Q(s, a), target networks with soft updates, a replay
 // buffer with uniform sampling, minibatch updates with Adam. Exploration is not here: an
-// Explorer adds to mu(s) (the paper's heuristic H_t, or Gaussian / OU noise).
+// Explorer adds to mu(s) (the paper's heuristic H_t, or Gaussian / OU noise). Optionally TD3's
+// three changes (Fujimoto et al., arXiv:1802.09477): twin critics whose smaller target is
+// learned, target policy smoothing, delayed actor updates; all off by default.
 #pragma once
 
 #include <memory>
@@ -32,21 +34,25 @@ class Ddpg : public Policy {
  private:
   void BuildMlp(nn::Network& net, int in, int out, const std::vector<double>& hidden, bool tanh_out);
   void Scale(const std::vector<double>& observation, nn::Matrix& row) const;
+  double FitCritic(nn::Network& critic, nn::Adam& adam);
+  std::string Description() const;
 
   std::string name_;
   std::vector<double> actor_hidden_, critic_hidden_, obs_scale_;
-  double actor_lr_, critic_lr_, tau_, gamma_, critic_decay_;
-  int64_t batch_, warmup_, capacity_;
-  bool save_replay_;
+  double actor_lr_, critic_lr_, tau_, gamma_, critic_decay_, target_noise_, target_noise_clip_;
+  int64_t batch_, warmup_, capacity_, policy_delay_;
+  bool save_replay_, twin_critics_;
   uint64_t seed_;
   PolicySpec spec_;
-  std::unique_ptr<nn::Network> actor_, critic_, actor_target_, critic_target_;
-  std::unique_ptr<nn::Adam> actor_adam_, critic_adam_;
+  std::unique_ptr<nn::Network> actor_, critic_, actor_target_, critic_target_, critic2_, critic2_target_;
+  std::unique_ptr<nn::Adam> actor_adam_, critic_adam_, critic2_adam_;
   std::unique_ptr<ReplayBuffer> replay_;
   std::mt19937_64 rng_;
   int64_t updates_ = 0;
+  double last_actor_q_ = 0.0;  // the last actor update's mean Q (TD3: not every update has one)
   // Workspace.
   nn::Tensor act_in_, obs_t_, next_t_, critic_in_, target_in_, grad_t_;
+  nn::Matrix next_action_, q_next2_;
   nn::Matrix obs_, action_, reward_, next_obs_, not_terminal_, y_, grad_;
 };
 

@@ -9,6 +9,9 @@ option(MIMIC_FUZZ "Build the libFuzzer targets of tests/fuzz (clang only)" OFF)
 # Off: measured no faster than Eigen's own kernels on the CNN's shapes (docs/RESULTS.md); needs
 # libopenblas-dev, which scripts/setup does not install.
 option(MIMIC_USE_OPENBLAS "Let Eigen hand mimic_nn's matrix products to OpenBLAS" OFF)
+# `mpirun -np N mimic run PIPELINE`: data-parallel training over processes (core/host/job.h);
+# needs libopenmpi-dev (scripts/deps.txt). Turned off, with a note, when MPI is not found.
+option(MIMIC_MPI "Build the MPI job (mpirun -np N mimic run) when MPI is found" ON)
 option(MIMIC_NATIVE "Compile the numeric code (mimic_nn) for this machine's CPU (-march=native)" ON)
 
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
@@ -64,6 +67,16 @@ find_package(yaml-cpp REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(spdlog REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
+if(MIMIC_MPI)
+  find_package(MPI COMPONENTS CXX)
+  if(NOT MPI_CXX_FOUND)
+    message(STATUS "MPI not found (libopenmpi-dev): building without it (MIMIC_MPI off)")
+    set(MIMIC_MPI OFF)
+  else()
+    find_program(MIMIC_MPIEXEC NAMES mpirun mpiexec)
+    message(STATUS "MPI ${MPI_CXX_VERSION}: mpirun -np N mimic run (MIMIC_MPI on)")
+  endif()
+endif()
 
 list(APPEND CMAKE_MODULE_PATH "${PROJECT_SOURCE_DIR}/sdk/cmake")
 include(MimicPlugin)

@@ -17,6 +17,8 @@
 # Writes OUT/<variant>-<seed>/ run folders, OUT/table.md (steps until the noise-free evaluation
 # error stays <= 0.5 cell with the button pressed, final errors; medians over seeds) and
 # OUT/curves.png (mean and spread of the evaluation error per variant).
+#
+#   mpirun -np N bench/compare_explorers.sh RUN_DIR ...   # the runs spread over N ranks, one table
 set -euo pipefail
 cd "$(dirname "$0")/.."
 run=$(realpath "${1:?usage: bench/compare_explorers.sh RUN_DIR [SEEDS] [EPISODES] [OUT]}")
@@ -56,6 +58,11 @@ done
 arm=$(printf '%s\n' "$arm" | sed "s#urdf: urdf/#urdf: $(realpath configs/urdf)/#")
 
 variants=${VARIANTS:-heuristic_ddpg gaussian_ddpg ou_ddpg heuristic_alone}
+# Under mpirun: this process's rank and the job's size (OpenMPI, MPICH); below, each rank
+# prepares and runs only its own share of the runs.
+rank=${OMPI_COMM_WORLD_RANK:-${PMI_RANK:-}}
+ranks=${OMPI_COMM_WORLD_SIZE:-${PMI_SIZE:-1}}
+listed=0
 jobs=()
 for variant in $variants; do
   name=${variant%%:*}
@@ -83,9 +90,10 @@ for variant in $variants; do
   for seed in $(seq 1 "$seeds"); do
     dir="$out/$tag-$seed"
     [ -f "$dir/summary.json" ] && grep -q '"status": "ok"' "$dir/summary.json" && continue
-    rm -rf "$dir"
-    mkdir -p "$dir"
-    cat > "$out/$tag-$seed.yaml" <<YAML
+    listed=$((listed + 1))
+    mine=1; [ -n "$rank" ] && [ $(((listed - 1) % ranks)) -ne "$rank" ] && mine=0
+    [ "$mine" -eq 1 ] && rm -rf "$dir" && mkdir -p "$dir"
+    [ "$mine" -eq 1 ] && cat > "$out/$tag-$seed.yaml" <<YAML
 name: $tag-$seed
 seed: $seed
 components:
@@ -108,9 +116,25 @@ YAML
     jobs+=("$out/$tag-$seed.yaml|$dir")
   done
 done
-echo "compare_explorers: ${#jobs[@]} runs to do in $out"
-printf '%s\n' "${jobs[@]}" | xargs -P "${JOBS:-$(nproc)}" -I{} bash -c \
+# Under mpirun (`mpirun -np N bench/compare_explorers.sh ...`, issue 22): one job, its runs spread
+# over the ranks (rank r takes runs r, r + N, ..., one at a time), rank 0 gathers the table once
+# every rank has finished its share (OUT/.rank<r>.done; the folder must be shared by the ranks).
+if [ -n "$rank" ] && [ "$ranks" -gt 1 ]; then
+  rm -f "$out/.rank$rank.done"
+  mine=()
+  for i in "${!jobs[@]}"; do [ $((i % ranks)) -eq "$rank" ] && mine+=("${jobs[$i]}"); done
+  echo "compare_explorers: rank $rank of $ranks: ${#mine[@]} of ${#jobs[@]} runs in $out"
+  jobs=("${mine[@]}")
+  JOBS=1
+fi
+[ "$rank" != "0" ] && [ -n "$rank" ] || echo "compare_explorers: ${#jobs[@]} runs to do in $out"
+[ ${#jobs[@]} -eq 0 ] || printf '%s\n' "${jobs[@]}" | xargs -P "${JOBS:-$(nproc)}" -I{} bash -c \
   'yaml=${1%%|*}; dir=${1##*|}; '"$mimic"' -q run "$yaml" --run-dir "$dir" > "$dir.log" 2>&1 || echo "failed: $dir (see $dir.log)"' _ {}
+if [ -n "$rank" ] && [ "$ranks" -gt 1 ]; then
+  touch "$out/.rank$rank.done"
+  [ "$rank" -eq 0 ] || exit 0
+  while [ "$(ls "$out"/.rank*.done 2>/dev/null | wc -l)" -lt "$ranks" ]; do sleep 2; done
+fi
 
 # The table: per run, the environment steps before the first evaluation from which on the
 # evaluation error stays <= 0.5 cell with the button pressed in >= 90% of the evaluations; the

@@ -8,6 +8,7 @@
 add_library(mimic_host STATIC
   host/component_set.cc
   host/describe.cc
+  host/job.cc
   host/loader.cc
   host/pipeline.cc
   host/registry.cc
@@ -24,6 +25,11 @@ target_compile_definitions(mimic_host PRIVATE
 target_link_libraries(mimic_host
   PUBLIC mimic::sdk yaml-cpp spdlog::spdlog nlohmann_json::nlohmann_json
   PRIVATE ${CMAKE_DL_LIBS})
+if(MIMIC_MPI)
+  # Only the host knows MPI (job.cc): plugins and stages see mimic/collective.h.
+  target_compile_definitions(mimic_host PRIVATE MIMIC_MPI=1 OMPI_SKIP_MPICXX=1 MPICH_SKIP_MPICXX=1)
+  target_link_libraries(mimic_host PRIVATE MPI::MPI_CXX)
+endif()
 
 add_library(mimic_workflow STATIC
   workflow/augment.cc

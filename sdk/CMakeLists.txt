@@ -2,6 +2,7 @@
 configure_file(version.h.in "${CMAKE_CURRENT_BINARY_DIR}/include/mimic/version.h" @ONLY)
 
 add_library(mimic_sdk SHARED
+  src/collective.cc
   src/csv.cc
   src/dataset.cc
   src/demonstration.cc

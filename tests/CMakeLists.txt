@@ -150,3 +150,15 @@ target_compile_definitions(mimic_sixdof_tests PRIVATE
   MIMIC_TEST_GOOD_DIR="${good_dir}"
   MIMIC_BUILTIN_PLUGIN_DIR="${MIMIC_PLUGIN_OUTPUT_DIR}")
 gtest_discover_tests(mimic_sixdof_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
+
+# MPI jobs (issue 22): `mpirun -np 2 --oversubscribe --allow-run-as-root mimic run`. Not in the
+# sanitizer build: OpenMPI's own start-up allocations outlive MPI_Finalize (LeakSanitizer).
+if(MIMIC_MPI AND MIMIC_MPIEXEC AND NOT MIMIC_SANITIZE)
+  add_executable(mimic_mpi_tests mpi_test.cc)
+  target_link_libraries(mimic_mpi_tests PRIVATE GTest::gtest_main GTest::gmock nlohmann_json::nlohmann_json)
+  add_dependencies(mimic_mpi_tests mimic mimic_camera mimic_vision mimic_policy mimic_sim)
+  target_compile_definitions(mimic_mpi_tests PRIVATE MIMIC_EXE="$<TARGET_FILE:mimic>" MIMIC_MPIEXEC="${MIMIC_MPIEXEC}"
+                             MIMIC_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  # Each test starts two processes on this machine's cores: one at a time.
+  gtest_discover_tests(mimic_mpi_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600 RUN_SERIAL TRUE LABELS mpi)
+endif()

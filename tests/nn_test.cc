@@ -809,5 +809,73 @@ TEST(Kernels, AnUnknownPathIsRefusedByName) {
   EXPECT_NE(std::system(command.c_str()), 0);
 }
 
+// A job of two ranks seen from rank 0, the other rank simulated: its buffer is what the sum adds
+// (the peer's weighted gradients, extras and weight); a broadcast from rank 0 changes nothing.
+class TwoRanks final : public Collective {
+ public:
+  std::vector<float> peer;
+  int rank() const override { return 0; }
+  int size() const override { return 2; }
+  int local_size() const override { return 2; }
+  void AllreduceSum(float* data, size_t n) const override {
+    ASSERT_EQ(n, peer.size());
+    for (size_t i = 0; i < n; ++i) data[i] += peer[i];
+  }
+  void AllreduceSum(double*, size_t) const override {}
+  void AllreduceMax(double*, size_t) const override {}
+  void Broadcast(void*, size_t, int) const override {}
+  void Barrier() const override {}
+};
+
+TEST(GradientSum, IsTheMeanGradientOverTheGlobalBatchWhateverTheSplit) {
+  Parameter a{"a", Matrix::Zero(2, 2), Matrix::Zero(2, 2)}, b{"b", Matrix::Zero(1, 3), Matrix::Zero(1, 3)};
+  a.grad << 1, 2, 3, 4;
+  b.grad << -1, 0, 5;
+  // Rank 0: 3 samples, mean gradient as above, loss 2. The peer: 1 sample, gradient all 10s,
+  // loss 6 (so it sends 10 * 1 per entry, 6 * 1, and its weight 1).
+  TwoRanks job;
+  job.peer.assign(4 + 3, 10.0f);
+  job.peer.push_back(6.0f);
+  job.peer.push_back(1.0f);
+  double loss = 2.0;
+  GradientSum sum;
+  EXPECT_DOUBLE_EQ(sum.Sum(job, {&a, &b}, 3.0, {&loss}), 4.0);
+  EXPECT_FLOAT_EQ(a.grad(0, 0), (3 * 1 + 10) / 4.0f);
+  EXPECT_FLOAT_EQ(a.grad(1, 1), (3 * 4 + 10) / 4.0f);
+  EXPECT_FLOAT_EQ(b.grad(0, 0), (3 * -1 + 10) / 4.0f);
+  EXPECT_FLOAT_EQ(b.grad(0, 2), (3 * 5 + 10) / 4.0f);
+  EXPECT_NEAR(loss, (3 * 2.0 + 6.0) / 4.0, 1e-6);
+
+  // A rank with no samples brings nothing but takes the step: the peer's mean.
+  a.grad.setConstant(123.0f);
+  b.grad.setConstant(123.0f);
+  loss = 99;
+  EXPECT_DOUBLE_EQ(sum.Sum(job, {&a, &b}, 0.0, {&loss}), 1.0);
+  EXPECT_FLOAT_EQ(a.grad(0, 1), 10.0f);
+  EXPECT_FLOAT_EQ(b.grad(0, 1), 10.0f);
+  EXPECT_NEAR(loss, 6.0, 1e-6);
+
+  // No samples anywhere is an error, not a step of zeros.
+  job.peer.assign(job.peer.size(), 0.0f);
+  EXPECT_THROW(sum.Sum(job, {&a, &b}, 0.0, {&loss}), Error);
+}
+
+TEST(GradientSum, OneProcessLeavesTheGradientsAsTheyAre) {
+  Parameter a{"a", Matrix::Zero(1, 2), Matrix::Zero(1, 2)};
+  a.grad << 0.25f, -7.0f;
+  double loss = 1.5;
+  GradientSum sum;
+  EXPECT_DOUBLE_EQ(sum.Sum(SingleProcess(), {&a}, 32.0, {&loss}), 32.0);
+  EXPECT_EQ(a.grad(0, 0), 0.25f);
+  EXPECT_EQ(a.grad(0, 1), -7.0f);
+  EXPECT_EQ(loss, 1.5);
+  EXPECT_TRUE(SingleProcess().SameOnEveryRank(42));
+  // The weights' hash sees every bit of every parameter.
+  Parameter b = a;
+  const uint64_t before = HashParameters({&a, &b});
+  b.value(0, 1) = 1e-30f;
+  EXPECT_NE(HashParameters({&a, &b}), before);
+}
+
 }  // namespace
 }  // namespace mimic::nn

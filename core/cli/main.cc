@@ -27,6 +27,7 @@
 #include "workflow/stages.h"
 #include "host/pipeline.h"
 #include "host/registry.h"
+#include "host/job.h"
 #include "host/run_folder.h"
 #include "host/runner.h"
 #include "host/text.h"
@@ -290,8 +291,21 @@ int main(int argc, char** argv) {
         for (ResolvedComponent& c : pipeline.components) c.seed = DeriveSeed(*seed, c.name);
         for (ResolvedStage& s : pipeline.stages) s.seed = DeriveSeed(*seed, "stage:" + s.name);
       }
-      const int status = RunPipeline(pipeline, run_options);
+      // Under mpirun: one rank of an MPI job (core/host/job.h); the job ends with this rank.
+      const std::unique_ptr<Job> job = JoinJob();
+      run_options.collective = job.get();
+      if (job && job->rank() != 0) Progress::SetQuiet(true);  // the console's progress is rank 0's
+      int status = kExitFailed;
+      try {
+        status = RunPipeline(pipeline, run_options);
+      } catch (const std::exception& e) {
+        if (!job) throw;
+        spdlog::error("rank {}: {}", job->rank(), e.what());
+        job->ReportFailure(e.what());
+        job->End(StopRequested() ? kExitStopped : kExitFailed);
+      }
       if (g_signal != 0) spdlog::warn("stopped by signal {}", static_cast<int>(g_signal));
+      if (job) job->End(status);
       return status;
     }
     if (*record || *label) {

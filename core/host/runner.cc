@@ -5,6 +5,8 @@
 #include <iostream>
 #include <memory>
 
+#include <unistd.h>
+
 #include <mimic/stop.h>
 #include <spdlog/sinks/basic_file_sink.h>
 #include <spdlog/spdlog.h>
@@ -25,10 +27,11 @@ namespace mimic {
 
 namespace fs = std::filesystem;
 
-void BuildComponents(const ValidatedPipeline& pipeline, ComponentSet& out, const fs::path& run_dir) {
+void BuildComponents(const ValidatedPipeline& pipeline, ComponentSet& out, const fs::path& run_dir,
+                     const Collective* collective) {
   std::vector<std::string> all;
   for (const ResolvedComponent& c : pipeline.components) all.push_back(c.name);
-  BuildComponents(pipeline, out, all, run_dir);
+  BuildComponents(pipeline, out, all, run_dir, collective);
 }
 
 std::vector<Diagnostic> CheckReady(const ValidatedPipeline& pipeline, ComponentSet& components) {
@@ -55,7 +58,8 @@ std::vector<Diagnostic> CheckReady(const ValidatedPipeline& pipeline, ComponentS
 }
 
 void BuildComponents(const ValidatedPipeline& pipeline, ComponentSet& out, const std::vector<std::string>& only,
-                     const fs::path& run_dir) {
+                     const fs::path& run_dir, const Collective* collective) {
+  const int rank = collective ? collective->rank() : 0;
   // Everything `only` needs, transitively (a work list: linear in the pipeline's size).
   std::unordered_map<std::string, const ResolvedComponent*> by_name;
   for (const ResolvedComponent& c : pipeline.components) by_name.emplace(c.name, &c);
@@ -76,8 +80,10 @@ void BuildComponents(const ValidatedPipeline& pipeline, ComponentSet& out, const
     if (!wanted.count(c.name)) continue;
     const std::string where = "component '" + c.name + "' (plugin " + c.kind.info->name + " from " +
                               c.kind.plugin->path.string() + ")";
-    ComponentContext context(c.name, c.kind.info->name, c.params, c.seed, pipeline.spec.base_dir,
-                             [&out](const std::string& name) { return out.Find(name); }, run_dir);
+    // Rank 0 keeps the pipeline's seeds (a job of one is the run it always was).
+    const uint64_t seed = rank == 0 ? c.seed : c.seed ^ (0x9e3779b97f4a7c15ull * uint64_t(rank) + 0x632be59bd9b4e019ull);
+    ComponentContext context(c.name, c.kind.info->name, c.params, seed, pipeline.spec.base_dir,
+                             [&out](const std::string& name) { return out.Find(name); }, run_dir, collective);
     try {
       out.Add(c.name, c.kind.info->name, CreateComponent(c.kind.plugin, *c.kind.info, context), c.kind.info);
     } catch (const std::exception& e) {
@@ -108,6 +114,28 @@ std::string FromRunFolder(const fs::path& run_dir, const std::string& path) {
   return (fs::absolute(run_dir, ec) / p).lexically_normal().string();
 }
 
+// What the components see of the job: the MPI job while a collective stage runs (every rank
+// makes the same calls), one process of one while rank 0 runs a stage of its own alone (the
+// policy that evaluate configures must not wait for ranks that are not there). The ranks on this
+// machine are always the job's (threads per rank are chosen from them at construction).
+class StageJob final : public Collective {
+ public:
+  explicit StageJob(const Collective& job) : job_(job) {}
+  void set_active(bool active) { active_ = active; }
+  int rank() const override { return active_ ? job_.rank() : 0; }
+  int size() const override { return active_ ? job_.size() : 1; }
+  int local_size() const override { return job_.local_size(); }
+  void AllreduceSum(float* data, size_t n) const override { if (active_) job_.AllreduceSum(data, n); }
+  void AllreduceSum(double* data, size_t n) const override { if (active_) job_.AllreduceSum(data, n); }
+  void AllreduceMax(double* data, size_t n) const override { if (active_) job_.AllreduceMax(data, n); }
+  void Broadcast(void* data, size_t bytes, int root) const override { if (active_) job_.Broadcast(data, bytes, root); }
+  void Barrier() const override { if (active_) job_.Barrier(); }
+
+ private:
+  const Collective& job_;
+  bool active_ = false;
+};
+
 // The pipeline cannot run with the components it built (a stage's `ready` check): exit status 2.
 struct InvalidPipeline : Error {
   using Error::Error;
@@ -131,16 +159,65 @@ class RunLog {
   std::shared_ptr<spdlog::sinks::basic_file_sink_mt> sink_;
 };
 
+// A rank other than 0 of an MPI job: its shard log in rank 0's run folder, the components built
+// with its own seeds, and the collective stages run with rank 0, which says (a broadcast before
+// each) which stage, in which folder, resuming or not, with which artifacts; the other stages
+// are rank 0's alone. Rank 0 ends the job when it is done: every rank then leaves.
+int RunFollower(const ValidatedPipeline& pipeline, const Collective& job) {
+  std::string dir;
+  job.Broadcast(dir);
+  if (dir.empty()) return kExitInvalid;  // rank 0 could not make the run folder: it says why
+  const fs::path run_dir(dir);
+  const std::string rank = std::to_string(job.rank());
+  // The console is rank 0's; this rank's own messages go to its shard log, warnings to both.
+  for (auto& sink : spdlog::default_logger()->sinks()) sink->set_level(spdlog::level::warn);
+  RunLog log(run_dir / ("log.rank" + rank + ".txt"));
+  spdlog::info("rank {} of {} (pid {}), run folder {}", rank, job.size(), ::getpid(), run_dir.string());
+  spdlog::default_logger()->flush();
+  StageJob stage_job(job);
+  stage_job.set_active(true);  // a follower runs collective stages only
+  ComponentSet components;
+  BuildComponents(pipeline, components, fs::absolute(run_dir), &stage_job);
+  std::map<std::string, std::string> artifacts;
+  for (;;) {
+    std::string text;
+    job.Broadcast(text);
+    const nlohmann::json m = nlohmann::json::parse(text);
+    if (m.at("action") == "end") return m.at("status").get<int>();
+    artifacts = m.at("artifacts").get<std::map<std::string, std::string>>();
+    const size_t i = m.at("stage").get<size_t>();
+    const ResolvedStage& s = pipeline.stages.at(i);
+    StageResult result;
+    StageContext context{s.name, s.params, s.seed, run_dir / m.at("folder").get<std::string>(), components,
+                         result, artifacts, m.at("resuming").get<bool>(), job};
+    spdlog::info("stage {}/{}: {} ({}){}", i + 1, pipeline.stages.size(), s.name, s.info->name,
+                 context.resuming ? ", resuming" : "");
+    try {
+      s.info->factory()->Run(context);
+    } catch (const std::exception& e) {
+      throw Error("stage '" + s.name + "' (" + s.info->name + "): " + e.what());
+    }
+  }
+}
+
 }  // namespace
 
 int RunPipeline(const ValidatedPipeline& pipeline, const RunOptions& options) {
   if (options.resume && options.run_dir.empty()) throw Error("--resume needs the run folder");
+  const Collective& job = options.collective ? *options.collective : SingleProcess();
+  if (job.rank() != 0) return RunFollower(pipeline, job);
   std::unique_ptr<RunFolder> run_folder;
   try {
     run_folder = std::make_unique<RunFolder>(options.runs_root, pipeline.spec.name, options.run_dir, options.resume);
   } catch (const RunFolderRefused& e) {
     spdlog::error("{}", e.what());
+    std::string none;
+    job.Broadcast(none);
     return kExitInvalid;
+  }
+  {
+    std::string dir = fs::absolute(run_folder->dir()).string();
+    job.Broadcast(dir);
   }
   RunFolder& run = *run_folder;
   nlohmann::json& summary = run.summary();
@@ -165,6 +242,10 @@ int RunPipeline(const ValidatedPipeline& pipeline, const RunOptions& options) {
   WriteFileAtomic(run.dir() / "resolved.yaml", ResolvedYaml(pipeline));
   RunLog log(run.dir() / "log.txt");
   spdlog::info("run folder: {}{}", run.dir().string(), resume ? " (resuming)" : "");
+  if (job.size() > 1) {
+    spdlog::info("MPI job of {} ranks; this is rank 0 (pid {}), the others log to log.rank<N>.txt", job.size(), ::getpid());
+    summary["ranks"] = job.size();
+  }
 
   const nlohmann::json previous = resume ? summary.value("stages", nlohmann::json::array())
                                                  : nlohmann::json::array();
@@ -188,6 +269,7 @@ int RunPipeline(const ValidatedPipeline& pipeline, const RunOptions& options) {
 
   int status = kExitOk;
   std::string error;
+  StageJob stage_job(job);
   ComponentSet components;
   // A failure no stage can catch (a stalled plugin): the watchdog's thread records it here
   // before the process ends.
@@ -211,7 +293,7 @@ int RunPipeline(const ValidatedPipeline& pipeline, const RunOptions& options) {
         summary["finished"] = LocalTimestamp();
         run.WriteSummary();
       });
-      BuildComponents(pipeline, components, fs::absolute(run.dir()));
+      BuildComponents(pipeline, components, fs::absolute(run.dir()), &stage_job);
     }
     spdlog::info("{} components built", components.size());
     if (const std::vector<Diagnostic> problems = CheckReady(pipeline, components); !problems.empty()) {
@@ -236,8 +318,15 @@ int RunPipeline(const ValidatedPipeline& pipeline, const RunOptions& options) {
       }
       const bool resuming = resume && entry.value("status", "pending") != "pending";
       StageResult result;
-      StageContext context{s.name,     s.params, s.seed,   run.StageDir(i, s.name), components,
-                           result,     artifacts, resuming};
+      const bool together = job.size() > 1 && s.info->collective;
+      stage_job.set_active(together);
+      StageContext context{s.name, s.params, s.seed, run.StageDir(i, s.name), components,
+                           result, artifacts, resuming, together ? job : SingleProcess()};
+      if (together) {  // the other ranks run it too
+        std::string message = nlohmann::json({{"action", "run"}, {"stage", i}, {"resuming", resuming},
+                                               {"folder", context.out_dir.filename().string()}, {"artifacts", artifacts}}).dump();
+        job.Broadcast(message);
+      }
       entry["status"] = "running";
       entry["folder"] = context.out_dir.filename().string();
       run.WriteSummary();
@@ -287,6 +376,10 @@ int RunPipeline(const ValidatedPipeline& pipeline, const RunOptions& options) {
                                                : "failed";
   if (!error.empty()) summary["error"] = error;
   run.WriteSummary();
+  if (job.size() > 1 && status == kExitOk) {  // otherwise the host ends the whole job (Job::End)
+    std::string message = nlohmann::json({{"action", "end"}, {"status", status}}).dump();
+    job.Broadcast(message);
+  }
   if (status == kExitStopped) {
     spdlog::warn("stopped on request; everything written so far is kept. Continue with: mimic run --resume {}",
                  run.dir().string());

@@ -24,17 +24,23 @@ struct RunOptions {
   // Continue the run in run_dir: stages that finished are skipped (their artifacts kept), the
   // interrupted one is started again in its folder and may pick up its checkpoint.
   bool resume = false;
+  // The MPI job this process is one rank of (job.h); null: a job of one. Rank 0 owns the run
+  // folder, its log and summary.json; the others write only their shard log (log.rank<N>.txt),
+  // run the stages marked `collective` with rank 0 and wait while it runs the others.
+  const Collective* collective = nullptr;
 };
 
 // Builds every component of `pipeline` into `out`, in order. Throws mimic::Error naming the
 // component, its plugin kind and library on the first failure. `run_dir` is what each
 // component's ComponentContext::run_dir() says (empty outside a run).
+// `collective` is what each ComponentContext::collective() says; on a rank other than 0 every
+// component's seed is mixed with the rank (each rank its own world, noise, replay sampling).
 void BuildComponents(const ValidatedPipeline& pipeline, ComponentSet& out,
-                     const std::filesystem::path& run_dir = {});
+                     const std::filesystem::path& run_dir = {}, const Collective* collective = nullptr);
 // Builds only the components named in `only` and those they depend on (for tools that need one
 // camera or one estimator of a pipeline, such as `mimic record` and `mimic label --auto`).
 void BuildComponents(const ValidatedPipeline& pipeline, ComponentSet& out, const std::vector<std::string>& only,
-                     const std::filesystem::path& run_dir = {});
+                     const std::filesystem::path& run_dir = {}, const Collective* collective = nullptr);
 // Every stage's `ready` check (StageInfo) against the built components: each problem as a
 // diagnostic at its parameter's line and column. Empty: every stage can run.
 std::vector<Diagnostic> CheckReady(const ValidatedPipeline& pipeline, ComponentSet& components);

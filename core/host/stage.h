@@ -39,6 +39,10 @@ struct StageContext {
   // True when this run continues an interrupted one and this stage's folder holds its earlier
   // work (checkpoints): a stage that can resume should.
   bool resuming = false;
+  // The job this process is one rank of (mimic/collective.h): under `mpirun -np N`, a stage
+  // whose StageInfo says `collective` runs on every rank with the same context (out_dir is rank
+  // 0's folder: only rank 0 writes there); otherwise one rank of one.
+  const Collective& collective = SingleProcess();
 };
 
 class Stage {
@@ -61,6 +65,10 @@ struct StageInfo {
   // Optional, once the components are built and before any stage runs (`mimic run`, `mimic
   // check --build`): what the built components tell (a robot's command kind, its joints).
   std::function<std::vector<ParamProblem>(const Params&, ComponentSet&)> ready;
+  // Under `mpirun -np N`: true, the stage runs on every rank at once and shares its work through
+  // StageContext::collective (train_estimator, train_policy); false, it runs on rank 0 while the
+  // other ranks wait (collect, demonstrate, evaluate, ...).
+  bool collective = false;
 };
 
 // The stage catalogue. RegisterStage adds one (a second stage of the same name replaces the

@@ -37,17 +37,20 @@ struct Evaluation {
   std::vector<std::vector<double>> confusion;
 };
 
+// Under mpirun each rank locates its share of the frames (every size()-th) and the sums are
+// added up over the ranks: every rank ends with the same Evaluation.
 Evaluation Evaluate(PositionEstimator& estimator, const std::string& name, ComponentSet& components,
                     const Dataset& data, const std::vector<cv::Mat>& images,
-                    const std::vector<size_t>& indices) {
+                    const std::vector<size_t>& indices, const Collective& job) {
   const int grid = data.grid();
   Evaluation e;
   e.confusion.assign(grid * grid, std::vector<double>(grid * grid, 0.0));
-  int correct[2] = {0, 0}, count[2] = {0, 0};
-  int near = 0;
+  double correct[2] = {0, 0}, count[2] = {0, 0};
+  double near = 0;
   Frame frame;
   Estimate estimate;
-  for (size_t i : indices) {
+  for (size_t j = size_t(job.rank()); j < indices.size(); j += size_t(job.size())) {
+    const size_t i = indices[j];
     const DatasetItem& item = data.items()[i];
     frame.image = images[i];
     components.Check(name, estimator.Locate(frame, estimate));
@@ -60,13 +63,24 @@ Evaluation Evaluate(PositionEstimator& estimator, const std::string& name, Compo
     e.error_cells += std::hypot(estimate.point.u - item.point.u, estimate.point.v - item.point.v) * grid;
     e.loss -= std::log(std::max(1e-12, double(estimate.probs.empty() ? 0.0f : estimate.probs[item.cell])));
   }
+  if (job.size() > 1) {
+    std::vector<double> sums = {correct[0], correct[1], count[0], count[1], near, e.error_cells, e.loss};
+    for (const auto& row : e.confusion) sums.insert(sums.end(), row.begin(), row.end());
+    job.AllreduceSum(sums.data(), sums.size());
+    correct[0] = sums[0], correct[1] = sums[1], count[0] = sums[2], count[1] = sums[3], near = sums[4];
+    e.error_cells = sums[5], e.loss = sums[6];
+    size_t at = 7;
+    for (auto& row : e.confusion) {
+      for (double& v : row) v = sums[at++];
+    }
+  }
   const double n = std::max<size_t>(1, indices.size());
   e.accuracy = (correct[0] + correct[1]) / n;
   e.within_one = near / n;
   e.error_cells /= n;
   e.loss /= n;
-  if (count[0]) e.accuracy_hand = double(correct[0]) / count[0];
-  if (count[1]) e.accuracy_robot = double(correct[1]) / count[1];
+  if (count[0] > 0) e.accuracy_hand = correct[0] / count[0];
+  if (count[1] > 0) e.accuracy_robot = correct[1] / count[1];
   return e;
 }
 
@@ -74,6 +88,10 @@ class TrainEstimatorStage : public Stage {
  public:
   void Run(StageContext& ctx) override {
     const Params& p = ctx.params;
+    // Under mpirun: every rank trains on its shard of each batch (the estimator sums the
+    // gradients over the ranks); only rank 0 writes into the stage's folder.
+    const Collective& job = ctx.collective;
+    const bool writer = job.rank() == 0;
     const std::string name = p.GetString("estimator");
     PositionEstimator& estimator = ctx.components.Get<PositionEstimator>(name);
     auto* trainable = dynamic_cast<TrainableEstimator*>(&estimator);
@@ -105,6 +123,10 @@ class TrainEstimatorStage : public Stage {
     std::vector<size_t> train(order.begin() + n_val, order.end());
 
     const int64_t epochs = p.GetInt("epochs"), batch = p.GetInt("batch"), patience = p.GetInt("patience");
+    if (batch < job.size()) {
+      throw Error("parameter 'batch' is " + std::to_string(batch) + ", fewer frames than the job's " + std::to_string(job.size()) +
+                  " ranks: each rank trains on its share of a batch (make 'batch' at least the number of ranks)");
+    }
     double lr = p.GetDouble("learning_rate");
     AugmentOptions aug;
     aug.probability = p.GetDouble("augment");
@@ -120,7 +142,10 @@ class TrainEstimatorStage : public Stage {
     int64_t epoch = 0, best_epoch = -1, since_best = 0;
     double best = -1.0;
     trainable->BeginTraining(ctx.seed, lr);
-    if (ctx.resuming && checkpoint_dir.Recover() && fs::exists(checkpoint) && fs::exists(state_file)) {
+    // Rank 0 puts the checkpoint folder right (an interrupted commit); then every rank reads it.
+    char have_checkpoint = writer && ctx.resuming && checkpoint_dir.Recover() && fs::exists(checkpoint) && fs::exists(state_file);
+    job.Broadcast(&have_checkpoint, 1);
+    if (have_checkpoint) {
       trainable->LoadCheckpoint(checkpoint);
       // The checkpoint's own record of where training is: checked, since a hand-edited or damaged
       // file would otherwise be believed (epoch 999 of 20).
@@ -145,14 +170,16 @@ class TrainEstimatorStage : public Stage {
       if (!(best >= 0 && best <= 1)) bad("'best' is " + std::to_string(best) + ", not an accuracy from 0 to 1");
       if (!(lr > 0) || !std::isfinite(lr)) bad("'learning_rate' is " + std::to_string(lr) + ", not a positive number");
       trainable->SetLearningRate(lr);
-      TruncateCsvRows(metrics_path, epoch);  // epochs after the checkpoint are done again
+      if (writer) TruncateCsvRows(metrics_path, epoch);  // epochs after the checkpoint are done again
       spdlog::info("train_estimator: resuming after epoch {} (best validation accuracy {:.4f})", epoch, best);
-    } else {
+    } else if (writer) {
       std::ofstream(metrics_path) << "epoch,train_loss,val_loss,val_accuracy,val_accuracy_hand,val_accuracy_robot,"
                                      "val_within_one,val_error_cells,learning_rate,seconds\n";
     }
-    std::ofstream metrics(metrics_path, std::ios::app);
+    std::ofstream metrics;
+    if (writer) metrics.open(metrics_path, std::ios::app);
     spdlog::info("train_estimator: {} training and {} validation frames, batch {}, up to {} epochs", train.size(), val.size(), batch, epochs);
+    if (job.size() > 1) spdlog::info("train_estimator: {} ranks, about {} frames of each batch on each", job.size(), batch / job.size());
 
     Progress progress("train_estimator", epochs);
     progress.Update(epoch);
@@ -168,12 +195,24 @@ class TrainEstimatorStage : public Stage {
       double loss_sum = 0;
       int64_t batches = 0;
       for (size_t b = 0; b < shuffled.size(); b += size_t(batch)) {
-        if (StopRequested()) break;
+        // Every rank must take every step (the gradients are summed over the ranks): a stop
+        // request ends the epoch on all of them at the same batch.
+        double stop = StopRequested() ? 1.0 : 0.0;
+        if (job.size() > 1) job.AllreduceMax(&stop, 1);
+        if (stop > 0) {
+          RequestStop();
+          break;
+        }
         batch_images.clear();
         batch_cells.clear();
         batch_points.clear();
-        for (size_t i = b; i < std::min(shuffled.size(), b + size_t(batch)); ++i) {
-          batch_images.push_back(Augment(images[shuffled[i]], aug, rng));
+        // This rank's shard of the batch; each frame's augmentation drawn from its own seed (the
+        // epoch and its place in the epoch), so that any number of ranks trains on the same frames.
+        const size_t end = std::min(shuffled.size(), b + size_t(batch)), m = end - b;
+        const size_t lo = b + m * size_t(job.rank()) / size_t(job.size()), hi = b + m * size_t(job.rank() + 1) / size_t(job.size());
+        for (size_t i = lo; i < hi; ++i) {
+          std::mt19937_64 frame_rng(ctx.seed ^ (0x9e3779b97f4a7c15ull * uint64_t(epoch + 1)) ^ (0xbf58476d1ce4e5b9ull * uint64_t(i + 1)));
+          batch_images.push_back(Augment(images[shuffled[i]], aug, frame_rng));
           batch_cells.push_back(data.items()[shuffled[i]].cell);
           batch_points.push_back(data.items()[shuffled[i]].point);
         }
@@ -185,16 +224,16 @@ class TrainEstimatorStage : public Stage {
         break;
       }
       ++epoch;
-      const Evaluation e = Evaluate(estimator, name, ctx.components, data, images, val);
+      const Evaluation e = Evaluate(estimator, name, ctx.components, data, images, val, job);
       const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-      metrics << epoch << ',' << loss_sum / std::max<int64_t>(1, batches) << ',' << e.loss << ',' << e.accuracy << ','
+      if (writer) metrics << epoch << ',' << loss_sum / std::max<int64_t>(1, batches) << ',' << e.loss << ',' << e.accuracy << ','
               << e.accuracy_hand << ',' << e.accuracy_robot << ',' << e.within_one << ',' << e.error_cells << ','
               << lr << ',' << seconds << '\n' << std::flush;
       if (e.accuracy > best) {
         best = e.accuracy;
         best_epoch = epoch;
         since_best = 0;
-        trainable->SaveWeights(weights);
+        if (writer) trainable->SaveWeights(weights);
       } else {
         ++since_best;
         if (since_best % 3 == 0) {  // a plateau: halve the learning rate
@@ -202,11 +241,13 @@ class TrainEstimatorStage : public Stage {
           trainable->SetLearningRate(lr);
         }
       }
-      const fs::path next = checkpoint_dir.Begin();
-      trainable->SaveCheckpoint(next / "checkpoint.bin");
-      WriteFileAtomic(next / "progress.json", nlohmann::json({{"epoch", epoch}, {"best", best}, {"best_epoch", best_epoch},
-                                                              {"since_best", since_best}, {"learning_rate", lr}}).dump(2));
-      checkpoint_dir.Commit();
+      if (writer) {
+        const fs::path next = checkpoint_dir.Begin();
+        trainable->SaveCheckpoint(next / "checkpoint.bin");
+        WriteFileAtomic(next / "progress.json", nlohmann::json({{"epoch", epoch}, {"best", best}, {"best_epoch", best_epoch},
+                                                                {"since_best", since_best}, {"learning_rate", lr}}).dump(2));
+        checkpoint_dir.Commit();
+      }
       char note[160];
       std::snprintf(note, sizeof note, "loss %.4f  val acc %.4f (%s)  best %.4f @%lld",
                     loss_sum / std::max<int64_t>(1, batches), e.accuracy, PerKind(e).c_str(), best,
@@ -218,12 +259,15 @@ class TrainEstimatorStage : public Stage {
     ctx.result.stopped = stopped;
     if (since_best >= patience && epoch < epochs) spdlog::info("train_estimator: no better for {} epochs; stopped early at epoch {}", patience, epoch);
 
+    job.Barrier();  // rank 0 has written the best weights
     if (fs::exists(weights)) trainable->LoadWeights(weights);  // later stages use the best
-    const Evaluation e = Evaluate(estimator, name, ctx.components, data, images, val);
+    const Evaluation e = Evaluate(estimator, name, ctx.components, data, images, val, job);
+    if (!writer) return;
     WritePng(ctx.out_dir / "confusion.png",
              HeatMap(e.confusion, "validation confusion, " + std::to_string(val.size()) + " frames", "true cell", "predicted cell"));
     Plots(metrics_path, ctx.out_dir / "curves.png");
     ctx.result.outputs = {"metrics.csv", "curves.png", "confusion.png", "weights.bin", "checkpoint/"};
+    if (job.size() > 1) ctx.result.metrics["ranks"] = double(job.size());
     if (const auto* exportable = dynamic_cast<const ExportableEstimator*>(&estimator); exportable && p.GetBool("onnx")) {
       const std::string params = exportable->ExportOnnx(ctx.out_dir / "model.onnx");
       WriteFileAtomic(ctx.out_dir / "model.onnx.yaml",
@@ -233,10 +277,10 @@ class TrainEstimatorStage : public Stage {
       ctx.result.outputs.push_back("model.onnx.yaml");
       spdlog::info("train_estimator: model.onnx written; onnx_estimator runs it with params {}", params);
     }
-    ctx.result.metrics = {{"epochs", double(epoch)},          {"best_epoch", double(best_epoch)},
+    ctx.result.metrics.insert({{"epochs", double(epoch)},          {"best_epoch", double(best_epoch)},
                           {"val_accuracy", e.accuracy},       {"val_within_one", e.within_one},
                           {"val_error_cells", e.error_cells}, {"val_frames", double(val.size())},
-                          {"train_frames", double(train.size())}};
+                          {"train_frames", double(train.size())}});
     if (!std::isnan(e.accuracy_hand)) ctx.result.metrics["val_accuracy_hand"] = e.accuracy_hand;
     if (!std::isnan(e.accuracy_robot)) ctx.result.metrics["val_accuracy_robot"] = e.accuracy_robot;
     if (fs::exists(weights)) ctx.result.artifacts["weights"] = fs::absolute(weights).string();
@@ -296,6 +340,7 @@ StageInfo TrainEstimatorStageInfo() {
   s.Double("salt_pepper", 0.02, "up to this fraction of pixels set to black or white").Range(0, 0.5);
   s.Bool("onnx", true, "also write the best model as model.onnx (and model.onnx.yaml: the onnx_estimator parameters that run it), if the estimator can export itself");
   info.factory = [] { return std::make_unique<TrainEstimatorStage>(); };
+  info.collective = true;  // under mpirun: data-parallel over the ranks
   return info;
 }
 

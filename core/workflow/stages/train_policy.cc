@@ -95,15 +95,47 @@ void Curves(const fs::path& metrics_path, const fs::path& out) {
   WritePng(out, all);
 }
 
+// Every rank's share of the evaluation episodes (rank r ran episodes r, r + N, ...), on every
+// rank in the order of one process: the return, success and the task's metrics of each.
+std::vector<EpisodeResult> GatherEvaluations(const Collective& job, const std::vector<EpisodeResult>& mine,
+                                             int64_t episodes, size_t metrics) {
+  const size_t width = 2 + metrics;
+  std::vector<double> all(size_t(episodes) * width, 0.0);
+  double ran = double(mine.size());
+  for (size_t j = 0; j < mine.size(); ++j) {
+    double* slot = &all[(size_t(job.rank()) + j * size_t(job.size())) * width];
+    slot[0] = mine[j].ret;
+    slot[1] = mine[j].success ? 1 : 0;
+    for (size_t m = 0; m < metrics; ++m) slot[2 + m] = m < mine[j].metrics.size() ? mine[j].metrics[m] : NAN;
+  }
+  job.AllreduceSum(all.data(), all.size());
+  job.AllreduceSum(&ran, 1);
+  std::vector<EpisodeResult> out(static_cast<size_t>(ran));
+  for (size_t k = 0; k < out.size(); ++k) {
+    const double* slot = &all[k * width];
+    out[k].ret = slot[0];
+    out[k].success = slot[1] > 0.5;
+    out[k].metrics.assign(slot + 2, slot + width);
+  }
+  return out;
+}
+
 class TrainPolicyStage : public Stage {
  public:
   void Run(StageContext& ctx) override {
     const Params& p = ctx.params;
+    // Under mpirun: every rank its own arm, camera and world (its components' seeds differ) and
+    // its own replay; one episode on each rank a round; then as many updates as the longest of
+    // the round's episodes had steps, each with the gradients summed over the ranks (the policy
+    // does that: Baselines' DDPG). `episodes` counts them all. Only rank 0 writes the folder.
+    const Collective& job = ctx.collective;
+    const bool writer = job.rank() == 0, several = job.size() > 1;
     const LoopComponents names = ReadLoopComponents(p);
     const std::optional<Demonstration> demo = LoadLoopDemonstration(ctx, names);
     LoopOptions options = ReadLoopOptions(p);
     options.learn = true;
-    options.updates_per_step = int(p.GetInt("updates_per_step"));
+    const int updates_per_step = int(p.GetInt("updates_per_step"));
+    options.updates_per_step = several ? 0 : updates_per_step;
     EpisodeLoop loop(ctx.components, names, demo ? &*demo : nullptr, options);
     LoopComponents eval_names = names;
     // The evaluations are noise-free, unless the explorer is the controller (the heuristic
@@ -135,8 +167,10 @@ class TrainPolicyStage : public Stage {
     const fs::path metrics_path = ctx.out_dir / "metrics.csv";
     const std::vector<std::string> columns = Columns(layout);
     int64_t episode = 0, total_steps = 0;
-    best_commit.Recover();
-    if (ctx.resuming && policy_commit.Recover() && fs::exists(state)) {
+    if (writer) best_commit.Recover();
+    char have_checkpoint = writer && ctx.resuming && policy_commit.Recover() && fs::exists(state);
+    job.Broadcast(&have_checkpoint, 1);
+    if (have_checkpoint) {
       policy.Load(policy_dir);
       if (explorer) explorer->LoadState(policy_dir / "explorer");
       const auto j = nlohmann::json::parse(ReadFile(state));
@@ -145,20 +179,23 @@ class TrainPolicyStage : public Stage {
       best_success = j.value("best_success", -1.0);
       best_return = j.contains("best_return") ? j.at("best_return").get<double>() : -INFINITY;
       best_episode = j.value("best_episode", int64_t(-1));
-      TruncateCsvRows(metrics_path, episode);  // episodes after the checkpoint are run again
+      if (writer) TruncateCsvRows(metrics_path, episode);  // episodes after the checkpoint are run again
       spdlog::info("train_policy: resuming after episode {} ({} steps)", episode, total_steps);
-    } else {
+    } else if (writer) {
       std::ofstream header(metrics_path);
       for (size_t i = 0; i < columns.size(); ++i) header << (i ? "," : "") << columns[i];
       header << '\n';
     }
-    std::ofstream metrics(metrics_path, std::ios::app);
+    std::ofstream metrics;
+    if (writer) metrics.open(metrics_path, std::ios::app);
+    if (several) spdlog::info("train_policy: {} ranks, one episode on each a round", job.size());
     Progress progress("train_policy", episodes);
     progress.Update(episode);
     bool stopped = false;
     int64_t skipped = 0;
     EpisodeSummary last_eval;
     auto checkpoint = [&] {
+      if (!writer) return;
       const fs::path next = policy_commit.Begin();
       policy.Save(next);
       if (explorer) explorer->SaveState(next / "explorer");
@@ -170,15 +207,34 @@ class TrainPolicyStage : public Stage {
     };
     while (episode < episodes) {
       const auto start = std::chrono::steady_clock::now();
-      const int64_t steps_before = total_steps;
-      const EpisodeResult r = loop.Run(ctx.seed + uint64_t(episode) * 7919, total_steps, budget);
+      const int64_t steps_before = total_steps, episode_before = episode;
+      // This rank's episode of the round: global episode `episode + rank` (none past the end).
+      const bool active = episode + job.rank() < episodes;
+      int64_t my_steps = total_steps;
+      EpisodeResult r;
+      if (active) r = loop.Run(ctx.seed + uint64_t(episode + job.rank()) * 7919, my_steps, budget);
       skipped += r.skipped;
+      if (several) {
+        // The round's end, on every rank: a stop anywhere stops all; the steps of every rank;
+        // the updates (as many as the longest episode's steps), each a collective step.
+        double agree[3] = {StopRequested() ? 1.0 : 0.0, double(r.steps) * updates_per_step, 0};
+        job.AllreduceMax(agree, 2);
+        if (agree[0] > 0) RequestStop();
+        double steps = double(r.steps);
+        job.AllreduceSum(&steps, 1);
+        my_steps = total_steps + int64_t(steps);
+        for (int64_t u = 0; u < int64_t(agree[1]) && !(agree[0] > 0); ++u) {
+          UpdateStats stats = policy.Update();
+          if (!stats.empty()) r.last_update = std::move(stats);
+        }
+      }
       if (StopRequested()) {  // the unfinished episode's steps stay in the replay buffer only
         total_steps = steps_before;
         stopped = true;
         break;
       }
-      ++episode;
+      total_steps = my_steps;
+      episode = std::min(episodes, episode + job.size());
       const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
       auto stat = [&](const char* k) { auto it = r.last_update.find(k); return it == r.last_update.end() ? NAN : it->second; };
       std::vector<std::string> row = {std::to_string(episode), std::to_string(total_steps), CsvNumber(r.ret)};
@@ -186,14 +242,16 @@ class TrainPolicyStage : public Stage {
       row.insert(row.end(), {r.success ? "1" : "0", r.success ? std::to_string(r.success_step) : "", r.terminated ? "1" : "0"});
       for (double m : r.metrics) row.push_back(CsvNumber(m));
       row.insert(row.end(), {CsvNumber(stat("critic_loss")), CsvNumber(stat("actor_q")), CsvNumber(seconds)});
-      const bool evaluate = eval_every > 0 && (episode % eval_every == 0 || episode == episodes);
+      const bool evaluate = eval_every > 0 && (episode / eval_every != episode_before / eval_every || episode == episodes);
       if (evaluate) {
-        // Noise-free episodes of the current policy (no learning, not counted as training).
+        // Noise-free episodes of the current policy (no learning, not counted as training);
+        // under mpirun each rank runs every size()-th of them: the same episodes whatever N.
         std::vector<EpisodeResult> evals;
-        for (int64_t k = 0; k < eval_episodes && !StopRequested(); ++k) {
+        for (int64_t k = job.rank(); k < eval_episodes && !StopRequested(); k += job.size()) {
           int64_t eval_steps = 0;
           evals.push_back(eval_loop.Run(ctx.seed + 1000003 + uint64_t(episode) * 1009 + uint64_t(k), eval_steps, 0));
         }
+        if (several) evals = GatherEvaluations(job, evals, eval_episodes, layout.metrics.size());
         last_eval = Summarise(evals, layout.metrics.size());
         row.insert(row.end(), {CsvNumber(last_eval.mean_return), CsvNumber(last_eval.std_return), CsvNumber(last_eval.success_rate)});
         for (double m : last_eval.metrics) row.push_back(CsvNumber(m));
@@ -203,15 +261,19 @@ class TrainPolicyStage : public Stage {
           best_success = last_eval.success_rate;
           best_return = last_eval.mean_return;
           best_episode = episode;
-          policy.Save(best_commit.Begin());
-          best_commit.Commit();
+          if (writer) {
+            policy.Save(best_commit.Begin());
+            best_commit.Commit();
+          }
         }
       } else {
         row.resize(columns.size());
       }
-      for (size_t i = 0; i < row.size(); ++i) metrics << (i ? "," : "") << row[i];
-      metrics << '\n' << std::flush;
-      if (episode % every == 0 || episode == episodes) checkpoint();
+      if (writer) {
+        for (size_t i = 0; i < row.size(); ++i) metrics << (i ? "," : "") << row[i];
+        metrics << '\n' << std::flush;
+      }
+      if (episode / every != episode_before / every || episode == episodes) checkpoint();
       char note[160];
       std::snprintf(note, sizeof note, "return %.1f%s", r.ret, r.success ? "  success" : "");
       std::string text = note;
@@ -224,7 +286,7 @@ class TrainPolicyStage : public Stage {
     progress.Finish();
     metrics.close();
     ctx.result.stopped = stopped;
-    Curves(metrics_path, ctx.out_dir / "curves.png");
+    if (writer) Curves(metrics_path, ctx.out_dir / "curves.png");
     ctx.result.outputs = {"metrics.csv", "curves.png", "policy/"};
     ctx.result.metrics = {{"episodes", double(episode)}, {"steps", double(total_steps)}, {"skipped_steps", double(skipped)},
                           {"best_episode", double(best_episode)}};
@@ -262,6 +324,7 @@ StageInfo TrainPolicyStageInfo() {
   info.check = CheckLoopStage;
   info.ready = LoopStageReady;
   info.factory = [] { return std::make_unique<TrainPolicyStage>(); };
+  info.collective = true;  // under mpirun: many arms, one policy
   return info;
 }
 

@@ -30,7 +30,7 @@ ParamSchema Ddpg::Schema() {
   return s;
 }
 
-Ddpg::Ddpg(const ComponentContext& ctx) : name_(ctx.name()), seed_(ctx.seed()) {
+Ddpg::Ddpg(const ComponentContext& ctx) : name_(ctx.name()), seed_(ctx.seed()), job_(&ctx.collective()) {
   const Params& p = ctx.params();
   actor_hidden_ = p.GetDoubles("actor_hidden");
   critic_hidden_ = p.GetDoubles("critic_hidden");
@@ -77,6 +77,8 @@ void Ddpg::Configure(const PolicySpec& spec) {
   BuildMlp(*critic_target_, spec.observation_size + spec.action_size, 1, critic_hidden_, false);
   actor_->Initialize(rng_());
   critic_->Initialize(rng_());
+  nn::BroadcastParameters(*job_, actor_->Parameters());  // under mpirun: rank 0's networks everywhere
+  nn::BroadcastParameters(*job_, critic_->Parameters());
   actor_target_->CopyFrom(*actor_);
   critic_target_->CopyFrom(*critic_);
   nn::AdamOptions a, c;
@@ -87,6 +89,7 @@ void Ddpg::Configure(const PolicySpec& spec) {
   critic_adam_ = std::make_unique<nn::Adam>(critic_->Parameters(), c);
   replay_ = std::make_unique<ReplayBuffer>(size_t(capacity_), spec.observation_size, spec.action_size);
   updates_ = 0;
+  warm_ = false;
 }
 
 void Ddpg::Scale(const std::vector<double>& observation, nn::Matrix& row) const {
@@ -117,7 +120,13 @@ void Ddpg::Observe(const Transition& t) {
 }
 
 UpdateStats Ddpg::Update() {
-  if (!replay_ || int64_t(replay_->size()) < warmup_) return {};
+  if (!replay_) return {};
+  if (!warm_) {  // decided together: every rank updates, or none
+    double smallest = -double(replay_->size());
+    job_->AllreduceMax(&smallest, 1);
+    warm_ = -smallest >= double(warmup_);
+    if (!warm_) return {};
+  }
   const int n = int(batch_);
   const int os = spec_.observation_size, as = spec_.action_size;
   replay_->Sample(size_t(n), rng_, obs_, action_, reward_, next_obs_, not_terminal_);
@@ -137,11 +146,12 @@ UpdateStats Ddpg::Update() {
   critic_in_.m.rightCols(as) = action_;
   critic_->ZeroGrad();
   const nn::Tensor& q = critic_->Forward(critic_in_);
-  const double critic_loss = nn::MeanSquaredError(q.m, y_, &grad_);
-  if (!std::isfinite(critic_loss)) throw Error("component '" + name_ + "' (ddpg): the critic's loss is not finite; lower critic_lr or scale the rewards");
+  double critic_loss = nn::MeanSquaredError(q.m, y_, &grad_);
   grad_t_.Resize(n, critic_->output_shape());
   grad_t_.m = grad_;
   critic_->Backward(grad_t_);
+  critic_sum_.Sum(*job_, critic_->Parameters(), double(n), {&critic_loss});
+  if (!std::isfinite(critic_loss)) throw Error("component '" + name_ + "' (ddpg): the critic's loss is not finite; lower critic_lr or scale the rewards");
   critic_adam_->Step();
 
   // Actor: ascend Q(s, mu(s)); d(-mean Q)/da flows back through the critic into the actor.
@@ -151,17 +161,23 @@ UpdateStats Ddpg::Update() {
   const nn::Tensor& mu = actor_->Forward(obs_t_);
   critic_in_.m.rightCols(as) = mu.m;
   const nn::Tensor& q_mu = critic_->Forward(critic_in_);
-  const double actor_q = q_mu.m.mean();
+  double actor_q = q_mu.m.mean();
   grad_t_.m.setConstant(-1.0f / float(n));
   const nn::Tensor* dq_dinput = critic_->Backward(grad_t_, true);
   grad_t_.Resize(n, actor_->output_shape());
   grad_t_.m = dq_dinput->m.rightCols(as);
   actor_->Backward(grad_t_);
+  actor_sum_.Sum(*job_, actor_->Parameters(), double(n), {&actor_q});
   actor_adam_->Step();
 
   actor_target_->SoftUpdateFrom(*actor_, float(tau_));
   critic_target_->SoftUpdateFrom(*critic_, float(tau_));
   ++updates_;
+  if (job_->size() > 1 && updates_ % 100 == 0 &&
+      !job_->SameOnEveryRank(nn::HashParameters(actor_->Parameters()) ^ nn::HashParameters(critic_->Parameters()))) {
+    throw Error("component '" + name_ + "' (ddpg): after update " + std::to_string(updates_) + " the networks differ between the " +
+                std::to_string(job_->size()) + " ranks of the MPI job");
+  }
   return {{"critic_loss", critic_loss}, {"actor_q", actor_q}, {"updates", double(updates_)}};
 }
 
@@ -242,6 +258,9 @@ void Ddpg::Load(const fs::path& dir) {
       rng_ = rng;
     }
   }
+  // Under mpirun every rank resumes from rank 0's files: the others draw other minibatches.
+  if (job_->rank() > 0) rng_.seed(rng_() ^ (0x9e3779b97f4a7c15ull * uint64_t(job_->rank())));
+  warm_ = false;
 }
 
 }  // namespace mimic::policy

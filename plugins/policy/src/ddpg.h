@@ -45,6 +45,11 @@ class Ddpg : public Policy {
   std::unique_ptr<ReplayBuffer> replay_;
   std::mt19937_64 rng_;
   int64_t updates_ = 0;
+  // Under mpirun (collective.h): each rank its own replay, the gradients summed over the ranks
+  // every update (as OpenAI Baselines' DDPG), the same step on every rank.
+  const Collective* job_;
+  nn::GradientSum critic_sum_, actor_sum_;
+  bool warm_ = false;  // every rank's buffer holds `warmup` transitions
   // Workspace.
   nn::Tensor act_in_, obs_t_, next_t_, critic_in_, target_in_, grad_t_;
   nn::Matrix obs_, action_, reward_, next_obs_, not_terminal_, y_, grad_;

@@ -1,5 +1,6 @@
 #include "imitation_cnn.h"
 
+#include <sched.h>
 #include <unistd.h>
 
 #include <cstdio>
@@ -41,7 +42,9 @@ ParamSchema ImitationCnn::Schema() {
            "keep an exponential moving average of the weights with this decay per training step (e.g. 0.998: "
            "about the last 500 steps) and use it to locate, validate and save; 0: the trained weights themselves")
       .Range(0, 0.99999);
-  s.Int("threads", 0, "threads a training batch is shared among (its convolutions); 0: one per core").Range(0, 256);
+  s.Int("threads", 0, "threads a training batch is shared among (its convolutions); 0: one per core this process may "
+                      "use (under mpirun: the cores it is bound to, or this machine's cores shared among its ranks)")
+      .Range(0, 256);
   s.String("inference", "fp32",
            "arithmetic of Locate: fp32, or bf16 (AVX512_BF16 dot products with fp32 sums: ~2.6x faster, "
            "probabilities within ~1e-2)")
@@ -83,7 +86,20 @@ std::vector<ParamProblem> ImitationCnn::Preflight(const Params& p) {
   return problems;
 }
 
-ImitationCnn::ImitationCnn(const ComponentContext& ctx) {
+namespace {
+// "One per core": the cores this process may run on (mpirun binds each rank to its own), or, when
+// it may use them all, the machine's cores shared among the job's ranks on it.
+int DefaultThreads(const Collective& job) {
+  const int machine = int(std::max(1u, std::thread::hardware_concurrency()));
+  cpu_set_t set;
+  CPU_ZERO(&set);
+  const int allowed = sched_getaffinity(0, sizeof set, &set) == 0 ? CPU_COUNT(&set) : machine;
+  if (allowed < machine) return std::max(1, allowed);
+  return std::max(1, machine / std::max(1, job.local_size()));
+}
+}  // namespace
+
+ImitationCnn::ImitationCnn(const ComponentContext& ctx) : job_(&ctx.collective()) {
   const Params& p = ctx.params();
   grid_ = static_cast<int>(p.GetInt("grid"));
   input_ = static_cast<int>(p.GetInt("input"));
@@ -125,7 +141,7 @@ ImitationCnn::ImitationCnn(const ComponentContext& ctx) {
     average_->CopyFrom(*net_);
   }
   const int threads = static_cast<int>(p.GetInt("threads"));
-  net_->SetThreads(threads > 0 ? threads : int(std::max(1u, std::thread::hardware_concurrency())));
+  net_->SetThreads(threads > 0 ? threads : DefaultThreads(*job_));
   if (p.GetString("training") == "bf16") {
     try {
       net_->SetPrecision(nn::Precision::kBf16);
@@ -198,15 +214,25 @@ void ImitationCnn::BeginTraining(uint64_t seed, double learning_rate) {
   options.learning_rate = learning_rate;
   options.weight_decay = weight_decay_;
   adam_ = std::make_unique<nn::Adam>(net_->Parameters(), options);
+  // Under mpirun every rank starts from rank 0's weights (each rank's own seed drew others).
+  nn::BroadcastParameters(*job_, net_->Parameters());
+  if (average_ && job_->size() > 1) average_->CopyFrom(*net_);
+  bf16_stale_ = true;
 }
 
 double ImitationCnn::TrainBatch(const std::vector<cv::Mat>& images, const std::vector<ImagePoint>& points,
                                const std::vector<int>& cells) {
   if (!adam_) throw Error("imitation_cnn: TrainBatch before BeginTraining");
-  if (images.size() != cells.size() || images.size() != points.size() || images.empty()) {
+  if (images.size() != cells.size() || images.size() != points.size() || (images.empty() && job_->size() == 1)) {
     throw Error("imitation_cnn: a batch needs as many points and cells as images");
   }
   const int n = static_cast<int>(images.size());
+  if (n == 0) {  // this rank's shard of a batch smaller than the job: it takes the others' step
+    net_->ZeroGrad();
+    double loss = 0;
+    gradients_.Sum(*job_, net_->Parameters(), 0.0, {&loss});
+    return Step(loss);
+  }
   batch_.Resize(n, net_->input_shape());
   for (int i = 0; i < n; ++i) Preprocess(images[i], i, batch_);
   net_->ZeroGrad();
@@ -238,11 +264,23 @@ double ImitationCnn::TrainBatch(const std::vector<cv::Mat>& images, const std::v
     loss += point_loss_ * nn::HeatmapPointL1(logits.m, k, grid_, point_targets_, &grad_point_);
     grad_logits_ += float(point_loss_) * grad_point_;
   }
-  if (!std::isfinite(loss)) throw Error("imitation_cnn: the training loss is " + std::to_string(loss) + "; stopping (lower the learning rate?)");
   grad_.Resize(n, net_->output_shape());
   grad_.m = grad_logits_;
   net_->Backward(grad_);
+  // Under mpirun: the mean gradient (and loss) over every rank's shard of the global batch.
+  gradients_.Sum(*job_, net_->Parameters(), double(n), {&loss});
+  return Step(loss);
+}
+
+double ImitationCnn::Step(double loss) {
+  if (!std::isfinite(loss)) throw Error("imitation_cnn: the training loss is " + std::to_string(loss) + "; stopping (lower the learning rate?)");
   adam_->Step();
+  // Every 100 steps, as Baselines: the same weights on every rank, or the job stops.
+  if (job_->size() > 1 && adam_->steps() % 100 == 0 && !job_->SameOnEveryRank(nn::HashParameters(net_->Parameters()))) {
+    throw Error("imitation_cnn: after step " + std::to_string(adam_->steps()) + " the weights differ between the " +
+                std::to_string(job_->size()) + " ranks of the MPI job (a rank that skipped a step, or a reduction "
+                "that is not the same on every rank)");
+  }
   if (average_) {
     // Early steps count more (the average would otherwise remember the random start for long):
     // the decay grows as (1 + t) / (10 + t) up to its value, as TensorFlow's moving average.

@@ -39,6 +39,8 @@ class ImitationCnn : public PositionEstimator, public TrainableEstimator, public
   // Resizes an image to the input size and writes it, standardised (zero mean, unit standard
   // deviation over the image), as sample `index` of `batch`.
   void Preprocess(const cv::Mat& image, int index, nn::Tensor& batch);
+  // The optimiser step of TrainBatch once the gradients are summed over the job; returns `loss`.
+  double Step(double loss);
 
   // The network Locate, SaveWeights and ExportOnnx use: the average of the weights when
   // `average` is on, else the trained weights themselves.
@@ -58,6 +60,8 @@ class ImitationCnn : public PositionEstimator, public TrainableEstimator, public
   // every step; what validation sees and what is saved.
   std::unique_ptr<nn::Network> average_;
   std::unique_ptr<nn::Adam> adam_;
+  const Collective* job_;     // the ranks of an MPI job train one network together
+  nn::GradientSum gradients_;
   // `inference: bf16`: Locate runs this copy of the weights, refreshed when they have changed.
   std::unique_ptr<nn::Bf16Inference> bf16_;
   bool bf16_stale_ = false;

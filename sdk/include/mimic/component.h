@@ -8,6 +8,7 @@
 #include <utility>
 #include <vector>
 
+#include "mimic/collective.h"
 #include "mimic/error.h"
 #include "mimic/interface.h"
 #include "mimic/params.h"
@@ -33,14 +34,15 @@ class ComponentContext {
 
   ComponentContext(std::string name, std::string plugin, Params params, uint64_t seed,
                    std::filesystem::path base_dir, Lookup lookup,
-                   std::filesystem::path run_dir = {})
+                   std::filesystem::path run_dir = {}, const Collective* collective = nullptr)
       : name_(std::move(name)),
         plugin_(std::move(plugin)),
         params_(std::move(params)),
         seed_(seed),
         base_dir_(std::move(base_dir)),
         run_dir_(std::move(run_dir)),
-        lookup_(std::move(lookup)) {}
+        lookup_(std::move(lookup)),
+        collective_(collective ? collective : &SingleProcess()) {}
 
   const std::string& name() const { return name_; }      // the instance name in the pipeline
   const std::string& plugin() const { return plugin_; }  // the component kind, e.g. "bullet_arm"
@@ -53,6 +55,10 @@ class ComponentContext {
   // in a folder named after itself; empty when the component is built outside a run (`mimic
   // check --build`, `mimic record`, a unit test).
   const std::filesystem::path& run_dir() const { return run_dir_; }
+  // The job this process is one rank of (collective.h): SingleProcess() unless the host was
+  // started by mpirun. Unlike the rest of the context it lives as long as the process: a
+  // component that trains keeps the reference and calls it every step.
+  const Collective& collective() const { return *collective_; }
 
   // The component named by kComponent parameter `param`, as T. The host builds referenced
   // components first, so it exists. Throws mimic::Error if the parameter is empty or the
@@ -97,6 +103,7 @@ class ComponentContext {
   std::filesystem::path base_dir_;
   std::filesystem::path run_dir_;
   Lookup lookup_;
+  const Collective* collective_;
 };
 
 }  // namespace mimic

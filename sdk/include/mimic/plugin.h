@@ -36,7 +36,7 @@
 namespace mimic {
 
 // Bumped whenever an interface, a shared type or the descriptor changes layout or meaning.
-inline constexpr uint32_t kAbiVersion = 2;
+inline constexpr uint32_t kAbiVersion = 3;  // 3: ComponentContext::collective()
 
 using Factory = std::function<std::unique_ptr<Component>(const ComponentContext&)>;
 // Checks of a component's validated parameters that need nothing built (the files they name

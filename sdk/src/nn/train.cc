@@ -1,5 +1,6 @@
 #include "mimic/nn/train.h"
 
+#include <algorithm>
 #include <cmath>
 
 #include "mimic/error.h"
@@ -152,6 +153,55 @@ void Adam::SetState(int64_t steps, const std::vector<std::pair<std::string, Matr
     }
   }
   t_ = steps;
+}
+
+double GradientSum::Sum(const Collective& job, const std::vector<Parameter*>& params, double weight,
+                        std::vector<double*> extras) {
+  if (job.size() == 1) {
+    if (!(weight > 0)) throw Error("mimic::nn: a training step with no samples");
+    return weight;
+  }
+  size_t n = 0;
+  for (const Parameter* p : params) n += size_t(p->grad.size());
+  buffer_.resize(n + extras.size() + 1);
+  const float w = float(weight);
+  size_t at = 0;
+  for (const Parameter* p : params) {
+    const float* g = p->grad.data();
+    const size_t k = size_t(p->grad.size());
+    if (w == 0) {
+      std::fill(buffer_.begin() + long(at), buffer_.begin() + long(at + k), 0.0f);
+    } else {
+      for (size_t i = 0; i < k; ++i) buffer_[at + i] = w * g[i];
+    }
+    at += k;
+  }
+  for (double* e : extras) buffer_[at++] = w == 0 ? 0.0f : float(*e * weight);
+  buffer_[at] = w;
+  job.AllreduceSum(buffer_.data(), buffer_.size());
+  const float total = buffer_[at];
+  if (!(total > 0)) throw Error("mimic::nn: a training step with no samples on any of the " + std::to_string(job.size()) + " ranks");
+  const float inv = 1.0f / total;
+  at = 0;
+  for (Parameter* p : params) {
+    float* g = p->grad.data();
+    const size_t k = size_t(p->grad.size());
+    for (size_t i = 0; i < k; ++i) g[i] = buffer_[at + i] * inv;
+    at += k;
+  }
+  for (double* e : extras) *e = double(buffer_[at++]) * inv;
+  return total;
+}
+
+void BroadcastParameters(const Collective& job, const std::vector<Parameter*>& params, int root) {
+  if (job.size() == 1) return;
+  for (Parameter* p : params) job.Broadcast(p->value.data(), size_t(p->value.size()) * sizeof(float), root);
+}
+
+uint64_t HashParameters(const std::vector<Parameter*>& params) {
+  uint64_t h = HashBytes(nullptr, 0);
+  for (const Parameter* p : params) h = HashBytes(p->value.data(), size_t(p->value.size()) * sizeof(float), h);
+  return h;
 }
 
 }  // namespace mimic::nn

@@ -1,6 +1,8 @@
 // Losses and the Adam optimiser of mimic::nn.
 #pragma once
 
+#include "mimic/collective.h"
+
 #include <cstdint>
 #include <filesystem>
 #include <string>
@@ -59,5 +61,26 @@ class Adam {
   std::vector<Matrix> m_, v_;
   int64_t t_ = 0;
 };
+
+// Data-parallel training over the ranks of a job (mimic/collective.h), as OpenAI Baselines'
+// MpiAdam and PyTorch's DDP: parameters start the same on every rank (BroadcastParameters from
+// rank 0), each rank's gradients are summed with the others' in one flat buffer per step
+// (SumGradients), every rank takes the same optimiser step, and the weights are compared now and
+// then (HashParameters + Collective::SameOnEveryRank). With one rank all three do nothing.
+class GradientSum {
+ public:
+  // Replaces each parameter's gradient by sum over ranks of (weight_r * grad_r) / sum of
+  // weight_r, and each of `extras` (e.g. the loss) likewise: with weight = this rank's samples
+  // and per-rank mean gradients, the mean gradient over the whole global batch, whatever the
+  // split. A rank may bring weight 0 (no samples: its gradients are ignored). Returns the sum of
+  // the weights over the ranks; throws mimic::Error if it is 0.
+  double Sum(const Collective& job, const std::vector<Parameter*>& params, double weight,
+             std::vector<double*> extras = {});
+
+ private:
+  std::vector<float> buffer_;
+};
+void BroadcastParameters(const Collective& job, const std::vector<Parameter*>& params, int root = 0);
+uint64_t HashParameters(const std::vector<Parameter*>& params);
 
 }  // namespace mimic::nn

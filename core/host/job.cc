@@ -1,0 +1,208 @@
+#include "job.h"
+
+#include <cstdlib>
+#include <ctime>
+
+#include <mimic/error.h>
+#include <mimic/stop.h>
+#include <spdlog/spdlog.h>
+
+#ifdef MIMIC_MPI
+#include <mpi.h>
+#endif
+
+namespace mimic {
+
+namespace {
+
+// The environment mpirun (OpenMPI: OMPI_*, PMIx: PMIX_*; MPICH's hydra, Slurm: PMI_*) gives
+// the processes it starts: how many ranks the job has, 0 when not started by one.
+int LauncherSize() {
+  for (const char* name : {"OMPI_COMM_WORLD_SIZE", "PMI_SIZE", "PMIX_SIZE", "SLURM_NTASKS"}) {
+    if (const char* v = std::getenv(name)) return std::atoi(v);
+  }
+  // PMIx-only launchers name the rank, not the size.
+  return std::getenv("PMIX_RANK") ? 1 : 0;
+}
+
+}  // namespace
+
+#ifdef MIMIC_MPI
+
+bool MpiBuiltIn() { return true; }
+
+namespace {
+
+constexpr int kFailureTag = 7301;
+
+class MpiJob final : public Job {
+ public:
+  MpiJob() {
+    int provided = 0;
+    if (MPI_Init_thread(nullptr, nullptr, MPI_THREAD_FUNNELED, &provided) != MPI_SUCCESS) {
+      throw Error("MPI_Init failed: this process was started by mpirun but cannot join its job");
+    }
+    MPI_Comm_set_errhandler(MPI_COMM_WORLD, MPI_ERRORS_RETURN);
+    MPI_Comm_rank(MPI_COMM_WORLD, &rank_);
+    MPI_Comm_size(MPI_COMM_WORLD, &size_);
+    MPI_Comm local;
+    MPI_Comm_split_type(MPI_COMM_WORLD, MPI_COMM_TYPE_SHARED, rank_, MPI_INFO_NULL, &local);
+    MPI_Comm_size(local, &local_size_);
+    MPI_Comm_free(&local);
+    if (rank_ == 0) MPI_Irecv(failure_, sizeof failure_ - 1, MPI_CHAR, MPI_ANY_SOURCE, kFailureTag, MPI_COMM_WORLD, &failure_request_);
+  }
+  ~MpiJob() override {
+    if (!ended_) End(0);
+  }
+
+  int rank() const override { return rank_; }
+  int size() const override { return size_; }
+  int local_size() const override { return local_size_; }
+
+  void AllreduceSum(float* data, size_t n) const override {
+    Chunks(n, "a sum of " + std::to_string(n) + " numbers (gradients)", [&](size_t at, int count, MPI_Request* r) {
+      return MPI_Iallreduce(MPI_IN_PLACE, data + at, count, MPI_FLOAT, MPI_SUM, MPI_COMM_WORLD, r);
+    });
+  }
+  void AllreduceSum(double* data, size_t n) const override {
+    Chunks(n, "a sum of " + std::to_string(n) + " numbers", [&](size_t at, int count, MPI_Request* r) {
+      return MPI_Iallreduce(MPI_IN_PLACE, data + at, count, MPI_DOUBLE, MPI_SUM, MPI_COMM_WORLD, r);
+    });
+  }
+  void AllreduceMax(double* data, size_t n) const override {
+    Chunks(n, "a maximum of " + std::to_string(n) + " numbers", [&](size_t at, int count, MPI_Request* r) {
+      return MPI_Iallreduce(MPI_IN_PLACE, data + at, count, MPI_DOUBLE, MPI_MAX, MPI_COMM_WORLD, r);
+    });
+  }
+  void Broadcast(void* data, size_t bytes, int root) const override {
+    auto* p = static_cast<char*>(data);
+    Chunks(bytes, "a broadcast of " + std::to_string(bytes) + " bytes from rank " + std::to_string(root),
+           [&](size_t at, int count, MPI_Request* r) { return MPI_Ibcast(p + at, count, MPI_BYTE, root, MPI_COMM_WORLD, r); });
+  }
+  void Barrier() const override {
+    MPI_Request r;
+    Check(MPI_Ibarrier(MPI_COMM_WORLD, &r), "MPI_Ibarrier");
+    Wait(r, "a barrier");
+  }
+
+  void End(int status) override {
+    if (ended_) return;
+    ended_ = true;
+    if (status == 0) {
+      if (rank_ == 0) {
+        MPI_Cancel(&failure_request_);
+        MPI_Request_free(&failure_request_);
+      }
+      MPI_Finalize();
+      return;
+    }
+    spdlog::default_logger()->flush();
+    MPI_Abort(MPI_COMM_WORLD, status);
+  }
+
+  void ReportFailure(const std::string& message) override {
+    if (rank_ == 0 || size_ == 1) return;
+    const std::string text = message.substr(0, sizeof failure_ - 1);
+    MPI_Request request;
+    MPI_Isend(text.data(), int(text.size()), MPI_CHAR, 0, kFailureTag, MPI_COMM_WORLD, &request);
+    // Rank 0 takes it at its next wait (its next step); it then ends the job itself.
+    const auto deadline = std::time(nullptr) + 10;
+    int done = 0;
+    while (!done && std::time(nullptr) < deadline) {
+      MPI_Test(&request, &done, MPI_STATUS_IGNORE);
+      if (!done) Nap();
+    }
+  }
+
+ private:
+  static void Nap() {
+    const timespec t{0, 100000};  // 0.1 ms
+    nanosleep(&t, nullptr);
+  }
+
+  // A non-blocking operation on large buffers in pieces an int counts, each waited for (Wait).
+  template <class F>
+  void Chunks(size_t n, const std::string& what, F&& op) const {
+    constexpr size_t kMax = size_t(1) << 30;
+    for (size_t at = 0; at < n || (n == 0 && at == 0); at += kMax) {
+      MPI_Request r;
+      Check(op(at, int(std::min(kMax, n - at)), &r), "an MPI collective");
+      Wait(r, what);
+      if (n == 0) break;
+    }
+  }
+
+  void Check(int rc, const char* call) const {
+    if (rc == MPI_SUCCESS) return;
+    char text[MPI_MAX_ERROR_STRING];
+    int length = 0;
+    MPI_Error_string(rc, text, &length);
+    throw Error(std::string(call) + " failed on rank " + std::to_string(rank_) + ": " + std::string(text, size_t(length)));
+  }
+
+  // Waits for a non-blocking operation, polling: meanwhile a stop request (Ctrl-C, or mpirun
+  // ending the job because a rank died) or another rank's failure ends the wait with an error
+  // instead of a process stuck in MPI for ever (no call here blocks). Spins a little, then naps
+  // (a rank waiting for rank 0's collect stage costs no CPU).
+  void Wait(MPI_Request& barrier, const std::string& what) const {
+    int done = 0;
+    double stop_seen = -1;
+    for (long spins = 0; !done; ++spins) {
+      MPI_Test(&barrier, &done, MPI_STATUS_IGNORE);
+      if (done) break;
+      if (rank_ == 0) TakeFailure();
+      // A stop request reaches the ranks at about the same time (mpirun passes Ctrl-C on to
+      // all), and the stages agree on it at their next step: give the others 0.3 s to arrive.
+      // mpirun's SIGKILL follows its SIGTERM after about 1 s.
+      if (StopRequested() && stop_seen < 0) stop_seen = MPI_Wtime();
+      if (stop_seen >= 0 && MPI_Wtime() - stop_seen > 0.3) {
+        throw Error("the MPI job is ending while rank " + std::to_string(rank_) + " of " + std::to_string(size_) +
+                    " waited for the others (" + what + "): stopped (Ctrl-C), or another rank stopped or died "
+                    "(mpirun's message names it); what the last checkpoint holds is kept: continue with "
+                    "mpirun -np N mimic run --resume RUN_FOLDER (any N)");
+      }
+      if (spins > 2000) Nap();
+    }
+  }
+
+  void TakeFailure() const {
+    int arrived = 0;
+    MPI_Status status;
+    MPI_Test(&failure_request_, &arrived, &status);
+    if (!arrived) return;
+    int length = 0;
+    MPI_Get_count(&status, MPI_CHAR, &length);
+    throw Error("rank " + std::to_string(status.MPI_SOURCE) + " of " + std::to_string(size_) +
+                " failed: " + std::string(failure_, size_t(std::max(0, length))) + " (its log: log.rank" +
+                std::to_string(status.MPI_SOURCE) + ".txt)");
+  }
+
+  int rank_ = 0, size_ = 1, local_size_ = 1;
+  bool ended_ = false;
+  mutable char failure_[2048] = {};
+  mutable MPI_Request failure_request_ = MPI_REQUEST_NULL;
+};
+
+}  // namespace
+
+std::unique_ptr<Job> JoinJob() {
+  if (LauncherSize() == 0) return nullptr;
+  return std::make_unique<MpiJob>();
+}
+
+#else
+
+bool MpiBuiltIn() { return false; }
+
+std::unique_ptr<Job> JoinJob() {
+  if (LauncherSize() > 1) {
+    spdlog::warn("started by mpirun with {} ranks, but this mimic was built without MPI (MIMIC_MPI is OFF: install "
+                 "libopenmpi-dev and build again): every process runs the whole pipeline on its own",
+                 LauncherSize());
+  }
+  return nullptr;
+}
+
+#endif
+
+}  // namespace mimic

@@ -1,0 +1,58 @@
+// Collective: what the processes of one job (`mpirun -np N mimic run PIPELINE`) share, for a
+// component or a stage that trains data-parallel: each rank learns on its own shard (of a batch,
+// of the experience), the gradients are summed over the ranks in one flat buffer per step, and
+// every rank takes the same optimiser step.
+//
+//   const Collective& c = ctx.collective();   // ComponentContext, or StageContext::collective
+//   grads.push_back(float(n));                // what this rank's gradient is worth
+//   c.AllreduceSum(grads.data(), grads.size());
+//
+// The SDK knows no MPI: outside mpirun (and in tests) every component gets SingleProcess(), one
+// rank of one, whose calls do nothing. The `mimic` host built with MIMIC_MPI hands out an MPI
+// implementation when it was started by mpirun. Every call is collective: every rank must make
+// the same calls, in the same order, with the same sizes, or the job waits forever (it does not:
+// a rank that stops or dies ends the job, see docs/user-guide.md "Several processes (MPI)").
+// Calls throw mimic::Error when the job ends under them (a rank failed, or Ctrl-C).
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <string>
+
+namespace mimic {
+
+class Collective {
+ public:
+  virtual ~Collective();
+
+  virtual int rank() const = 0;  // 0 .. size() - 1; rank 0 owns the run folder
+  virtual int size() const = 0;  // ranks in the job
+  // Ranks of the job on this machine (threads per rank: this machine's cores over it).
+  virtual int local_size() const = 0;
+
+  // Element-wise sum over the ranks, in place; every rank ends with the same values (the same
+  // bits: one reduction order, whatever the rank).
+  virtual void AllreduceSum(float* data, size_t n) const = 0;
+  virtual void AllreduceSum(double* data, size_t n) const = 0;
+  // Element-wise maximum (minimum: of the negated values) over the ranks, in place.
+  virtual void AllreduceMax(double* data, size_t n) const = 0;
+  // `bytes` bytes from rank `root` to every rank, in place.
+  virtual void Broadcast(void* data, size_t bytes, int root = 0) const = 0;
+  virtual void Barrier() const = 0;
+
+  // Helpers on top of the above.
+  // The sum over the ranks divided by size().
+  void AllreduceAverage(float* data, size_t n) const;
+  // `text` from rank `root` to every rank (its size first).
+  void Broadcast(std::string& text, int root = 0) const;
+  // True on every rank when `value` is the same on every rank (e.g. a hash of the weights).
+  bool SameOnEveryRank(uint64_t value) const;
+};
+
+// The job of one process: rank 0 of 1; the calls leave the data as it is.
+const Collective& SingleProcess();
+
+// A 64-bit FNV-1a hash of `bytes` bytes (to compare weights across ranks), continuing `seed`.
+uint64_t HashBytes(const void* data, size_t bytes, uint64_t seed = 1469598103934665603ull);
+
+}  // namespace mimic

@@ -1,0 +1,63 @@
+// The Collective helpers and the single-process job (collective.h).
+#include "mimic/collective.h"
+
+#include <vector>
+
+namespace mimic {
+
+Collective::~Collective() = default;
+
+void Collective::AllreduceAverage(float* data, size_t n) const {
+  AllreduceSum(data, n);
+  if (size() == 1) return;
+  const float inv = 1.0f / float(size());
+  for (size_t i = 0; i < n; ++i) data[i] *= inv;
+}
+
+void Collective::Broadcast(std::string& text, int root) const {
+  if (size() == 1) return;
+  uint64_t n = text.size();
+  Broadcast(&n, sizeof n, root);
+  text.resize(size_t(n));
+  if (n > 0) Broadcast(text.data(), size_t(n), root);
+}
+
+bool Collective::SameOnEveryRank(uint64_t value) const {
+  if (size() == 1) return true;
+  uint64_t first = value;
+  Broadcast(&first, sizeof first, 0);
+  double differs = first != value ? 1.0 : 0.0;
+  AllreduceMax(&differs, 1);
+  return differs == 0.0;
+}
+
+uint64_t HashBytes(const void* data, size_t bytes, uint64_t seed) {
+  const auto* p = static_cast<const unsigned char*>(data);
+  uint64_t h = seed;
+  for (size_t i = 0; i < bytes; ++i) {
+    h ^= p[i];
+    h *= 1099511628211ull;
+  }
+  return h;
+}
+
+namespace {
+class SingleProcessCollective final : public Collective {
+ public:
+  int rank() const override { return 0; }
+  int size() const override { return 1; }
+  int local_size() const override { return 1; }
+  void AllreduceSum(float*, size_t) const override {}
+  void AllreduceSum(double*, size_t) const override {}
+  void AllreduceMax(double*, size_t) const override {}
+  void Broadcast(void*, size_t, int) const override {}
+  void Barrier() const override {}
+};
+}  // namespace
+
+const Collective& SingleProcess() {
+  static const SingleProcessCollective single;
+  return single;
+}
+
+}  // namespace mimic

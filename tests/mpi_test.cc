@@ -1,0 +1,245 @@
+// `mpirun -np 2 mimic run PIPELINE` (issue 22): the same pipeline as one process, data-parallel.
+// These tests start real MPI jobs (mpirun -np 2 --oversubscribe, as root --allow-run-as-root):
+// rank 0 owns the run folder, the other writes only its shard log; train_estimator with two
+// ranks learns as one does, and two runs with the same seed and N give the same figures; a rank
+// SIGKILLed mid-run ends the job with a clear error, the last checkpoint intact, and the run
+// resumes with another number of ranks; train_policy with two arms trains and evaluates.
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+#include <signal.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <set>
+#include <sstream>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "shell.h"
+
+namespace mimic::test {
+namespace {
+
+namespace fs = std::filesystem;
+using ::testing::HasSubstr;
+
+std::string Mpirun(int ranks) {
+  return std::string(MIMIC_MPIEXEC) + " -np " + std::to_string(ranks) + " --oversubscribe --allow-run-as-root ";
+}
+
+std::string ReadAll(const fs::path& p) {
+  std::ifstream in(p);
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+// A small estimator pipeline: pattern_camera frames, a small CNN on a 3x3 grid.
+std::string EstimatorPipeline(int epochs, int frames = 400, const std::string& cnn = "grid: 3, input: 16, channels: [4, 8, 8], hidden: 32") {
+  return R"(name: mpi_learn
+seed: 5
+components:
+  cam:
+    interface: camera
+    plugin: pattern_camera
+    params: {width: 32, height: 32, motion: random, radius: 0.12, noise: 2}
+  cnn:
+    interface: estimator
+    plugin: imitation_cnn
+    params: {)" + cnn + R"(}
+stages:
+  - stage: collect
+    params: {hand_camera: cam, robot_frames: 0, hand_frames: )" +
+         std::to_string(frames) + R"(, grid: 3}
+  - stage: train_estimator
+    params: {estimator: cnn, epochs: )" +
+         std::to_string(epochs) + R"(, batch: 16, patience: 1000, learning_rate: 0.003}
+)";
+}
+
+class MpiTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = fs::temp_directory_path() / ("mimic_mpi_test_" + std::to_string(::getpid()) + "_" +
+                                        ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    fs::remove_all(dir_);
+    fs::create_directories(dir_);
+  }
+  void TearDown() override {
+    if (!HasFailure()) fs::remove_all(dir_);
+    else std::cerr << "kept for a look: " << dir_.string() << "\n";
+  }
+  fs::path Write(const std::string& name, const std::string& text) {
+    std::ofstream(dir_ / name) << text;
+    return dir_ / name;
+  }
+  Result Run(int ranks, const fs::path& pipeline, const fs::path& run_dir, const std::string& extra = "") {
+    return Shell(Mpirun(ranks) + MIMIC_EXE " run " + pipeline.string() + " --run-dir " + run_dir.string() + " " + extra + " 2>&1");
+  }
+  static nlohmann::json Summary(const fs::path& run_dir) { return nlohmann::json::parse(ReadAll(run_dir / "summary.json")); }
+  // metrics.csv without its seconds column (the only one that depends on the machine's speed).
+  static std::string Figures(const fs::path& csv) {
+    std::stringstream in(ReadAll(csv)), out;
+    std::string line;
+    int seconds = -1;
+    for (bool header = true; std::getline(in, line); header = false) {
+      std::vector<std::string> cells;
+      std::stringstream fields(line);
+      for (std::string cell; std::getline(fields, cell, ',');) cells.push_back(cell);
+      if (!line.empty() && line.back() == ',') cells.emplace_back();
+      if (header) seconds = int(std::find(cells.begin(), cells.end(), "seconds") - cells.begin());
+      for (size_t i = 0; i < cells.size(); ++i) {
+        if (int(i) != seconds) out << cells[i] << ',';
+      }
+      out << "\n";
+    }
+    return out.str();
+  }
+  static std::set<std::string> Files(const fs::path& run_dir) {
+    std::set<std::string> names;
+    for (const auto& e : fs::recursive_directory_iterator(run_dir)) names.insert(fs::relative(e.path(), run_dir).string());
+    return names;
+  }
+  fs::path dir_;
+};
+
+TEST_F(MpiTest, TwoRanksTrainTheEstimatorAsOneAndTheSameSeedGivesTheSameFigures) {
+  const fs::path pipeline = Write("learn.yaml", EstimatorPipeline(6));
+  const Result one = Run(1, pipeline, dir_ / "one");
+  ASSERT_EQ(one.status, 0) << one.output;
+  const Result two = Run(2, pipeline, dir_ / "two");
+  ASSERT_EQ(two.status, 0) << two.output;
+  const Result again = Run(2, pipeline, dir_ / "again");
+  ASSERT_EQ(again.status, 0) << again.output;
+
+  const nlohmann::json s1 = Summary(dir_ / "one"), s2 = Summary(dir_ / "two");
+  EXPECT_EQ(s2.at("status"), "ok");
+  EXPECT_EQ(s2.at("ranks"), 2);
+  const auto& m1 = s1.at("stages").at(1).at("metrics");
+  const auto& m2 = s2.at("stages").at(1).at("metrics");
+  EXPECT_EQ(m2.at("ranks"), 2);
+  EXPECT_GT(m1.at("val_accuracy").get<double>(), 0.6) << "one rank did not learn";
+  // The same frames and augmentations in every global batch whatever N: only the order of the
+  // sums differs between one rank and two.
+  EXPECT_NEAR(m2.at("val_accuracy").get<double>(), m1.at("val_accuracy").get<double>(), 0.05);
+  // Same seed, same N: the same figures, epoch by epoch.
+  const fs::path csv = "02_train_estimator/metrics.csv";
+  EXPECT_EQ(Figures(dir_ / "two" / csv), Figures(dir_ / "again" / csv));
+  // Rank 1 wrote nothing in the run folder but its shard log.
+  std::set<std::string> files1 = Files(dir_ / "one"), files2 = Files(dir_ / "two");
+  EXPECT_TRUE(files2.count("log.rank1.txt"));
+  files2.erase("log.rank1.txt");
+  EXPECT_EQ(files1, files2);
+  EXPECT_THAT(ReadAll(dir_ / "two" / "log.rank1.txt"), HasSubstr("rank 1 of 2"));
+}
+
+TEST_F(MpiTest, ARankKilledMidRunEndsTheJobWithAClearErrorAndTheRunResumesWithAnotherN) {
+  // Epochs of about a second or more here, so that the kill lands mid-run.
+  const int epochs = 8;
+  const fs::path pipeline = Write("learn.yaml", EstimatorPipeline(epochs, 1000, "grid: 3, input: 32, channels: [8, 16, 16], hidden: 64"));
+  const fs::path run = dir_ / "run";
+  const fs::path progress = run / "02_train_estimator" / "checkpoint" / "progress.json";
+  const fs::path output = dir_ / "job.txt";
+  const pid_t job = ::fork();
+  ASSERT_GE(job, 0);
+  if (job == 0) {
+    const std::string cmd = Mpirun(2) + MIMIC_EXE " run " + pipeline.string() + " --run-dir " + run.string() + " > " +
+                            output.string() + " 2>&1";
+    ::execl("/bin/sh", "sh", "-c", cmd.c_str(), static_cast<char*>(nullptr));
+    ::_exit(127);
+  }
+  // Wait for two epochs' checkpoints, then SIGKILL rank 1 (its pid is in its shard log).
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::minutes(4);
+  int epoch = 0;
+  while (std::chrono::steady_clock::now() < deadline) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    if (!fs::exists(progress)) continue;
+    try {
+      epoch = nlohmann::json::parse(ReadAll(progress)).at("epoch").get<int>();
+    } catch (const std::exception&) {
+      continue;
+    }
+    if (epoch >= 2) break;
+  }
+  ASSERT_GE(epoch, 2) << ReadAll(output);
+  const std::string shard = ReadAll(run / "log.rank1.txt");
+  const size_t at = shard.find("(pid ");
+  ASSERT_NE(at, std::string::npos) << shard;
+  const pid_t rank1 = pid_t(std::atoi(shard.c_str() + at + 5));
+  ASSERT_GT(rank1, 1);
+  ASSERT_EQ(::kill(rank1, SIGKILL), 0);
+  int raw = 0;
+  ASSERT_EQ(::waitpid(job, &raw, 0), job);
+  const std::string text = ReadAll(output);
+  EXPECT_TRUE(!WIFEXITED(raw) || WEXITSTATUS(raw) != 0) << text;
+  EXPECT_THAT(text, HasSubstr("rank 1")) << "mpirun names the rank that died";
+
+  // summary.json tells what happened; the checkpoint is a whole one.
+  const nlohmann::json s = Summary(run);
+  EXPECT_NE(s.at("status"), "ok");
+  EXPECT_NE(s.at("status"), "running") << "rank 0 wrote its summary before the job ended";
+  EXPECT_THAT(s.value("error", ""), HasSubstr("the MPI job is ending"));
+  const int kept = nlohmann::json::parse(ReadAll(progress)).at("epoch").get<int>();
+  EXPECT_GE(kept, 2);
+
+  // Resumed with one rank (any N): it continues after the kept epoch and finishes.
+  const Result resumed = Shell(Mpirun(1) + MIMIC_EXE " run --resume " + run.string() + " 2>&1");
+  ASSERT_EQ(resumed.status, 0) << resumed.output;
+  EXPECT_THAT(resumed.output, HasSubstr("resuming after epoch " + std::to_string(kept)));
+  EXPECT_EQ(Summary(run).at("status"), "ok");
+  const std::string rows = Figures(run / "02_train_estimator" / "metrics.csv");
+  EXPECT_EQ(std::count(rows.begin(), rows.end(), '\n'), epochs + 1) << rows;
+}
+
+TEST_F(MpiTest, TwoArmsTrainOnePolicyAndTheSameSeedGivesTheSameFigures) {
+  const fs::path pipeline = Write("pendulum.yaml", R"(name: mpi_pendulum
+seed: 3
+components:
+  pendulum:
+    interface: robot
+    plugin: pendulum
+  swing_up:
+    interface: task
+    plugin: swing_up
+  ddpg:
+    interface: policy
+    plugin: ddpg
+    params: {actor_hidden: [32, 32], critic_hidden: [32, 32], batch: 32, warmup: 300}
+  noise:
+    interface: explorer
+    plugin: gaussian
+    params: {sigma: 0.2, fade: false}
+stages:
+  - stage: train_policy
+    params: {task: swing_up, robot: pendulum, policy: ddpg, explorer: noise, episodes: 6, eval_every: 2, eval_episodes: 3,
+             checkpoint_every: 2}
+  - stage: evaluate
+    params: {task: swing_up, robot: pendulum, policy: ddpg, episodes: 3}
+)");
+  const Result two = Run(2, pipeline, dir_ / "two");
+  ASSERT_EQ(two.status, 0) << two.output;
+  const Result again = Run(2, pipeline, dir_ / "again");
+  ASSERT_EQ(again.status, 0) << again.output;
+  const nlohmann::json s = Summary(dir_ / "two");
+  EXPECT_EQ(s.at("status"), "ok");
+  const auto& train = s.at("stages").at(0).at("metrics");
+  EXPECT_EQ(train.at("episodes").get<double>(), 6);
+  // Six episodes of 200 steps over both arms: 1200 environment steps in three rounds.
+  EXPECT_EQ(train.at("steps").get<double>(), 1200);
+  const fs::path csv = "01_train_policy/metrics.csv";
+  const std::string rows = Figures(dir_ / "two" / csv);
+  EXPECT_EQ(std::count(rows.begin(), rows.end(), '\n'), 1 + 3) << rows;  // the header, a row a round
+  EXPECT_EQ(rows, Figures(dir_ / "again" / csv));
+  EXPECT_EQ(ReadAll(dir_ / "two" / "02_evaluate" / "evaluation.csv"), ReadAll(dir_ / "again" / "02_evaluate" / "evaluation.csv"));
+}
+
+}  // namespace
+}  // namespace mimic::test

@@ -4,6 +4,7 @@
 # rank) per 1000 images, and the validation accuracy; then the medians and their ratios. The same
 # seed and global batch (32) for every run: the figures of two runs with the same N agree.
 #   bench/mpi_scaling.sh [N] [OUT]        e.g. bench/mpi_scaling.sh 2 bench/results/mpi
+# OUT gets raw.txt and table.md; the run folders go to RUNS (default runs/mpi_scaling).
 # The wall-clock ratio needs idle cores; on a shared machine the CPU times are what holds (the
 # load average is printed with the table).
 set -euo pipefail
@@ -14,18 +15,19 @@ mimic=$(realpath "${MIMIC:-build/bin/mimic}")
 rounds=${ROUNDS:-3}
 mpirun="mpirun --oversubscribe"
 [ "$(id -u)" -eq 0 ] && mpirun="$mpirun --allow-run-as-root"
-mkdir -p "$out"
+runs=$(realpath -m "${RUNS:-runs/mpi_scaling}")
+mkdir -p "$out" "$runs"
 raw="$out/raw.txt"
 : > "$raw"
 load_before=$(cut -d' ' -f1-3 /proc/loadavg)
 for round in $(seq 1 "$rounds"); do
   for n in 1 "$ranks"; do
-    dir="$out/np$n-$round"
+    dir="$runs/np$n-$round"
     rm -rf "$dir"
     # bash's `time`: user and sys CPU of every process the job ran (the ranks are mpirun's children).
     TIMEFORMAT="%U %S"
-    { time $mpirun -np "$n" "$mimic" -q run bench/mpi_estimator.yaml --run-dir "$dir" > "$dir.log" 2>&1; } 2> "$out/time.txt"
-    read -r user sys < "$out/time.txt"
+    { time $mpirun -np "$n" "$mimic" -q run bench/mpi_estimator.yaml --run-dir "$dir" > "$dir.log" 2>&1; } 2> "$runs/time.txt"
+    read -r user sys < "$runs/time.txt"
     # Training frames per epoch and the epochs' seconds (metrics.csv: training and validation).
     frames=$(sed -n 's/.*"train_frames": \([0-9.]*\).*/\1/p' "$dir/summary.json" | head -1)
     awk -F, -v n="$n" -v frames="$frames" -v user="$user" -v sys="$sys" -v dir="$dir" '

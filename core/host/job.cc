@@ -1,5 +1,6 @@
 #include "job.h"
 
+#include <algorithm>
 #include <cstdlib>
 #include <ctime>
 
@@ -115,8 +116,9 @@ class MpiJob final : public Job {
   }
 
  private:
-  static void Nap() {
-    const timespec t{0, 100000};  // 0.1 ms
+  // Sleeps `microseconds`: between two polls of a wait that is taking long.
+  static void Nap(long microseconds = 50) {
+    const timespec t{0, microseconds * 1000};
     nanosleep(&t, nullptr);
   }
 
@@ -161,7 +163,10 @@ class MpiJob final : public Job {
                     "(mpirun's message names it); what the last checkpoint holds is kept: continue with "
                     "mpirun -np N mimic run --resume RUN_FOLDER (any N)");
       }
-      if (spins > 2000) Nap();
+      // Spin a little (a partner a few microseconds late), then sleep between polls, longer the
+      // longer the wait (from 50 us to 1 ms: a wake-up costs CPU the other processes need, and a
+      // rank asleep for rank 0's collect stage must cost nothing).
+      if (spins > 200) Nap(std::min(1000L, 50L << std::min(5L, (spins - 200) / 20)));
     }
   }
 

@@ -30,8 +30,9 @@ class Collective {
   // Ranks of the job on this machine (threads per rank: this machine's cores over it).
   virtual int local_size() const = 0;
 
-  // Element-wise sum over the ranks, in place; every rank ends with the same values (the same
-  // bits: one reduction order, whatever the rank).
+  // Element-wise sum over the ranks, in place; every rank ends with the same values (with
+  // OpenMPI's algorithms the same bits on every rank, which MPI does not promise: the trainers
+  // compare their weights every 100 steps). The same seed and number of ranks give the same sums.
   virtual void AllreduceSum(float* data, size_t n) const = 0;
   virtual void AllreduceSum(double* data, size_t n) const = 0;
   // Element-wise maximum (minimum: of the negated values) over the ranks, in place.

@@ -38,7 +38,7 @@ ParamSchema Ddpg::Schema() {
   return s;
 }
 
-Ddpg::Ddpg(const ComponentContext& ctx) : name_(ctx.name()), seed_(ctx.seed()) {
+Ddpg::Ddpg(const ComponentContext& ctx) : name_(ctx.name()), seed_(ctx.seed()), job_(&ctx.collective()) {
   const Params& p = ctx.params();
   actor_hidden_ = p.GetDoubles("actor_hidden");
   critic_hidden_ = p.GetDoubles("critic_hidden");
@@ -89,6 +89,8 @@ void Ddpg::Configure(const PolicySpec& spec) {
   BuildMlp(*critic_target_, spec.observation_size + spec.action_size, 1, critic_hidden_, false);
   actor_->Initialize(rng_());
   critic_->Initialize(rng_());
+  nn::BroadcastParameters(*job_, actor_->Parameters());  // under mpirun: rank 0's networks everywhere
+  nn::BroadcastParameters(*job_, critic_->Parameters());
   actor_target_->CopyFrom(*actor_);
   critic_target_->CopyFrom(*critic_);
   critic2_.reset();
@@ -100,6 +102,7 @@ void Ddpg::Configure(const PolicySpec& spec) {
     BuildMlp(*critic2_, spec.observation_size + spec.action_size, 1, critic_hidden_, false);
     BuildMlp(*critic2_target_, spec.observation_size + spec.action_size, 1, critic_hidden_, false);
     critic2_->Initialize(rng_());
+    nn::BroadcastParameters(*job_, critic2_->Parameters());
     critic2_target_->CopyFrom(*critic2_);
   }
   nn::AdamOptions a, c;
@@ -111,6 +114,7 @@ void Ddpg::Configure(const PolicySpec& spec) {
   if (twin_critics_) critic2_adam_ = std::make_unique<nn::Adam>(critic2_->Parameters(), c);
   replay_ = std::make_unique<ReplayBuffer>(size_t(capacity_), spec.observation_size, spec.action_size);
   updates_ = 0;
+  warm_ = false;
 }
 
 void Ddpg::Scale(const std::vector<double>& observation, nn::Matrix& row) const {
@@ -141,7 +145,13 @@ void Ddpg::Observe(const Transition& t) {
 }
 
 UpdateStats Ddpg::Update() {
-  if (!replay_ || int64_t(replay_->size()) < warmup_) return {};
+  if (!replay_) return {};
+  if (!warm_) {  // decided together: every rank updates, or none
+    double smallest = -double(replay_->size());
+    job_->AllreduceMax(&smallest, 1);
+    warm_ = -smallest >= double(warmup_);
+    if (!warm_) return {};
+  }
   const int n = int(batch_);
   const int os = spec_.observation_size, as = spec_.action_size;
   replay_->Sample(size_t(n), rng_, obs_, action_, reward_, next_obs_, not_terminal_);
@@ -174,8 +184,8 @@ UpdateStats Ddpg::Update() {
   critic_in_.Resize(n, critic_->input_shape());
   critic_in_.m.leftCols(os) = obs_;
   critic_in_.m.rightCols(as) = action_;
-  const double critic_loss = FitCritic(*critic_, *critic_adam_);
-  if (twin_critics_) FitCritic(*critic2_, *critic2_adam_);
+  const double critic_loss = FitCritic(*critic_, *critic_adam_, critic_sum_);
+  if (twin_critics_) FitCritic(*critic2_, *critic2_adam_, critic2_sum_);
   ++updates_;
   if (updates_ % policy_delay_ != 0) {
     return {{"critic_loss", critic_loss}, {"actor_q", last_actor_q_}, {"updates", double(updates_)}};
@@ -188,28 +198,37 @@ UpdateStats Ddpg::Update() {
   const nn::Tensor& mu = actor_->Forward(obs_t_);
   critic_in_.m.rightCols(as) = mu.m;
   const nn::Tensor& q_mu = critic_->Forward(critic_in_);
-  const double actor_q = last_actor_q_ = q_mu.m.mean();
+  double actor_q = q_mu.m.mean();
   grad_t_.m.setConstant(-1.0f / float(n));
   const nn::Tensor* dq_dinput = critic_->Backward(grad_t_, true);
   grad_t_.Resize(n, actor_->output_shape());
   grad_t_.m = dq_dinput->m.rightCols(as);
   actor_->Backward(grad_t_);
+  actor_sum_.Sum(*job_, actor_->Parameters(), double(n), {&actor_q});
+  last_actor_q_ = actor_q;
   actor_adam_->Step();
 
   actor_target_->SoftUpdateFrom(*actor_, float(tau_));
   critic_target_->SoftUpdateFrom(*critic_, float(tau_));
   if (twin_critics_) critic2_target_->SoftUpdateFrom(*critic2_, float(tau_));
+  if (job_->size() > 1 && updates_ % 100 == 0 &&
+      !job_->SameOnEveryRank(nn::HashParameters(actor_->Parameters()) ^ nn::HashParameters(critic_->Parameters()) ^
+                                                      (twin_critics_ ? nn::HashParameters(critic2_->Parameters()) : 0))) {
+    throw Error("component '" + name_ + "' (ddpg): after update " + std::to_string(updates_) + " the networks differ between the " +
+                std::to_string(job_->size()) + " ranks of the MPI job");
+  }
   return {{"critic_loss", critic_loss}, {"actor_q", actor_q}, {"updates", double(updates_)}};
 }
 
-double Ddpg::FitCritic(nn::Network& critic, nn::Adam& adam) {
+double Ddpg::FitCritic(nn::Network& critic, nn::Adam& adam, nn::GradientSum& sum) {
   critic.ZeroGrad();
   const nn::Tensor& q = critic.Forward(critic_in_);
-  const double loss = nn::MeanSquaredError(q.m, y_, &grad_);
-  if (!std::isfinite(loss)) throw Error("component '" + name_ + "' (ddpg): the critic's loss is not finite; lower critic_lr or scale the rewards");
+  double loss = nn::MeanSquaredError(q.m, y_, &grad_);
   grad_t_.Resize(int(q.m.rows()), critic.output_shape());
   grad_t_.m = grad_;
   critic.Backward(grad_t_);
+  sum.Sum(*job_, critic.Parameters(), double(q.m.rows()), {&loss});  // under mpirun: averaged over the ranks
+  if (!std::isfinite(loss)) throw Error("component '" + name_ + "' (ddpg): the critic's loss is not finite; lower critic_lr or scale the rewards");
   adam.Step();
   return loss;
 }
@@ -306,6 +325,9 @@ void Ddpg::Load(const fs::path& dir) {
       rng_ = rng;
     }
   }
+  // Under mpirun every rank resumes from rank 0's files: the others draw other minibatches.
+  if (job_->rank() > 0) rng_.seed(rng_() ^ (0x9e3779b97f4a7c15ull * uint64_t(job_->rank())));
+  warm_ = false;
 }
 
 }  // namespace mimic::policy

@@ -34,7 +34,7 @@ class Ddpg : public Policy {
  private:
   void BuildMlp(nn::Network& net, int in, int out, const std::vector<double>& hidden, bool tanh_out);
   void Scale(const std::vector<double>& observation, nn::Matrix& row) const;
-  double FitCritic(nn::Network& critic, nn::Adam& adam);
+  double FitCritic(nn::Network& critic, nn::Adam& adam, nn::GradientSum& sum);
   std::string Description() const;
 
   std::string name_;
@@ -50,6 +50,11 @@ class Ddpg : public Policy {
   std::mt19937_64 rng_;
   int64_t updates_ = 0;
   double last_actor_q_ = 0.0;  // the last actor update's mean Q (TD3: not every update has one)
+  // Under mpirun (collective.h): each rank its own replay, the gradients summed over the ranks
+  // every update (as OpenAI Baselines' DDPG), the same step on every rank.
+  const Collective* job_;
+  nn::GradientSum critic_sum_, critic2_sum_, actor_sum_;
+  bool warm_ = false;  // every rank's buffer holds `warmup` transitions
   // Workspace.
   nn::Tensor act_in_, obs_t_, next_t_, critic_in_, target_in_, grad_t_;
   nn::Matrix next_action_, q_next2_;

@@ -14,6 +14,7 @@ add_library(mimic_host STATIC
   host/run_folder.cc
   host/runner.cc
   host/stage.cc
+  host/streams.cc
   host/text.cc
   host/validate.cc
   host/watchdog.cc
@@ -29,6 +30,7 @@ add_library(mimic_workflow STATIC
   workflow/augment.cc
   workflow/episode_loop.cc
   workflow/loop_stage.cc
+  workflow/loop_streams.cc
   workflow/labeling.cc
   workflow/overlay.cc
   workflow/plot.cc
@@ -49,12 +51,27 @@ target_include_directories(mimic_workflow PUBLIC "${CMAKE_CURRENT_SOURCE_DIR}")
 target_compile_definitions(mimic_workflow PRIVATE
   MIMIC_PLUGIN_DIR_FROM_BIN="${MIMIC_PLUGIN_DIR_FROM_BIN}")
 target_link_libraries(mimic_workflow
-  PUBLIC mimic_host opencv_core opencv_imgproc
+  PUBLIC mimic_host opencv_core opencv_imgproc opencv_imgcodecs
   PRIVATE ${CMAKE_DL_LIBS})
+
+# The stream bus's sinks (core/streams): the MCAP recording (zstd chunks, zlib's CRC32) and the
+# Foxglove live view (Boost.Beast, header-only in Debian's libboost-dev).
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(ZSTD REQUIRED IMPORTED_TARGET libzstd)
+find_package(ZLIB REQUIRED)
+add_library(mimic_streams STATIC
+  streams/foxglove_server.cc
+  streams/mcap_writer.cc
+  streams/run_streams.cc
+)
+target_include_directories(mimic_streams PUBLIC "${CMAKE_CURRENT_SOURCE_DIR}")
+target_link_libraries(mimic_streams
+  PUBLIC mimic_host
+  PRIVATE PkgConfig::ZSTD ZLIB::ZLIB Boost::headers Threads::Threads)
 
 # What the tests and benchmarks link: both halves.
 add_library(mimic_core INTERFACE)
-target_link_libraries(mimic_core INTERFACE mimic_workflow mimic_host)
+target_link_libraries(mimic_core INTERFACE mimic_workflow mimic_streams mimic_host)
 
 # The HighGUI window of `mimic label` and `mimic record --preview`: a module the host loads only
 # when it opens a window, so that no other command pays for Qt at start-up.

@@ -95,6 +95,22 @@ add_test(NAME label_window_under_xvfb
           "${CMAKE_CURRENT_BINARY_DIR}/label_window_test")
 set_tests_properties(label_window_under_xvfb PROPERTIES TIMEOUT 120 SKIP_RETURN_CODE 77)
 
+# Other people's readers of mimic's streams and files (tests/js, issue 23): @mcap/core,
+# @foxglove/ws-protocol, hyparquet, installed from npm (package-lock.json) into the build tree by
+# the fixture below, once per change of the lock file.
+set(MIMIC_JS_DIR "${CMAKE_CURRENT_BINARY_DIR}/js")
+foreach(f package.json package-lock.json schema_check.mjs read_mcap.mjs live_client.mjs stalled_client.mjs)
+  configure_file("${CMAKE_CURRENT_SOURCE_DIR}/js/${f}" "${MIMIC_JS_DIR}/${f}" COPYONLY)
+endforeach()
+add_test(NAME js_readers_install
+  COMMAND bash -c "command -v npm >/dev/null || { echo 'npm is missing: scripts/setup installs it'; exit 1; }; cmp -s package-lock.json node_modules/.mimic-lock || { npm ci --no-audit --no-fund && cp package-lock.json node_modules/.mimic-lock; }"
+  WORKING_DIRECTORY "${MIMIC_JS_DIR}")
+set_tests_properties(js_readers_install PROPERTIES TIMEOUT 600 FIXTURES_SETUP js_readers)
+add_test(NAME streams_read_by_mcap_core_and_foxglove_client
+  COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/streams_test.sh" "$<TARGET_FILE:mimic>" "${PROJECT_SOURCE_DIR}"
+          "${MIMIC_JS_DIR}" "${CMAKE_CURRENT_BINARY_DIR}/streams_test")
+set_tests_properties(streams_read_by_mcap_core_and_foxglove_client PROPERTIES TIMEOUT 300 FIXTURES_REQUIRED js_readers)
+
 # The SDK as users get it: installed into a prefix, then an out-of-tree plugin built with
 # find_package(mimic) and loaded by the installed host.
 add_test(NAME sdk_install_and_out_of_tree_plugin

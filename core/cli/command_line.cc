@@ -81,6 +81,21 @@ CommandLine::CommandLine()
       ->capture_default_str();
   run->add_option("--run-dir", run_options.run_dir, "write into exactly this folder");
   run->add_option("--seed", seed_text, "override the pipeline's seed (0 to 2^64 - 1)")->type_name("N");
+  run->add_option("--live", stream_options.live_port,
+                  "serve a live view over the Foxglove WebSocket protocol on this port (0: any free one)")
+      ->type_name("PORT")
+      ->check(CLI::Range(0, 65535));
+  run->add_option("--live-address", stream_options.live_address, "the live view's address (loopback unless changed)")
+      ->capture_default_str();
+  run->add_option("--live-wait", stream_options.live_wait_s,
+                  "before the first stage, wait up to this long for a viewer to connect")
+      ->type_name("SECONDS")
+      ->check(CLI::Range(0.0, 86400.0));
+  run->add_flag("--record-mcap", stream_options.record_mcap,
+                "record the run's streams into <run folder>/streams.mcap (as `record_mcap: true` does)");
+  run->add_option("--mcap-image-every", stream_options.image_every, "camera frames kept in the recording: one in N")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 1000000));
 
   // check
   check = app.add_subcommand(

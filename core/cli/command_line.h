@@ -11,6 +11,7 @@
 #include <CLI/CLI.hpp>
 
 #include "host/runner.h"
+#include "streams/run_streams.h"
 #include "workflow/recording.h"
 
 namespace mimic {
@@ -65,6 +66,7 @@ struct CommandLine {
   Globals g;
   std::filesystem::path run_file, resume_dir;
   RunOptions run_options;
+  RunStreamOptions stream_options;  // --live, --record-mcap
   std::string seed_text;
   std::vector<std::filesystem::path> check_files;
   bool check_build = false;

@@ -31,6 +31,7 @@
 #include "host/runner.h"
 #include "host/text.h"
 #include "host/validate.h"
+#include "streams/run_streams.h"
 
 namespace {
 
@@ -290,7 +291,12 @@ int main(int argc, char** argv) {
         for (ResolvedComponent& c : pipeline.components) c.seed = DeriveSeed(*seed, c.name);
         for (ResolvedStage& s : pipeline.stages) s.seed = DeriveSeed(*seed, "stage:" + s.name);
       }
+      RunStreamOptions stream_options = cl.stream_options;
+      stream_options.record_mcap = stream_options.record_mcap || pipeline.spec.record_mcap;
+      RunStreams streams(stream_options);  // the live view listens from here on
+      run_options.open_streams = [&streams](const fs::path& dir) { streams.Open(dir); };
       const int status = RunPipeline(pipeline, run_options);
+      streams.Close();
       if (g_signal != 0) spdlog::warn("stopped by signal {}", static_cast<int>(g_signal));
       return status;
     }

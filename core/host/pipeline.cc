@@ -313,7 +313,7 @@ class Parser {
     Walk walk;
     walk.max_bytes = kMaxExpandedBytes + 4 * static_cast<uint64_t>(text.size());
     if (!CheckTree(root, walk, 0)) return spec;
-    if (!CheckMap(root, "the pipeline", {"name", "seed", "plugin_path", "components", "stages"})) {
+    if (!CheckMap(root, "the pipeline", {"name", "seed", "plugin_path", "record_mcap", "components", "stages"})) {
       return spec;
     }
     if (const YAML::Node n = root["name"]) {
@@ -329,6 +329,13 @@ class Parser {
         spec.seed = s.as<uint64_t>();
       } catch (const YAML::Exception&) {
         Error(MarkOf(s), "'seed' must be a non-negative integer, got '" + s.Scalar() + "'");
+      }
+    }
+    if (const YAML::Node r = root["record_mcap"]) {
+      try {
+        spec.record_mcap = r.as<bool>();
+      } catch (const YAML::Exception&) {
+        Error(MarkOf(r), "'record_mcap' must be true or false, got '" + r.Scalar() + "'");
       }
     }
     if (const YAML::Node p = root["plugin_path"]) {

@@ -4,6 +4,7 @@
 //   name: preview                 # names the run folder
 //   seed: 7                       # every random choice derives from it
 //   plugin_path: [../build/plugins]   # optional, relative to this file
+//   record_mcap: true             # optional: the run's streams into <run folder>/streams.mcap
 //   components:
 //     cam:                        # instance name, referred to by stages and other components
 //       interface: camera         # camera | estimator | policy | explorer | robot
@@ -73,6 +74,7 @@ struct PipelineSpec {
   std::string name;
   uint64_t seed = 0;
   std::vector<std::filesystem::path> plugin_path;  // resolved against base_dir
+  bool record_mcap = false;  // record the run's streams into <run>/streams.mcap (core/streams)
   std::vector<ComponentDecl> components;
   std::vector<StageDecl> stages;
 };

@@ -11,6 +11,7 @@
 
 #include <mimic/files.h>
 #include "run_folder.h"
+#include "streams.h"
 #include "watchdog.h"
 
 #ifndef MIMIC_VERSION_STRING
@@ -165,6 +166,7 @@ int RunPipeline(const ValidatedPipeline& pipeline, const RunOptions& options) {
   WriteFileAtomic(run.dir() / "resolved.yaml", ResolvedYaml(pipeline));
   RunLog log(run.dir() / "log.txt");
   spdlog::info("run folder: {}{}", run.dir().string(), resume ? " (resuming)" : "");
+  if (options.open_streams) options.open_streams(run.dir());
 
   const nlohmann::json previous = resume ? summary.value("stages", nlohmann::json::array())
                                                  : nlohmann::json::array();
@@ -244,6 +246,7 @@ int RunPipeline(const ValidatedPipeline& pipeline, const RunOptions& options) {
       spdlog::info("stage {}/{}: {} ({}){}", i + 1, pipeline.stages.size(), s.name, s.info->name,
                    resuming ? ", resuming" : "");
       const auto start = std::chrono::steady_clock::now();
+      StreamBus::Global().SetStage(s.name);
       try {
         s.info->factory()->Run(context);
       } catch (const std::exception& e) {

@@ -3,6 +3,7 @@
 #pragma once
 
 #include <filesystem>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -24,6 +25,9 @@ struct RunOptions {
   // Continue the run in run_dir: stages that finished are skipped (their artifacts kept), the
   // interrupted one is started again in its folder and may pick up its checkpoint.
   bool resume = false;
+  // Called once the run folder exists, before any component is built: attaches the run's stream
+  // sinks (MCAP recording, live view) to StreamBus::Global(). The caller closes them after.
+  std::function<void(const std::filesystem::path& run_dir)> open_streams;
 };
 
 // Builds every component of `pipeline` into `out`, in order. Throws mimic::Error naming the

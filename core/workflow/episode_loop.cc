@@ -64,6 +64,7 @@ EpisodeLoop::EpisodeLoop(ComponentSet& components, const LoopComponents& names, 
     throw Error(task_name + ": Configure gave an episode of " + std::to_string(layout_.episode_steps) + " steps");
   }
   if (layout_.ObservationSize() <= 0) throw Error(task_name + ": Configure gave an empty observation");
+  streams_ = std::make_unique<LoopStreams>(options.learn ? "/train" : "/eval", layout_, info_, names.camera);
   if (options.stall_timeout_s > 0) {
     ComponentSet* set = &components;
     watchdog_ = std::make_unique<Watchdog>(options.stall_timeout_s,
@@ -255,14 +256,17 @@ EpisodeResult EpisodeLoop::Run(uint64_t seed, int64_t& total_steps, int64_t budg
     task_.Observe(in, tr.observation);
   }
   CheckObservation(tr.observation, 0);
-  std::vector<double> action;
+  std::vector<double> action, policy_action;
   Status s;
+  const bool streaming = streams_->active();  // nothing is formatted otherwise
+  if (streaming) streams_->BeginEpisode();
   for (int64_t t = 0; t < layout_.episode_steps && !StopRequested(); ++t) {
     {
       WatchedCall w(dog, &act_);
       policy_.Act(tr.observation, action);
     }
     CheckAction(act_, action);
+    if (streaming) policy_action = action;
     if (explorer_) {
       ExploreInput ex;
       ex.observation = &tr.observation;
@@ -310,6 +314,19 @@ EpisodeResult EpisodeLoop::Run(uint64_t seed, int64_t& total_steps, int64_t budg
       task_.Observe(in, tr.next_observation);
     }
     CheckObservation(tr.next_observation, in.t);
+    if (streaming) {
+      LoopStreams::StepData d;
+      d.t = in.t;
+      d.frame = in.frame;
+      d.estimate = in.estimate;
+      if (camera_ != nullptr) d.target = task_.Target(in);
+      d.joints = &joints;
+      d.policy_action = &policy_action;
+      d.action = &action;
+      d.observation = &tr.next_observation;
+      d.outcome = &outcome;
+      streams_->Step(d);
+    }
     double reward = 0;
     for (size_t i = 0; i < outcome.rewards.size(); ++i) {
       reward += outcome.rewards[i];
@@ -366,6 +383,7 @@ EpisodeResult EpisodeLoop::Run(uint64_t seed, int64_t& total_steps, int64_t budg
                 std::to_string(result.metrics.size()) + " values; its layout names " +
                 std::to_string(layout_.metrics.size()));
   }
+  if (streaming) streams_->EndEpisode(result);
   return result;
 }
 

@@ -19,6 +19,7 @@
 
 #include "host/component_set.h"
 #include "host/watchdog.h"
+#include "workflow/loop_streams.h"
 
 namespace mimic {
 
@@ -104,6 +105,7 @@ class EpisodeLoop {
   int grid_ = 0;
   TaskLayout layout_;
   std::unique_ptr<Watchdog> watchdog_;
+  std::unique_ptr<LoopStreams> streams_;  // what each step shows on the stream bus
   // What the watchdog and the messages call each call ("camera 'cam' (sim_camera): Grab").
   std::string grab_, locate_, act_, perturb_, apply_, state_, update_, observe_, step_;
 };

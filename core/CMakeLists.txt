@@ -29,6 +29,7 @@ target_link_libraries(mimic_host
 add_library(mimic_workflow STATIC
   workflow/augment.cc
   workflow/episode_loop.cc
+  workflow/episode_recorder.cc
   workflow/loop_stage.cc
   workflow/loop_streams.cc
   workflow/labeling.cc
@@ -69,9 +70,19 @@ target_link_libraries(mimic_streams
   PUBLIC mimic_host
   PRIVATE PkgConfig::ZSTD ZLIB::ZLIB Boost::headers Threads::Threads)
 
+# `mimic export lerobot` (core/export): a small Parquet writer, MP4 through libavcodec.
+pkg_check_modules(FFMPEG REQUIRED IMPORTED_TARGET libavcodec libavformat libavutil libswscale)
+add_library(mimic_export STATIC
+  export/lerobot_export.cc
+  export/mp4_writer.cc
+  export/parquet_writer.cc
+)
+target_include_directories(mimic_export PUBLIC "${CMAKE_CURRENT_SOURCE_DIR}")
+target_link_libraries(mimic_export PUBLIC mimic_host opencv_core PRIVATE PkgConfig::FFMPEG)
+
 # What the tests and benchmarks link: both halves.
 add_library(mimic_core INTERFACE)
-target_link_libraries(mimic_core INTERFACE mimic_workflow mimic_streams mimic_host)
+target_link_libraries(mimic_core INTERFACE mimic_workflow mimic_streams mimic_export mimic_host)
 
 # The HighGUI window of `mimic label` and `mimic record --preview`: a module the host loads only
 # when it opens a window, so that no other command pays for Qt at start-up.

@@ -99,7 +99,7 @@ set_tests_properties(label_window_under_xvfb PROPERTIES TIMEOUT 120 SKIP_RETURN_
 # @foxglove/ws-protocol, hyparquet, installed from npm (package-lock.json) into the build tree by
 # the fixture below, once per change of the lock file.
 set(MIMIC_JS_DIR "${CMAKE_CURRENT_BINARY_DIR}/js")
-foreach(f package.json package-lock.json schema_check.mjs read_mcap.mjs live_client.mjs stalled_client.mjs)
+foreach(f package.json package-lock.json schema_check.mjs read_mcap.mjs live_client.mjs stalled_client.mjs read_lerobot.mjs)
   configure_file("${CMAKE_CURRENT_SOURCE_DIR}/js/${f}" "${MIMIC_JS_DIR}/${f}" COPYONLY)
 endforeach()
 add_test(NAME js_readers_install
@@ -110,6 +110,10 @@ add_test(NAME streams_read_by_mcap_core_and_foxglove_client
   COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/streams_test.sh" "$<TARGET_FILE:mimic>" "${PROJECT_SOURCE_DIR}"
           "${MIMIC_JS_DIR}" "${CMAKE_CURRENT_BINARY_DIR}/streams_test")
 set_tests_properties(streams_read_by_mcap_core_and_foxglove_client PROPERTIES TIMEOUT 300 FIXTURES_REQUIRED js_readers)
+add_test(NAME lerobot_export_read_by_hyparquet
+  COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/lerobot_test.sh" "$<TARGET_FILE:mimic>" "${PROJECT_SOURCE_DIR}"
+          "${MIMIC_JS_DIR}" "${CMAKE_CURRENT_BINARY_DIR}/lerobot_test")
+set_tests_properties(lerobot_export_read_by_hyparquet PROPERTIES TIMEOUT 300 FIXTURES_REQUIRED js_readers)
 
 # The SDK as users get it: installed into a prefix, then an out-of-tree plugin built with
 # find_package(mimic) and loaded by the installed host.

@@ -14,7 +14,7 @@ namespace mimic {
 
 namespace fs = std::filesystem;
 
-const std::vector<std::string> kVerbs = {"run", "check", "plugins", "inspect", "record", "label"};
+const std::vector<std::string> kVerbs = {"run", "check", "plugins", "inspect", "record", "label", "export"};
 
 std::string FindVerb(int argc, const char* const* argv) {
   for (int i = 1; i < argc; ++i) {
@@ -96,6 +96,15 @@ CommandLine::CommandLine()
   run->add_option("--mcap-image-every", stream_options.image_every, "camera frames kept in the recording: one in N")
       ->capture_default_str()
       ->check(CLI::Range(1, 1000000));
+
+  // export
+  exporter = app.add_subcommand("export", "write a run's episodes in another format");
+  exporter->require_subcommand(1);
+  export_lerobot = exporter->add_subcommand(
+      "lerobot", "a LeRobotDataset v3.0 (parquet tables, mp4 video, JSON metadata) from a run whose evaluate stage "
+                 "kept its episodes (save_episodes: true), or from such an episodes folder");
+  export_lerobot->add_option("source", export_source, "RUN_FOLDER or EPISODES_FOLDER")->required();
+  export_lerobot->add_option("-o,--out", export_out, "the dataset folder to write")->required();
 
   // check
   check = app.add_subcommand(

@@ -76,8 +76,10 @@ struct CommandLine {
   bool inspect_json = false;
   RecordArgs record_args;
   LabelArgs label_args;
+  std::filesystem::path export_source, export_out;  // mimic export lerobot SOURCE -o OUT
   CLI::App *run = nullptr, *check = nullptr, *plugins = nullptr, *inspect = nullptr, *record = nullptr,
            *label = nullptr;
+  CLI::App *exporter = nullptr, *export_lerobot = nullptr;
 };
 
 }  // namespace mimic

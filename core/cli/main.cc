@@ -31,6 +31,7 @@
 #include "host/runner.h"
 #include "host/text.h"
 #include "host/validate.h"
+#include "export/lerobot_export.h"
 #include "streams/run_streams.h"
 
 namespace {
@@ -299,6 +300,13 @@ int main(int argc, char** argv) {
       streams.Close();
       if (g_signal != 0) spdlog::warn("stopped by signal {}", static_cast<int>(g_signal));
       return status;
+    }
+    if (*cl.exporter) {
+      g_cooperative = 1;
+      const LeRobotExportResult r = ExportLeRobot(cl.export_source, cl.export_out);
+      std::cout << cl.export_out.string() << ": LeRobotDataset v3.0, " << r.episodes << " episodes, " << r.frames
+                << " frames" << (r.video ? ", video" : "") << " (from " << r.episodes_dir.string() << ")\n";
+      return StopRequested() ? kExitStopped : kExitOk;
     }
     if (*record || *label) {
       g_cooperative = 1;

@@ -260,7 +260,13 @@ EpisodeResult EpisodeLoop::Run(uint64_t seed, int64_t& total_steps, int64_t budg
   Status s;
   const bool streaming = streams_->active();  // nothing is formatted otherwise
   if (streaming) streams_->BeginEpisode();
+  Frame frame_before;  // for on_step: the image is shared, not copied
+  JointState joints_before;
   for (int64_t t = 0; t < layout_.episode_steps && !StopRequested(); ++t) {
+    if (on_step) {
+      frame_before = frame;
+      joints_before = joints;
+    }
     {
       WatchedCall w(dog, &act_);
       policy_.Act(tr.observation, action);
@@ -368,6 +374,11 @@ EpisodeResult EpisodeLoop::Run(uint64_t seed, int64_t& total_steps, int64_t budg
       view.frame = in.frame;
       view.estimate = in.estimate;
       view.reward = reward;
+      view.frame_before = camera_ ? &frame_before : nullptr;
+      view.joints_before = &joints_before;
+      view.action = &action;
+      view.done = terminated || t + 1 == layout_.episode_steps;
+      view.success = outcome.success;
       on_step(view);
     }
     std::swap(tr.observation, tr.next_observation);

@@ -47,6 +47,13 @@ struct StepView {
   const Frame* frame = nullptr;        // with a camera
   const Estimate* estimate = nullptr;  // with an estimator
   double reward = 0;
+  // The step as a dataset row (LeRobot's alignment): what was seen and the joints before the
+  // action, the action applied, and whether the episode ends here.
+  const Frame* frame_before = nullptr;        // with a camera
+  const JointState* joints_before = nullptr;
+  const std::vector<double>* action = nullptr;
+  bool done = false;
+  bool success = false;                       // the task reported success at this step
 };
 
 struct EpisodeResult {

@@ -16,6 +16,7 @@
 
 #include "builtin_stages.h"
 #include "workflow/loop_stage.h"
+#include "workflow/episode_recorder.h"
 #include "workflow/overlay.h"
 
 namespace mimic {
@@ -68,12 +69,20 @@ class EvaluateStage : public Stage {
     std::vector<ImagePoint> demo_path;
     if (demo) demo_path = demo->has_truth ? demo->truth : demo->estimate;
     const int64_t steps = layout.episode_steps;
+    // save_episodes: every step as a dataset row, for `mimic export lerobot` (episodes/README:
+    // a mimic dataset of the frames before each action, steps.csv, episodes.json).
+    std::unique_ptr<EpisodeRecorder> recorder;
+    if (p.GetBool("save_episodes")) {
+      recorder = std::make_unique<EpisodeRecorder>(ctx.out_dir / "episodes", ctx.components, names, layout,
+                                                   p.GetString("episode_task"));
+    }
     for (int64_t e = 0; e < episodes && !StopRequested(); ++e) {
       const bool record = e == 0 && pictures;  // the first episode is filmed
       std::unique_ptr<VideoPipe> video;
       std::vector<ImagePoint> robot_path;
       Frame hi;
       auto on_step = [&](const StepView& v) {
+        if (recorder) recorder->Step(e, v);
         if (!record) return;
         const Label* truth = v.frame ? v.frame->Find(LabelKind::kRobot) : nullptr;
         if (truth) {
@@ -133,6 +142,11 @@ class EvaluateStage : public Stage {
       ctx.result.outputs.push_back("overlay_sheet.png");
     }
     if (fs::exists(ctx.out_dir / "trajectory.png")) ctx.result.outputs.push_back("trajectory.png");
+    if (recorder) {
+      recorder.reset();
+      ctx.result.outputs.push_back("episodes/");
+      ctx.result.artifacts["episodes"] = fs::absolute(ctx.out_dir / "episodes").string();
+    }
     ctx.result.outputs.push_back("evaluation.csv");
     const EpisodeSummary s = Summarise(results, layout.metrics.size());
     ctx.result.metrics = {{"episodes", double(s.episodes)},
@@ -166,6 +180,10 @@ StageInfo EvaluateStageInfo() {
   s.Component("explorer", Interface::kExplorer, "normally empty (noise-free); the heuristic to evaluate it alone").Optional();
   s.Component("video_camera", Interface::kCamera, "a camera for the video (e.g. a 320x240 sim_camera); empty: the loop's").Optional();
   s.Int("view_size", 240, "height of each half of the video").Range(32, 2160).Unit("px");
+  s.Bool("save_episodes", false, "keep every step (the frame, joints, action, reward) in episodes/, "
+                                 "for `mimic export lerobot`");
+  s.String("episode_task", "", "the task's description in the saved episodes (LeRobot's task); empty: the "
+                               "task component's kind");
   info.check = CheckLoopStage;
   info.ready = LoopStageReady;
   info.factory = [] { return std::make_unique<EvaluateStage>(); };

@@ -1,0 +1,25 @@
+// `mimic export lerobot`: episodes into a LeRobotDataset v3.0 folder (huggingface/lerobot's
+// format: ACT, Diffusion Policy, SmolVLA train on it):
+//   meta/info.json, meta/stats.json, meta/tasks.parquet, meta/episodes/chunk-000/file-000.parquet,
+//   data/chunk-000/file-000.parquet, videos/observation.images.<camera>/chunk-000/file-000.mp4
+// The source: a run folder whose evaluate stage kept its episodes (save_episodes: true), or such
+// an episodes folder itself (workflow/episode_recorder.h). One chunk, one file of each: mimic's
+// datasets are far below LeRobot's 100 MB per data file.
+#pragma once
+
+#include <filesystem>
+#include <string>
+
+namespace mimic {
+
+struct LeRobotExportResult {
+  std::filesystem::path episodes_dir;  // what was read
+  int64_t episodes = 0, frames = 0;
+  bool video = false;
+};
+
+// Throws mimic::Error naming the file, field and value of any problem. `out` must not hold
+// anything but an earlier export (it is replaced).
+LeRobotExportResult ExportLeRobot(const std::filesystem::path& source, const std::filesystem::path& out);
+
+}  // namespace mimic

@@ -22,6 +22,13 @@ target_link_libraries(bench_ddpg PRIVATE mimic_policy_core benchmark::benchmark)
 add_executable(bench_plot_curves plot_curves.cc)
 target_link_libraries(bench_plot_curves PRIVATE mimic_core)
 
+# What the live view and the MCAP recording cost the loop (issue 23).
+add_executable(bench_streams streams_bench.cc)
+target_link_libraries(bench_streams PRIVATE mimic_core benchmark::benchmark Boost::headers Threads::Threads)
+add_dependencies(bench_streams mimic_sim mimic_vision mimic_policy)
+target_compile_definitions(bench_streams PRIVATE MIMIC_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+                           MIMIC_PLUGIN_DIR="${MIMIC_PLUGIN_OUTPUT_DIR}")
+
 add_executable(bench_loop loop_bench.cc)
 target_link_libraries(bench_loop PRIVATE mimic_core benchmark::benchmark)
 add_dependencies(bench_loop mimic_sim mimic_vision mimic_policy)

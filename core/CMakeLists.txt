@@ -26,10 +26,12 @@ target_link_libraries(mimic_host
   PUBLIC mimic::sdk yaml-cpp spdlog::spdlog nlohmann_json::nlohmann_json
   PRIVATE ${CMAKE_DL_LIBS})
 
+find_package(JPEG REQUIRED)  # the camera streams' frames (workflow/jpeg.h)
 add_library(mimic_workflow STATIC
   workflow/augment.cc
   workflow/episode_loop.cc
   workflow/episode_recorder.cc
+  workflow/jpeg.cc
   workflow/loop_stage.cc
   workflow/loop_streams.cc
   workflow/labeling.cc
@@ -52,8 +54,8 @@ target_include_directories(mimic_workflow PUBLIC "${CMAKE_CURRENT_SOURCE_DIR}")
 target_compile_definitions(mimic_workflow PRIVATE
   MIMIC_PLUGIN_DIR_FROM_BIN="${MIMIC_PLUGIN_DIR_FROM_BIN}")
 target_link_libraries(mimic_workflow
-  PUBLIC mimic_host opencv_core opencv_imgproc opencv_imgcodecs
-  PRIVATE ${CMAKE_DL_LIBS})
+  PUBLIC mimic_host opencv_core opencv_imgproc
+  PRIVATE JPEG::JPEG ${CMAKE_DL_LIBS})
 
 # The stream bus's sinks (core/streams): the MCAP recording (zstd chunks, zlib's CRC32) and the
 # Foxglove live view (Boost.Beast, header-only in Debian's libboost-dev).
@@ -70,7 +72,9 @@ target_link_libraries(mimic_streams
   PUBLIC mimic_host
   PRIVATE PkgConfig::ZSTD ZLIB::ZLIB Boost::headers Threads::Threads)
 
-# `mimic export lerobot` (core/export): a small Parquet writer, MP4 through libavcodec.
+# `mimic export lerobot` (core/export): a small Parquet writer, MP4 through libavcodec. The
+# encoder is a module loaded when a video is written (like mimic_highgui): FFmpeg's libraries
+# linked into the host would add ~300 ms to every `mimic` start.
 pkg_check_modules(FFMPEG REQUIRED IMPORTED_TARGET libavcodec libavformat libavutil libswscale)
 add_library(mimic_export STATIC
   export/lerobot_export.cc
@@ -78,7 +82,17 @@ add_library(mimic_export STATIC
   export/parquet_writer.cc
 )
 target_include_directories(mimic_export PUBLIC "${CMAKE_CURRENT_SOURCE_DIR}")
-target_link_libraries(mimic_export PUBLIC mimic_host opencv_core PRIVATE PkgConfig::FFMPEG)
+target_compile_definitions(mimic_export PRIVATE MIMIC_PLUGIN_DIR_FROM_BIN="${MIMIC_PLUGIN_DIR_FROM_BIN}")
+target_link_libraries(mimic_export PUBLIC mimic_host opencv_core PRIVATE ${CMAKE_DL_LIBS})
+add_library(mimic_video MODULE export/video_module.cc)
+target_include_directories(mimic_video PRIVATE "${CMAKE_CURRENT_SOURCE_DIR}")
+target_link_libraries(mimic_video PRIVATE mimic::sdk opencv_core PkgConfig::FFMPEG)
+set_target_properties(mimic_video PROPERTIES
+  PREFIX "lib"
+  LIBRARY_OUTPUT_DIRECTORY "${PROJECT_BINARY_DIR}/${CMAKE_INSTALL_LIBDIR}/mimic"
+  CXX_VISIBILITY_PRESET hidden
+  INSTALL_RPATH "$ORIGIN/..")
+install(TARGETS mimic_video LIBRARY DESTINATION "${CMAKE_INSTALL_LIBDIR}/mimic")
 
 # What the tests and benchmarks link: both halves.
 add_library(mimic_core INTERFACE)
@@ -101,5 +115,6 @@ target_link_libraries(mimic_cli PUBLIC mimic_core CLI11::CLI11)
 
 add_executable(mimic cli/main.cc)
 target_link_libraries(mimic PRIVATE mimic_cli mimic_core CLI11::CLI11)
+add_dependencies(mimic mimic_video)
 set_target_properties(mimic PROPERTIES INSTALL_RPATH "$ORIGIN/${MIMIC_LIB_FROM_BIN}")
 install(TARGETS mimic RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

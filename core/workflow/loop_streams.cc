@@ -1,8 +1,8 @@
 #include "workflow/loop_streams.h"
 
-#include <opencv2/imgcodecs.hpp>
 
 #include "host/json_text.h"
+#include "workflow/jpeg.h"
 #include "workflow/episode_loop.h"
 
 namespace mimic {
@@ -29,21 +29,21 @@ std::string NamedNumbers(const std::vector<std::string>& names, const std::strin
   return s + "}}";
 }
 
-std::string Base64(const std::vector<uchar>& in) {
+std::string Base64(const std::string& in) {
   static const char* k = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
   std::string out;
   out.reserve((in.size() + 2) / 3 * 4);
   size_t i = 0;
   for (; i + 2 < in.size(); i += 3) {
-    const uint32_t v = (uint32_t(in[i]) << 16) | (uint32_t(in[i + 1]) << 8) | in[i + 2];
+    const uint32_t v = (uint32_t(uint8_t(in[i])) << 16) | (uint32_t(uint8_t(in[i + 1])) << 8) | uint8_t(in[i + 2]);
     out += k[v >> 18];
     out += k[(v >> 12) & 63];
     out += k[(v >> 6) & 63];
     out += k[v & 63];
   }
   if (i < in.size()) {
-    uint32_t v = uint32_t(in[i]) << 16;
-    if (i + 1 < in.size()) v |= uint32_t(in[i + 1]) << 8;
+    uint32_t v = uint32_t(uint8_t(in[i])) << 16;
+    if (i + 1 < in.size()) v |= uint32_t(uint8_t(in[i + 1])) << 8;
     out += k[v >> 18];
     out += k[(v >> 12) & 63];
     out += i + 1 < in.size() ? k[(v >> 6) & 63] : '=';
@@ -131,8 +131,7 @@ void LoopStreams::Step(const StepData& d) {
     j.Open().Key("timestamp").Time(now).Key("episode").Int(episode_).Key("step").Int(d.t);
   };
   if (d.frame != nullptr && image_ != nullptr && bus.Wants(*image_)) {
-    std::vector<uchar> jpeg;
-    cv::imencode(".jpg", d.frame->image, jpeg, {cv::IMWRITE_JPEG_QUALITY, 90});
+    const std::string jpeg = EncodeJpeg(d.frame->image, 90);
     j.clear();
     j.Open().Key("timestamp").Time(now).Key("frame_id").Str(camera_).Key("data").RawStr(Base64(jpeg));
     j.Key("format").Str("jpeg").Close();

@@ -1,0 +1,174 @@
+// What the stream bus's sinks cost the learning loop (issue 23's targets: the live view <= 5% of
+// the loop's rate with a viewer subscribed to every stream, 0% with none; the MCAP recording
+// <= 10%). The loop of bench/loop_bench.cc (sim_camera 64x64 -> imitation_cnn -> ddpg -> bullet
+// arm, two joints as configs/push_button.yaml, no learning), one 150-step episode per
+// iteration, with:
+//   /0  no sink (the bus is idle: nothing is formatted)
+//   /1  the live view with one viewer, in this process, subscribed to every channel and reading
+//   /2  the MCAP recording (zstd) into a temporary file
+// CPU time is the loop thread's (Google Benchmark's default): what the sinks cost the loop itself;
+// the live view's own thread and the viewer are not in it. Run with LP_NUM_THREADS=0.
+#include <benchmark/benchmark.h>
+
+#include <atomic>
+#include <filesystem>
+#include <fstream>
+#include <memory>
+#include <thread>
+
+#include <boost/asio.hpp>
+#include <boost/beast/core.hpp>
+#include <boost/beast/websocket.hpp>
+#include <mimic/demonstration.h>
+#include <nlohmann/json.hpp>
+
+#include "host/pipeline.h"
+#include "host/registry.h"
+#include "host/runner.h"
+#include "host/streams.h"
+#include "host/validate.h"
+#include "streams/foxglove_server.h"
+#include "streams/mcap_writer.h"
+#include "workflow/episode_loop.h"
+#include "workflow/stages.h"
+
+namespace mimic {
+namespace {
+
+namespace fs = std::filesystem;
+namespace beast = boost::beast;
+namespace net = boost::asio;
+
+struct World {
+  Registry registry;
+  ValidatedPipeline pipeline;
+  ComponentSet components;
+  Demonstration demo;
+};
+
+std::unique_ptr<World> MakeWorld() {
+  auto w = std::make_unique<World>();
+  const fs::path dir = fs::temp_directory_path() / "mimic_streams_bench";
+  fs::create_directories(dir);
+  std::ofstream(dir / "p.yaml") << "name: streams_bench\nseed: 1\ncomponents:\n"
+                                   "  arm: {interface: robot, plugin: bullet_arm, params: {urdf: "
+                                << MIMIC_SOURCE_DIR
+                                << "/configs/urdf/mimic_arm.urdf, joints: [shoulder_yaw, shoulder_pitch], "
+                                   "hold: [1.87, 0.0, 0.70, 0.0], initial: [-0.78, -0.43]}}\n"
+                                   "  camera: {interface: camera, plugin: sim_camera, params: {scene: arm, noise: 3.0}}\n"
+                                   "  cnn: {interface: estimator, plugin: imitation_cnn, params: {grid: 5}}\n"
+                                   "  ddpg: {interface: policy, plugin: ddpg, params: {actor_hidden: [128, 128], "
+                                   "critic_hidden: [128, 128], batch: 128, warmup: 200}}\n"
+                                   "  heuristic: {interface: explorer, plugin: heuristic}\n"
+                                   "  imitate: {interface: task, plugin: imitate}\n"
+                                   "stages:\n  - stage: preview\n    params: {camera: camera}\n";
+  std::vector<Diagnostic> d;
+  PipelineSpec spec = ParsePipelineFile(dir / "p.yaml", d);
+  RegisterWorkflowStages();
+  w->registry.Scan({{MIMIC_PLUGIN_DIR, "built-in"}});
+  if (d.empty()) d = Validate(spec, w->registry, &w->pipeline);
+  if (!d.empty()) throw Error(FormatDiagnostic(d[0]));
+  BuildComponents(w->pipeline, w->components);
+  w->demo.grid = 5;
+  for (int t = 0; t <= 150; ++t) {
+    w->demo.stamp_s.push_back(t / 30.0);
+    w->demo.estimate.push_back({0.3 + 0.4 * t / 150.0, 0.6});
+    w->demo.confidence.push_back(1.0);
+  }
+  return w;
+}
+
+// A viewer on its own thread: connects, subscribes to every channel advertised, reads all.
+class Viewer {
+ public:
+  explicit Viewer(int port) : thread_([this, port] { Run(port); }) {
+    while (!ready_) std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+  ~Viewer() {
+    stop_ = true;
+    thread_.join();
+  }
+  uint64_t messages() const { return messages_; }
+
+ private:
+  void Run(int port) {
+    net::io_context ioc;
+    beast::websocket::stream<net::ip::tcp::socket> ws(ioc);
+    ws.next_layer().connect({net::ip::make_address("127.0.0.1"), uint16_t(port)});
+    ws.set_option(beast::websocket::stream_base::decorator([](beast::websocket::request_type& r) {
+      r.set(beast::http::field::sec_websocket_protocol, "foxglove.websocket.v1");
+    }));
+    ws.handshake("127.0.0.1", "/");
+    beast::get_lowest_layer(ws).non_blocking(false);
+    ready_ = true;
+    beast::flat_buffer buffer;
+    uint32_t next_id = 0;
+    while (!stop_) {
+      beast::error_code ec;
+      // A read that blocks at most 100 ms, so that the viewer can stop.
+      if (!beast::get_lowest_layer(ws).available(ec)) {
+        std::this_thread::sleep_for(std::chrono::milliseconds(1));
+        continue;
+      }
+      ws.read(buffer, ec);
+      if (ec) return;
+      if (ws.got_text()) {
+        const auto j = nlohmann::json::parse(beast::buffers_to_string(buffer.data()), nullptr, false);
+        if (j.is_object() && j.value("op", "") == "advertise") {
+          nlohmann::json subs = nlohmann::json::array();
+          for (const auto& c : j["channels"]) subs.push_back({{"id", next_id++}, {"channelId", c["id"]}});
+          ws.text(true);
+          ws.write(net::buffer(nlohmann::json{{"op", "subscribe"}, {"subscriptions", subs}}.dump()));
+        }
+      } else {
+        ++messages_;
+      }
+      buffer.consume(buffer.size());
+    }
+  }
+  std::atomic<bool> ready_{false}, stop_{false};
+  std::atomic<uint64_t> messages_{0};
+  std::thread thread_;
+};
+
+void BM_LoopWithStreams(benchmark::State& state) {
+  auto w = MakeWorld();
+  LoopOptions options;
+  options.learn = false;
+  LoopComponents names{"imitate", "arm", "camera", "cnn", "ddpg", "heuristic"};
+  EpisodeLoop loop(w->components, names, &w->demo, options);
+  w->components.Get<Policy>("ddpg").Configure({loop.layout().ObservationSize(), 2, 1});
+  StreamBus& bus = StreamBus::Global();
+  std::shared_ptr<FoxgloveServer> server;
+  std::unique_ptr<Viewer> viewer;
+  const fs::path mcap = fs::temp_directory_path() / "mimic_streams_bench" / "bench.mcap";
+  if (state.range(0) == 1) {
+    FoxgloveServer::Options o;
+    o.port = 0;
+    server = std::make_shared<FoxgloveServer>(o);
+    bus.Attach(server);
+    viewer = std::make_unique<Viewer>(server->port());
+  } else if (state.range(0) == 2) {
+    bus.Attach(std::make_shared<McapSink>(mcap, McapSink::Options{}));
+  }
+  int64_t total = 0, steps = 0;
+  uint64_t seed = 1;
+  loop.Run(seed++, total, 1000);  // the channels are declared, the viewer subscribes
+  std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  for (auto _ : state) steps += loop.Run(seed++, total, 100000).steps;
+  state.counters["Hz"] = benchmark::Counter(double(steps), benchmark::Counter::kIsRate);
+  if (server) {
+    state.counters["sent"] = double(server->sent());
+    state.counters["dropped"] = double(server->dropped());
+  }
+  bus.CloseAll();
+  viewer.reset();
+  if (state.range(0) == 2) state.counters["mcap_bytes_per_step"] = double(fs::file_size(mcap)) / double(total);
+}
+
+BENCHMARK(BM_LoopWithStreams)->Arg(0)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->Iterations(6)->Repetitions(5)->ReportAggregatesOnly(true);
+
+}  // namespace
+}  // namespace mimic
+
+BENCHMARK_MAIN();

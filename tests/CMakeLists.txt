@@ -22,6 +22,7 @@ add_custom_target(mimic_test_plugins DEPENDS mimic_test_good mimic_test_shadow b
                   registration_throws undefined_symbol no_descriptor)
 
 add_executable(mimic_tests
+  streams_unit_test.cc
   dataset_test.cc
   image_io_test.cc
   loader_test.cc
@@ -41,7 +42,7 @@ add_executable(mimic_tests
   types_test.cc
   test_main.cc
 )
-target_link_libraries(mimic_tests PRIVATE mimic_core mimic::nn opencv_videoio GTest::gtest GTest::gmock)
+target_link_libraries(mimic_tests PRIVATE mimic_core mimic::nn opencv_videoio GTest::gtest GTest::gmock Boost::headers Threads::Threads)
 add_dependencies(mimic_tests mimic_test_plugins mimic mimic_camera mimic_opencv_camera mimic_vision mimic_onnx mimic_sim
                  mimic_policy)
 target_compile_definitions(mimic_tests PRIVATE

@@ -30,6 +30,7 @@
 #include "streams/foxglove_server.h"
 #include "streams/mcap_writer.h"
 #include "workflow/episode_loop.h"
+#include "workflow/loop_streams.h"
 #include "workflow/stages.h"
 
 namespace mimic {
@@ -165,6 +166,66 @@ void BM_LoopWithStreams(benchmark::State& state) {
   viewer.reset();
   if (state.range(0) == 2) state.counters["mcap_bytes_per_step"] = double(fs::file_size(mcap)) / double(total);
 }
+
+// What publishing one step costs the loop's thread, alone (the loop's own step is ~1.5 ms of
+// CPU here): a 64x64 frame (JPEG-encoded when a sink takes it), the estimate, the overlay, joint
+// states, actions, the observation and the reward terms of the imitate task's layout. Same
+// sinks as above.
+void BM_PublishOneStep(benchmark::State& state) {
+  auto w = MakeWorld();
+  LoopOptions options;
+  options.learn = false;
+  LoopComponents names{"imitate", "arm", "camera", "cnn", "ddpg", "heuristic"};
+  EpisodeLoop loop(w->components, names, &w->demo, options);
+  LoopStreams streams("/eval", loop.layout(), w->components.Get<Robot>("arm").Info(), "camera");
+  Frame frame;
+  w->components.Get<Camera>("camera").Reset(1);
+  w->components.Get<Camera>("camera").Grab(frame);
+  Estimate estimate;
+  w->components.Get<PositionEstimator>("cnn").Locate(frame, estimate);
+  JointState joints{{0.1, 0.2}, {0.0, 0.0}, 0.0};
+  const std::vector<double> policy{0.1, -0.2}, action{0.15, -0.25};
+  const std::vector<double> observation(size_t(loop.layout().ObservationSize()), 0.25);
+  StepOutcome outcome;
+  outcome.rewards.assign(loop.layout().reward_terms.size(), -0.1);
+  StreamBus& bus = StreamBus::Global();
+  std::shared_ptr<FoxgloveServer> server;
+  std::unique_ptr<Viewer> viewer;
+  const fs::path mcap = fs::temp_directory_path() / "mimic_streams_bench" / "step.mcap";
+  LoopStreams::StepData d;
+  d.frame = &frame;
+  d.estimate = &estimate;
+  d.target = ImagePoint{0.4, 0.6};
+  d.joints = &joints;
+  d.policy_action = &policy;
+  d.action = &action;
+  d.observation = &observation;
+  d.outcome = &outcome;
+  if (state.range(0) == 1) {
+    FoxgloveServer::Options o;
+    o.port = 0;
+    server = std::make_shared<FoxgloveServer>(o);
+    bus.Attach(server);
+    viewer = std::make_unique<Viewer>(server->port());
+    streams.Step(d);  // declares the channels: the viewer subscribes to each
+    std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  } else if (state.range(0) == 2) {
+    bus.Attach(std::make_shared<McapSink>(mcap, McapSink::Options{}));
+  }
+  int64_t t = 0;
+  for (auto _ : state) {
+    d.t = ++t;
+    streams.Step(d);
+  }
+  if (server) {
+    state.counters["sent"] = double(server->sent());
+    state.counters["dropped"] = double(server->dropped());
+  }
+  bus.CloseAll();
+  viewer.reset();
+}
+
+BENCHMARK(BM_PublishOneStep)->Arg(0)->Arg(1)->Arg(2)->Unit(benchmark::kMicrosecond)->MinTime(1.0)->Repetitions(5)->ReportAggregatesOnly(true);
 
 BENCHMARK(BM_LoopWithStreams)->Arg(0)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->Iterations(6)->Repetitions(5)->ReportAggregatesOnly(true);
 

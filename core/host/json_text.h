@@ -1,6 +1,7 @@
 // JsonText: a JSON text built by appending, for messages published every control step (a few
 // microseconds each; nlohmann::json builds a tree first and is several times slower). Numbers
-// are written shortest-exact (std::to_chars); a number that is not finite is written as null.
+// are written shortest-exact (std::to_chars), of a double or of a float; a number that is not
+// finite is written as null.
 #pragma once
 
 #include <charconv>
@@ -15,6 +16,9 @@ namespace mimic {
 
 class JsonText {
  public:
+  // `single`: numbers to float32's precision (at most 9 digits), for streams where the last
+  // digits of a double only cost bytes.
+  explicit JsonText(bool single = false) : single_(single) {}
   JsonText& Open() { Sep(); s_ += '{'; first_ = true; return *this; }
   JsonText& Close() { s_ += '}'; first_ = false; return *this; }
   JsonText& OpenArray() { Sep(); s_ += '['; first_ = true; return *this; }
@@ -26,7 +30,8 @@ class JsonText {
       s_ += "null";
     } else {
       char buf[32];
-      const auto r = std::to_chars(buf, buf + sizeof buf, v);
+      const auto r = single_ && std::abs(v) < 3e38 ? std::to_chars(buf, buf + sizeof buf, float(v))
+                                                   : std::to_chars(buf, buf + sizeof buf, v);
       s_.append(buf, r.ptr);
     }
     return *this;
@@ -77,6 +82,7 @@ class JsonText {
   }
   std::string s_;
   bool first_ = true;
+  bool single_ = false;
 };
 
 }  // namespace mimic

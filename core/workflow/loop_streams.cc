@@ -125,7 +125,7 @@ void LoopStreams::Step(const StepData& d) {
   if (!bus.active()) return;
   if (!declared_) Declare();
   const uint64_t now = StreamBus::NowNs();
-  JsonText j;
+  JsonText j(true);  // float precision: a recording of the main job stays small
   auto head = [&] {
     j.clear();
     j.Open().Key("timestamp").Time(now).Key("episode").Int(episode_).Key("step").Int(d.t);

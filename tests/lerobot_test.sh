@@ -35,4 +35,8 @@ expect_error "not a LeRobot dataset" "$mimic" export lerobot "$work/run" -o "$wo
 cp -r "$work/run/03_evaluate/episodes" "$work/bad"
 sed -i '3s/^\([^,]*,[^,]*,[^,]*,[^,]*\),[^,]*/\1,oops/' "$work/bad/steps.csv"
 expect_error "steps.csv:3: column 'state.shoulder_yaw' is 'oops'" "$mimic" export lerobot "$work/bad" -o "$work/out2"
+# A recording (mimic record): one episode of frames at the rate of their time stamps.
+"$mimic" record "$src/configs/preview.yaml" -o "$work/recording" --frames 40 > /dev/null
+"$mimic" export lerobot "$work/recording" -o "$work/recorded"
+node "$js/read_lerobot.mjs" "$work/recorded" "$work/recording"
 echo "lerobot: ok"

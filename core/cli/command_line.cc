@@ -102,8 +102,8 @@ CommandLine::CommandLine()
   exporter->require_subcommand(1);
   export_lerobot = exporter->add_subcommand(
       "lerobot", "a LeRobotDataset v3.0 (parquet tables, mp4 video, JSON metadata) from a run whose evaluate stage "
-                 "kept its episodes (save_episodes: true), or from such an episodes folder");
-  export_lerobot->add_option("source", export_source, "RUN_FOLDER or EPISODES_FOLDER")->required();
+                 "kept its episodes (save_episodes: true), such an episodes folder, or a recording (mimic record)");
+  export_lerobot->add_option("source", export_source, "RUN_FOLDER, EPISODES_FOLDER or DATASET")->required();
   export_lerobot->add_option("-o,--out", export_out, "the dataset folder to write")->required();
 
   // check

@@ -5,6 +5,7 @@
 #include <map>
 
 #include <mimic/csv.h>
+#include <mimic/dataset.h>
 #include <mimic/error.h>
 #include <mimic/files.h>
 #include <mimic/image_io.h>
@@ -24,9 +25,11 @@ namespace {
 // The episodes folder of `source`: itself, or the last stage folder of a run that has one.
 fs::path FindEpisodes(const fs::path& source) {
   if (fs::exists(source / "episodes.json")) return source;
+  if (fs::exists(source / "manifest.json")) return source;  // a recording (mimic record)
   if (!fs::is_directory(source)) throw Error(source.string() + ": no such folder");
   if (!fs::exists(source / "summary.json")) {
-    throw Error(source.string() + ": neither a run folder (no summary.json) nor an episodes folder (no episodes.json)");
+    throw Error(source.string() + ": neither a run folder (no summary.json), an episodes folder (no episodes.json) "
+                "nor a dataset (no manifest.json)");
   }
   std::vector<fs::path> found;
   for (const auto& e : fs::directory_iterator(source)) {
@@ -94,14 +97,43 @@ LeRobotExportResult ExportLeRobot(const fs::path& source, const fs::path& out) {
   LeRobotExportResult result;
   const fs::path dir = FindEpisodes(source);
   result.episodes_dir = dir;
-  const fs::path meta_file = dir / "episodes.json";
+  // A recording (a dataset of frames, `mimic record`) is one episode of frames only: no joints,
+  // no actions, no rewards; its frame rate is the median interval of its time stamps.
+  const bool recorded = !fs::exists(dir / "episodes.json");
+  fs::path meta_file = dir / "episodes.json", steps_file = dir / "steps.csv";
   json meta;
-  try {
-    meta = json::parse(ReadFile(meta_file));
-  } catch (const json::exception& e) {
-    throw Error(meta_file.string() + ": not valid JSON (" + e.what() + ")");
+  std::vector<std::string> header;
+  std::vector<std::vector<std::string>> rows;
+  if (recorded) {
+    meta_file = steps_file = dir / "frames.csv";
+    const Dataset dataset = Dataset::Load(dir);
+    const std::vector<DatasetFrame>& frames = dataset.frames();
+    if (frames.size() < 2) throw Error(dir.string() + ": " + std::to_string(frames.size()) + " frames; an episode needs at least 2");
+    std::vector<double> dt;
+    for (size_t i = 1; i < frames.size(); ++i) dt.push_back(frames[i].stamp_s - frames[i - 1].stamp_s);
+    std::nth_element(dt.begin(), dt.begin() + long(dt.size() / 2), dt.end());
+    const double median = dt[dt.size() / 2];
+    const double rate = median > 0 ? 1.0 / median : 0.0;
+    if (!(rate > 0) || std::abs(rate - std::round(rate)) > 0.05 * rate) {
+      throw Error(meta_file.string() + ": frames " + std::to_string(median) + " s apart (median), " + std::to_string(rate) +
+                  " per second; LeRobot needs a whole number of frames per second");
+    }
+    meta = {{"format", "mimic-episodes"}, {"fps", std::round(rate)}, {"task", "recording " + dir.filename().string()},
+            {"camera", "camera"}, {"robot", ""}, {"joints", json::array()}};
+    header = {"episode_index", "frame_index", "timestamp", "file", "reward", "done", "success"};
+    for (size_t i = 0; i < frames.size(); ++i) {
+      rows.push_back({"0", std::to_string(i), "", frames[i].file, "0", i + 1 == frames.size() ? "1" : "0", "0"});
+    }
+  } else {
+    try {
+      meta = json::parse(ReadFile(meta_file));
+    } catch (const json::exception& e) {
+      throw Error(meta_file.string() + ": not valid JSON (" + e.what() + ")");
+    }
+    if (meta.value("format", "") != "mimic-episodes") throw Error(meta_file.string() + ": 'format' is not \"mimic-episodes\"");
+    header = ReadCsvHeader(steps_file);
+    rows = ReadCsvRows(steps_file);
   }
-  if (meta.value("format", "") != "mimic-episodes") throw Error(meta_file.string() + ": 'format' is not \"mimic-episodes\"");
   const double fps_value = meta.value("fps", 0.0);
   const int fps = int(std::lround(fps_value));
   if (fps <= 0 || std::abs(fps_value - fps) > 1e-6) {
@@ -112,9 +144,6 @@ LeRobotExportResult ExportLeRobot(const fs::path& source, const fs::path& out) {
   std::vector<std::string> joints;
   for (const auto& j : meta.value("joints", json::array())) joints.push_back(j.get<std::string>());
 
-  const fs::path steps_file = dir / "steps.csv";
-  const std::vector<std::string> header = ReadCsvHeader(steps_file);
-  const std::vector<std::vector<std::string>> rows = ReadCsvRows(steps_file);
   auto column = [&](const std::string& name) {
     const auto it = std::find(header.begin(), header.end(), name);
     if (it == header.end()) throw Error(steps_file.string() + ": no column '" + name + "'");
@@ -241,11 +270,13 @@ LeRobotExportResult ExportLeRobot(const fs::path& source, const fs::path& out) {
                              {"has_audio", false}}}};
     result.video = true;
   }
-  features["observation.state"] = Feature("float32", {int(joints.size())}, joints);
-  features["action"] = Feature("float32", {int(joints.size())}, joints);
-  features["next.reward"] = Feature("float32", {1});
+  if (!joints.empty()) {
+    features["observation.state"] = Feature("float32", {int(joints.size())}, joints);
+    features["action"] = Feature("float32", {int(joints.size())}, joints);
+  }
+  if (!recorded) features["next.reward"] = Feature("float32", {1});
   features["next.done"] = Feature("bool", {1});
-  features["next.success"] = Feature("bool", {1});
+  if (!recorded) features["next.success"] = Feature("bool", {1});
   features["timestamp"] = Feature("float32", {1});
   features["frame_index"] = Feature("int64", {1});
   features["episode_index"] = Feature("int64", {1});
@@ -253,11 +284,13 @@ LeRobotExportResult ExportLeRobot(const fs::path& source, const fs::path& out) {
   features["task_index"] = Feature("int64", {1});
 
   ParquetWriter data;
-  data.FloatList("observation.state", state);
-  data.FloatList("action", action);
-  data.Float("next.reward", reward);
+  if (!joints.empty()) {
+    data.FloatList("observation.state", state);
+    data.FloatList("action", action);
+  }
+  if (!recorded) data.Float("next.reward", reward);
   data.Bool("next.done", done);
-  data.Bool("next.success", success);
+  if (!recorded) data.Bool("next.success", success);
   data.Float("timestamp", timestamp);
   data.Int64("frame_index", frame_index);
   data.Int64("episode_index", episode_index);
@@ -310,10 +343,16 @@ LeRobotExportResult ExportLeRobot(const fs::path& source, const fs::path& out) {
   tasks.Metadata("pandas", pandas.dump());
   tasks.Write(out / "meta" / "tasks.parquet");
 
-  json stats = {{"observation.state", s_state.Json()}, {"action", s_action.Json()},     {"next.reward", s_reward.Json()},
-                {"next.done", s_done.Json()},          {"next.success", s_success.Json()}, {"timestamp", s_time.Json()},
-                {"frame_index", s_frame.Json()},       {"episode_index", s_episode.Json()}, {"index", s_index.Json()},
-                {"task_index", s_task.Json()}};
+  json stats = {{"next.done", s_done.Json()},    {"timestamp", s_time.Json()}, {"frame_index", s_frame.Json()},
+                {"episode_index", s_episode.Json()}, {"index", s_index.Json()}, {"task_index", s_task.Json()}};
+  if (!joints.empty()) {
+    stats["observation.state"] = s_state.Json();
+    stats["action"] = s_action.Json();
+  }
+  if (!recorded) {
+    stats["next.reward"] = s_reward.Json();
+    stats["next.success"] = s_success.Json();
+  }
   if (video) stats[video_key] = s_image.Json(true);
   WriteFileAtomic(out / "meta" / "stats.json", stats.dump(2));
 

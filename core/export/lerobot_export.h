@@ -2,9 +2,11 @@
 // format: ACT, Diffusion Policy, SmolVLA train on it):
 //   meta/info.json, meta/stats.json, meta/tasks.parquet, meta/episodes/chunk-000/file-000.parquet,
 //   data/chunk-000/file-000.parquet, videos/observation.images.<camera>/chunk-000/file-000.mp4
-// The source: a run folder whose evaluate stage kept its episodes (save_episodes: true), or such
-// an episodes folder itself (workflow/episode_recorder.h). One chunk, one file of each: mimic's
-// datasets are far below LeRobot's 100 MB per data file.
+// The source: a run folder whose evaluate stage kept its episodes (save_episodes: true), such an
+// episodes folder itself (workflow/episode_recorder.h), or a recording of frames (a mimic
+// dataset, `mimic record`: one episode, the video and its time line only, no joints or
+// actions). One chunk, one file of each: mimic's datasets are far below LeRobot's 100 MB per
+// data file.
 #pragma once
 
 #include <filesystem>

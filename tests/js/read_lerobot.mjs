@@ -29,14 +29,20 @@ const sameColumns = (p, got, want) =>
 
 const info = JSON.parse(readFileSync(`${root}/meta/info.json`, "utf8"));
 const stats = JSON.parse(readFileSync(`${root}/meta/stats.json`, "utf8"));
-const source = JSON.parse(readFileSync(`${episodesDir}/episodes.json`, "utf8"));
+// The source: saved episodes (episodes.json, steps.csv), or a recording (a mimic dataset's
+// frames.csv: one episode of frames only).
+const recorded = !existsSync(`${episodesDir}/episodes.json`);
+const source = recorded
+  ? { fps: info.fps, task: `recording ${episodesDir.split("/").filter((p) => p).pop()}`, joints: [] }
+  : JSON.parse(readFileSync(`${episodesDir}/episodes.json`, "utf8"));
 expect(info.codebase_version === "v3.0", `codebase_version ${info.codebase_version}`);
 expect(info.fps === Math.round(source.fps), `fps ${info.fps}, the episodes were at ${source.fps}`);
 
 // The source steps.
-const lines = readFileSync(`${episodesDir}/steps.csv`, "utf8").trim().split("\n");
+const lines = readFileSync(`${episodesDir}/${recorded ? "frames.csv" : "steps.csv"}`, "utf8").trim().split("\n");
 const header = lines[0].split(",");
-const steps = lines.slice(1).map((l) => Object.fromEntries(l.split(",").map((v, i) => [header[i], v])));
+let steps = lines.slice(1).map((l) => Object.fromEntries(l.split(",").map((v, i) => [header[i], v])));
+if (recorded) steps = steps.map((s, i) => ({ episode_index: "0", frame_index: String(i), done: i + 1 === steps.length ? "1" : "0" }));
 const joints = source.joints;
 expect(info.total_frames === steps.length, `total_frames ${info.total_frames}, steps.csv has ${steps.length}`);
 
@@ -56,6 +62,11 @@ data.rows.forEach((row, i) => {
   expect(Number(row.episode_index) === episodeOf.get(s.episode_index), `${where}: episode_index ${row.episode_index}`);
   expect(Number(row.task_index) === 0, `${where}: task_index ${row.task_index}`);
   expect(Math.abs(row.timestamp - Number(row.frame_index) / info.fps) <= 1e-4, `${where}: timestamp ${row.timestamp} is not frame_index / fps`);
+  expect(row["next.done"] === (s.done === "1"), `${where}: next.done ${row["next.done"]}`);
+  if (recorded) {
+    expect(!("observation.state" in row) && !("action" in row) && !("next.reward" in row), `${where}: a recording with state, action or reward`);
+    return;
+  }
   expect(row["observation.state"].length === joints.length && row.action.length === joints.length, `${where}: state/action sizes`);
   joints.forEach((j, k) => {
     expect(close(row["observation.state"][k], Number(s[`state.${j}`])), `${where}: observation.state[${k}] ${row["observation.state"][k]}, steps.csv ${s[`state.${j}`]}`);

@@ -161,7 +161,7 @@ void LoopStreams::Step(const StepData& d) {
     j.CloseArray().Key("texts").OpenArray().CloseArray().Close();
     bus.Publish(*annotations_, now, j.str());
   }
-  if (d.estimate != nullptr && estimate_ != nullptr) {
+  if (d.estimate != nullptr && estimate_ != nullptr && bus.Wants(*estimate_)) {
     head();
     j.Key("cell").Int(d.estimate->cell).Key("u").Num(d.estimate->point.u).Key("v").Num(d.estimate->point.v);
     j.Key("confidence").Num(d.estimate->confidence).Key("probs").Nums(d.estimate->probs).Close();
@@ -172,19 +172,19 @@ void LoopStreams::Step(const StepData& d) {
     for (const std::string& n : joints_) j.Str(n);
     j.CloseArray();
   };
-  if (d.joints != nullptr) {
+  if (d.joints != nullptr && bus.Wants(*joint_states_)) {
     head();
     names();
     j.Key("position").Nums(d.joints->position).Key("velocity").Nums(d.joints->velocity).Close();
     bus.Publish(*joint_states_, now, j.str());
   }
-  if (d.action != nullptr) {
+  if (d.action != nullptr && bus.Wants(*action_)) {
     head();
     names();
     j.Key("policy").Nums(d.policy_action ? *d.policy_action : *d.action).Key("action").Nums(*d.action).Close();
     bus.Publish(*action_, now, j.str());
   }
-  if (d.observation != nullptr) {
+  if (d.observation != nullptr && bus.Wants(*observation_)) {
     head();
     j.Key("parts").Open();
     size_t at = 0;
@@ -196,7 +196,7 @@ void LoopStreams::Step(const StepData& d) {
     j.Close().Close();
     bus.Publish(*observation_, now, j.str());
   }
-  if (d.outcome != nullptr) {
+  if (d.outcome != nullptr && bus.Wants(*reward_)) {
     double total = 0;
     for (double r : d.outcome->rewards) total += r;
     head();

@@ -69,7 +69,7 @@ class EvaluateStage : public Stage {
     std::vector<ImagePoint> demo_path;
     if (demo) demo_path = demo->has_truth ? demo->truth : demo->estimate;
     const int64_t steps = layout.episode_steps;
-    // save_episodes: every step as a dataset row, for `mimic export lerobot` (episodes/README:
+    // save_episodes: every step as a dataset row, for `mimic export lerobot` (episode_recorder.h:
     // a mimic dataset of the frames before each action, steps.csv, episodes.json).
     std::unique_ptr<EpisodeRecorder> recorder;
     if (p.GetBool("save_episodes")) {

@@ -15,6 +15,7 @@ add_library(mimic_host STATIC
   host/run_folder.cc
   host/runner.cc
   host/stage.cc
+  host/streams.cc
   host/text.cc
   host/validate.cc
   host/watchdog.cc
@@ -31,10 +32,14 @@ if(MIMIC_MPI)
   target_link_libraries(mimic_host PRIVATE MPI::MPI_CXX)
 endif()
 
+find_package(JPEG REQUIRED)  # the camera streams' frames (workflow/jpeg.h)
 add_library(mimic_workflow STATIC
   workflow/augment.cc
   workflow/episode_loop.cc
+  workflow/episode_recorder.cc
+  workflow/jpeg.cc
   workflow/loop_stage.cc
+  workflow/loop_streams.cc
   workflow/labeling.cc
   workflow/overlay.cc
   workflow/plot.cc
@@ -56,11 +61,48 @@ target_compile_definitions(mimic_workflow PRIVATE
   MIMIC_PLUGIN_DIR_FROM_BIN="${MIMIC_PLUGIN_DIR_FROM_BIN}")
 target_link_libraries(mimic_workflow
   PUBLIC mimic_host opencv_core opencv_imgproc
-  PRIVATE ${CMAKE_DL_LIBS})
+  PRIVATE JPEG::JPEG ${CMAKE_DL_LIBS})
+
+# The stream bus's sinks (core/streams): the MCAP recording (zstd chunks, zlib's CRC32) and the
+# Foxglove live view (Boost.Beast, header-only in Debian's libboost-dev).
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(ZSTD REQUIRED IMPORTED_TARGET libzstd)
+find_package(ZLIB REQUIRED)
+add_library(mimic_streams STATIC
+  streams/foxglove_server.cc
+  streams/mcap_writer.cc
+  streams/run_streams.cc
+)
+target_include_directories(mimic_streams PUBLIC "${CMAKE_CURRENT_SOURCE_DIR}")
+target_link_libraries(mimic_streams
+  PUBLIC mimic_host
+  PRIVATE PkgConfig::ZSTD ZLIB::ZLIB Boost::headers Threads::Threads)
+
+# `mimic export lerobot` (core/export): a small Parquet writer, MP4 through libavcodec. The
+# encoder is a module loaded when a video is written (like mimic_highgui): FFmpeg's libraries
+# linked into the host would add ~300 ms to every `mimic` start.
+pkg_check_modules(FFMPEG REQUIRED IMPORTED_TARGET libavcodec libavformat libavutil libswscale)
+add_library(mimic_export STATIC
+  export/lerobot_export.cc
+  export/mp4_writer.cc
+  export/parquet_writer.cc
+)
+target_include_directories(mimic_export PUBLIC "${CMAKE_CURRENT_SOURCE_DIR}")
+target_compile_definitions(mimic_export PRIVATE MIMIC_PLUGIN_DIR_FROM_BIN="${MIMIC_PLUGIN_DIR_FROM_BIN}")
+target_link_libraries(mimic_export PUBLIC mimic_host opencv_core PRIVATE ${CMAKE_DL_LIBS})
+add_library(mimic_video MODULE export/video_module.cc)
+target_include_directories(mimic_video PRIVATE "${CMAKE_CURRENT_SOURCE_DIR}")
+target_link_libraries(mimic_video PRIVATE mimic::sdk opencv_core PkgConfig::FFMPEG)
+set_target_properties(mimic_video PROPERTIES
+  PREFIX "lib"
+  LIBRARY_OUTPUT_DIRECTORY "${PROJECT_BINARY_DIR}/${CMAKE_INSTALL_LIBDIR}/mimic"
+  CXX_VISIBILITY_PRESET hidden
+  INSTALL_RPATH "$ORIGIN/..")
+install(TARGETS mimic_video LIBRARY DESTINATION "${CMAKE_INSTALL_LIBDIR}/mimic")
 
 # What the tests and benchmarks link: both halves.
 add_library(mimic_core INTERFACE)
-target_link_libraries(mimic_core INTERFACE mimic_workflow mimic_host)
+target_link_libraries(mimic_core INTERFACE mimic_workflow mimic_streams mimic_export mimic_host)
 
 # The HighGUI window of `mimic label` and `mimic record --preview`: a module the host loads only
 # when it opens a window, so that no other command pays for Qt at start-up.
@@ -79,5 +121,6 @@ target_link_libraries(mimic_cli PUBLIC mimic_core CLI11::CLI11)
 
 add_executable(mimic cli/main.cc)
 target_link_libraries(mimic PRIVATE mimic_cli mimic_core CLI11::CLI11)
+add_dependencies(mimic mimic_video)
 set_target_properties(mimic PROPERTIES INSTALL_RPATH "$ORIGIN/${MIMIC_LIB_FROM_BIN}")
 install(TARGETS mimic RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

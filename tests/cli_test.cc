@@ -489,6 +489,36 @@ TEST(Cli, SigkillAtRandomMomentsThenResumeFinishesTheRun) {
   fs::remove_all(d);
 }
 
+// A run resumed after train_estimator finished: the stage is skipped, and the estimator gets its
+// trained weights back, so the stage after it measures what the uninterrupted run measured (it
+// measured an untrained network before: issue 20's "a resumed run gives the same result").
+TEST(Cli, AResumeAfterTrainEstimatorGivesTheLaterStagesTheTrainedWeights) {
+  const fs::path d = TempDir("resume_weights");
+  std::ofstream(d / "p.yaml") << mimic::test::LearnPipeline(30, 300);
+  const std::string pipeline = (d / "p.yaml").string(), run = (d / "run").string();
+  ASSERT_EQ(Mimic("run " + pipeline + " --run-dir " + run + " -q").status, 0);
+  nlohmann::json j;
+  {
+    std::ifstream in(d / "run/summary.json");
+    j = nlohmann::json::parse(in);
+  }
+  const double whole = j["stages"][2]["metrics"]["cell_accuracy"].get<double>();
+  EXPECT_GT(whole, 0.8);
+  // As if the run had stopped before its last stage.
+  j["stages"][2]["status"] = "pending";
+  j["stages"][2].erase("metrics");
+  j["status"] = "stopped";
+  std::ofstream(d / "run/summary.json") << j.dump(2);
+  const Result r = Mimic("run " + pipeline + " --resume " + run);
+  ASSERT_EQ(r.status, 0) << r.output;
+  EXPECT_THAT(r.output, HasSubstr("has its trained weights again"));
+  std::ifstream in(d / "run/summary.json");
+  const auto resumed = nlohmann::json::parse(in);
+  EXPECT_EQ(resumed["status"], "ok");
+  EXPECT_EQ(resumed["stages"][2]["metrics"]["cell_accuracy"].get<double>(), whole);
+  fs::remove_all(d);
+}
+
 TEST(Cli, AStalledPluginEndsTheRunWithTheRobotsStoppedAndTheSummaryWritten) {
   const fs::path d = TempDir("stall");
   std::ofstream(d / "p.yaml") << R"(name: stall

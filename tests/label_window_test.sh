@@ -17,29 +17,46 @@ YAML
 "$mimic" record "$work/p.yaml" -o "$work/rec" --frames 5 > /dev/null
 printf 'file,u,v,cell,kind,source\n' > "$work/rec/labels.csv"   # as a webcam recording: no labels
 
-cat > "$work/drive.sh" <<EOF2
+cat > "$work/drive.sh" <<'EOF2'
 set -eu
+mimic="$1"
+work="$2"
 "$mimic" label "$work/rec" --view-size 320 > "$work/out.txt" 2>&1 &
-pid=\$!
-w=""
-for i in \$(seq 100); do
-  w=\$(xdotool search --name "mimic label" 2>/dev/null | head -1 || true)
-  [ -n "\$w" ] && break
+pid=$!
+# The label window, looked up again before every action: HighGUI may replace the first window it
+# maps (an event sent to the old id fails with BadWindow), so each action is retried on a fresh id.
+window() { xdotool search --onlyvisible --name "mimic label" 2>/dev/null | tail -1 || true; }
+act() {  # act VERB X Y | act key K: one xdotool action on the window, retried
+  for attempt in 1 2 3 4 5; do
+    w=$(window)
+    if [ -n "$w" ]; then
+      if [ "$1" = click ]; then
+        xdotool mousemove --window "$w" "$2" "$3" click 1 && return 0
+      else
+        xdotool key --window "$w" "$2" && return 0
+      fi
+    fi
+    sleep 0.3
+  done
+  echo "xdotool $* failed 5 times"; kill $pid; exit 1
+}
+for i in $(seq 100); do
+  [ -n "$(window)" ] && break
   sleep 0.1
 done
-[ -n "\$w" ] || { echo "no window appeared"; kill \$pid; exit 1; }
+[ -n "$(window)" ] || { echo "no window appeared"; kill $pid; exit 1; }
 sleep 0.5
 # The view is 320x240 (80x60 enlarged 4x): click at (80, 180) = (0.25, 0.75) of frame 1.
-xdotool mousemove --window "\$w" 80 180 click 1
+act click 80 180
 sleep 0.3
-xdotool key --window "\$w" s      # frame 2: not in the frame
+act key s      # frame 2: not in the frame
 sleep 0.3
-xdotool mousemove --window "\$w" 240 60 click 1   # frame 3 at (0.75, 0.25)
+act click 240 60   # frame 3 at (0.75, 0.25)
 sleep 0.3
-xdotool key --window "\$w" q
-wait \$pid
+act key q
+wait $pid
 EOF2
-timeout 90 xvfb-run -a bash "$work/drive.sh"
+timeout 90 xvfb-run -a bash "$work/drive.sh" "$mimic" "$work"
 cat "$work/out.txt"
 grep -q "5 frames; hand 2 labelled, 1 absent" "$work/out.txt"
 # The clicks landed where they were made (u, v within half a view pixel).

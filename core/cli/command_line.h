@@ -11,6 +11,7 @@
 #include <CLI/CLI.hpp>
 
 #include "host/runner.h"
+#include "streams/run_streams.h"
 #include "workflow/recording.h"
 
 namespace mimic {
@@ -65,6 +66,7 @@ struct CommandLine {
   Globals g;
   std::filesystem::path run_file, resume_dir;
   RunOptions run_options;
+  RunStreamOptions stream_options;  // --live, --record-mcap
   std::string seed_text;
   std::vector<std::filesystem::path> check_files;
   bool check_build = false;
@@ -74,8 +76,10 @@ struct CommandLine {
   bool inspect_json = false;
   RecordArgs record_args;
   LabelArgs label_args;
+  std::filesystem::path export_source, export_out;  // mimic export lerobot SOURCE -o OUT
   CLI::App *run = nullptr, *check = nullptr, *plugins = nullptr, *inspect = nullptr, *record = nullptr,
            *label = nullptr;
+  CLI::App *exporter = nullptr, *export_lerobot = nullptr;
 };
 
 }  // namespace mimic

@@ -32,6 +32,8 @@
 #include "host/runner.h"
 #include "host/text.h"
 #include "host/validate.h"
+#include "export/lerobot_export.h"
+#include "streams/run_streams.h"
 
 namespace {
 
@@ -295,18 +297,35 @@ int main(int argc, char** argv) {
       const std::unique_ptr<Job> job = JoinJob();
       run_options.collective = job.get();
       if (job && job->rank() != 0) Progress::SetQuiet(true);  // the console's progress is rank 0's
+      // The streams (MCAP recording, live view) are rank 0's, as the run folder is.
+      std::optional<RunStreams> streams;
+      if (!job || job->rank() == 0) {
+        RunStreamOptions stream_options = cl.stream_options;
+        stream_options.record_mcap = stream_options.record_mcap || pipeline.spec.record_mcap;
+        streams.emplace(stream_options);  // the live view listens from here on
+        run_options.open_streams = [&streams](const fs::path& dir) { streams->Open(dir); };
+      }
       int status = kExitFailed;
       try {
         status = RunPipeline(pipeline, run_options);
       } catch (const std::exception& e) {
+        if (streams) streams->Close();
         if (!job) throw;
         spdlog::error("rank {}: {}", job->rank(), e.what());
         job->ReportFailure(e.what());
         job->End(StopRequested() ? kExitStopped : kExitFailed);
       }
+      if (streams) streams->Close();
       if (g_signal != 0) spdlog::warn("stopped by signal {}", static_cast<int>(g_signal));
       if (job) job->End(status);
       return status;
+    }
+    if (*cl.exporter) {
+      g_cooperative = 1;
+      const LeRobotExportResult r = ExportLeRobot(cl.export_source, cl.export_out);
+      std::cout << cl.export_out.string() << ": LeRobotDataset v3.0, " << r.episodes << " episodes, " << r.frames
+                << " frames" << (r.video ? ", video" : "") << " (from " << r.episodes_dir.string() << ")\n";
+      return StopRequested() ? kExitStopped : kExitOk;
     }
     if (*record || *label) {
       g_cooperative = 1;

@@ -13,6 +13,7 @@
 
 #include <mimic/files.h>
 #include "run_folder.h"
+#include "streams.h"
 #include "watchdog.h"
 
 #ifndef MIMIC_VERSION_STRING
@@ -187,6 +188,10 @@ int RunFollower(const ValidatedPipeline& pipeline, const Collective& job) {
     artifacts = m.at("artifacts").get<std::map<std::string, std::string>>();
     const size_t i = m.at("stage").get<size_t>();
     const ResolvedStage& s = pipeline.stages.at(i);
+    if (m.at("action") == "restore") {  // a stage rank 0 skipped: what it left, put back here too
+      s.info->restore(s.params, components, artifacts);
+      continue;
+    }
     StageResult result;
     StageContext context{s.name, s.params, s.seed, run_dir / m.at("folder").get<std::string>(), components,
                          result, artifacts, m.at("resuming").get<bool>(), job};
@@ -246,6 +251,7 @@ int RunPipeline(const ValidatedPipeline& pipeline, const RunOptions& options) {
     spdlog::info("MPI job of {} ranks; this is rank 0 (pid {}), the others log to log.rank<N>.txt", job.size(), ::getpid());
     summary["ranks"] = job.size();
   }
+  if (options.open_streams) options.open_streams(run.dir());
 
   const nlohmann::json previous = resume ? summary.value("stages", nlohmann::json::array())
                                                  : nlohmann::json::array();
@@ -309,11 +315,23 @@ int RunPipeline(const ValidatedPipeline& pipeline, const RunOptions& options) {
       nlohmann::json& entry = summary["stages"][i];
       if (resume && entry.value("status", "") == "ok") {
         const nlohmann::json kept = entry.value("artifacts", nlohmann::json::object());
+        std::map<std::string, std::string> own;
         for (const auto& item : kept.items()) {
           if (!item.value().is_string()) continue;
-          artifacts[item.key()] = FromRunFolder(run.dir(), item.value().get<std::string>());
+          own[item.key()] = artifacts[item.key()] = FromRunFolder(run.dir(), item.value().get<std::string>());
         }
         spdlog::info("stage {}/{}: {} finished before; skipped", i + 1, pipeline.stages.size(), s.name);
+        if (s.info->restore) {  // what it left in the components, put back (on every rank)
+          if (job.size() > 1) {
+            std::string message = nlohmann::json({{"action", "restore"}, {"stage", i}, {"artifacts", own}}).dump();
+            job.Broadcast(message);
+          }
+          try {
+            s.info->restore(s.params, components, own);
+          } catch (const std::exception& e) {
+            throw Error("stage '" + s.name + "' (" + s.info->name + "), finished before: putting back what it left: " + e.what());
+          }
+        }
         continue;
       }
       const bool resuming = resume && entry.value("status", "pending") != "pending";
@@ -333,6 +351,7 @@ int RunPipeline(const ValidatedPipeline& pipeline, const RunOptions& options) {
       spdlog::info("stage {}/{}: {} ({}){}", i + 1, pipeline.stages.size(), s.name, s.info->name,
                    resuming ? ", resuming" : "");
       const auto start = std::chrono::steady_clock::now();
+      StreamBus::Global().SetStage(s.name);
       try {
         s.info->factory()->Run(context);
       } catch (const std::exception& e) {

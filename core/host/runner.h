@@ -3,6 +3,7 @@
 #pragma once
 
 #include <filesystem>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -28,6 +29,9 @@ struct RunOptions {
   // folder, its log and summary.json; the others write only their shard log (log.rank<N>.txt),
   // run the stages marked `collective` with rank 0 and wait while it runs the others.
   const Collective* collective = nullptr;
+  // Called once the run folder exists, before any component is built: attaches the run's stream
+  // sinks (MCAP recording, live view) to StreamBus::Global(). The caller closes them after.
+  std::function<void(const std::filesystem::path& run_dir)> open_streams;
 };
 
 // Builds every component of `pipeline` into `out`, in order. Throws mimic::Error naming the

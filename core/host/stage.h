@@ -65,6 +65,10 @@ struct StageInfo {
   // Optional, once the components are built and before any stage runs (`mimic run`, `mimic
   // check --build`): what the built components tell (a robot's command kind, its joints).
   std::function<std::vector<ParamProblem>(const Params&, ComponentSet&)> ready;
+  // Optional, on `--resume`: a stage that finished before is skipped, and this puts back what it
+  // left in the built components, from the artifacts it recorded (train_estimator: its best
+  // weights into the estimator), so that later stages see what a run never stopped would.
+  std::function<void(const Params&, ComponentSet&, const std::map<std::string, std::string>& artifacts)> restore;
   // Under `mpirun -np N`: true, the stage runs on every rank at once and shares its work through
   // StageContext::collective (train_estimator, train_policy); false, it runs on rank 0 while the
   // other ranks wait (collect, demonstrate, evaluate, ...).

@@ -19,6 +19,7 @@
 
 #include "host/component_set.h"
 #include "host/watchdog.h"
+#include "workflow/loop_streams.h"
 
 namespace mimic {
 
@@ -46,6 +47,13 @@ struct StepView {
   const Frame* frame = nullptr;        // with a camera
   const Estimate* estimate = nullptr;  // with an estimator
   double reward = 0;
+  // The step as a dataset row (LeRobot's alignment): what was seen and the joints before the
+  // action, the action applied, and whether the episode ends here.
+  const Frame* frame_before = nullptr;        // with a camera
+  const JointState* joints_before = nullptr;
+  const std::vector<double>* action = nullptr;
+  bool done = false;
+  bool success = false;                       // the task reported success at this step
 };
 
 struct EpisodeResult {
@@ -104,6 +112,7 @@ class EpisodeLoop {
   int grid_ = 0;
   TaskLayout layout_;
   std::unique_ptr<Watchdog> watchdog_;
+  std::unique_ptr<LoopStreams> streams_;  // what each step shows on the stream bus
   // What the watchdog and the messages call each call ("camera 'cam' (sim_camera): Grab").
   std::string grab_, locate_, act_, perturb_, apply_, state_, update_, observe_, step_;
 };

@@ -341,6 +341,16 @@ StageInfo TrainEstimatorStageInfo() {
   s.Bool("onnx", true, "also write the best model as model.onnx (and model.onnx.yaml: the onnx_estimator parameters that run it), if the estimator can export itself");
   info.factory = [] { return std::make_unique<TrainEstimatorStage>(); };
   info.collective = true;  // under mpirun: data-parallel over the ranks
+  // On --resume after it finished: the estimator gets its best weights back (the stage's last act).
+  info.restore = [](const Params& p, ComponentSet& components, const std::map<std::string, std::string>& artifacts) {
+    const auto it = artifacts.find("weights");
+    if (it == artifacts.end()) return;
+    const std::string name = p.GetString("estimator");
+    auto* trainable = dynamic_cast<TrainableEstimator*>(&components.Get<PositionEstimator>(name));
+    if (trainable == nullptr) return;
+    trainable->LoadWeights(it->second);
+    spdlog::info("train_estimator: estimator '{}' has its trained weights again ({})", name, it->second);
+  };
   return info;
 }
 

@@ -5,6 +5,8 @@
 // built by the host's own code from a pipeline, as `mimic run` does.
 #include <benchmark/benchmark.h>
 
+#include "bench_world.h"
+
 #include <filesystem>
 #include <fstream>
 #include <memory>
@@ -22,46 +24,9 @@ namespace {
 
 namespace fs = std::filesystem;
 
-struct World {
-  Registry registry;
-  ValidatedPipeline pipeline;
-  ComponentSet components;
-  Demonstration demo;
-};
+using bench::World;
 
-// The components of configs/push_button_6dof.yaml (six joints: the heavier case; push_button.yaml
-// controls two), the policy's camera and networks, and a straight
-// 150-step demonstration.
-std::unique_ptr<World> MakeWorld() {
-  auto w = std::make_unique<World>();
-  const fs::path dir = fs::temp_directory_path() / "mimic_loop_bench";
-  fs::create_directories(dir);
-  std::ofstream(dir / "p.yaml") << "name: loop_bench\nseed: 1\ncomponents:\n"
-                                   "  arm: {interface: robot, plugin: bullet_arm, params: {urdf: "
-                                << MIMIC_SOURCE_DIR
-                                << "/configs/urdf/mimic_arm.urdf, initial: [0.0, 0.5, 1.2, 0.0, 0.9, 0.0]}}\n"
-                                   "  camera: {interface: camera, plugin: sim_camera, params: {scene: arm, noise: 3.0}}\n"
-                                   "  cnn: {interface: estimator, plugin: imitation_cnn, params: {grid: 5}}\n"
-                                   "  ddpg: {interface: policy, plugin: ddpg, params: {actor_hidden: [128, 128], "
-                                   "critic_hidden: [128, 128], batch: 128, warmup: 200}}\n"
-                                   "  heuristic: {interface: explorer, plugin: heuristic}\n"
-                                   "  imitate: {interface: task, plugin: imitate}\n"
-                                   "stages:\n  - stage: preview\n    params: {camera: camera}\n";
-  std::vector<Diagnostic> d;
-  PipelineSpec spec = ParsePipelineFile(dir / "p.yaml", d);
-  RegisterWorkflowStages();
-  w->registry.Scan({{MIMIC_PLUGIN_DIR, "built-in"}});
-  if (d.empty()) d = Validate(spec, w->registry, &w->pipeline);
-  if (!d.empty()) throw Error(FormatDiagnostic(d[0]));
-  BuildComponents(w->pipeline, w->components);
-  w->demo.grid = 5;
-  for (int t = 0; t <= 150; ++t) {
-    w->demo.stamp_s.push_back(t / 30.0);
-    w->demo.estimate.push_back({0.3 + 0.4 * t / 150.0, 0.6});
-    w->demo.confidence.push_back(1.0);
-  }
-  return w;
-}
+std::unique_ptr<World> MakeWorld() { return bench::MakeWorld("loop_bench", "initial: [0.0, 0.5, 1.2, 0.0, 0.9, 0.0]"); }
 
 void RunLoop(benchmark::State& state, bool learn, bool explore) {
   auto w = MakeWorld();

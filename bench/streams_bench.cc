@@ -10,6 +10,8 @@
 // the live view's own thread and the viewer are not in it. Run with LP_NUM_THREADS=0.
 #include <benchmark/benchmark.h>
 
+#include "bench_world.h"
+
 #include <atomic>
 #include <filesystem>
 #include <fstream>
@@ -40,44 +42,9 @@ namespace fs = std::filesystem;
 namespace beast = boost::beast;
 namespace net = boost::asio;
 
-struct World {
-  Registry registry;
-  ValidatedPipeline pipeline;
-  ComponentSet components;
-  Demonstration demo;
-};
+using bench::World;
 
-std::unique_ptr<World> MakeWorld() {
-  auto w = std::make_unique<World>();
-  const fs::path dir = fs::temp_directory_path() / "mimic_streams_bench";
-  fs::create_directories(dir);
-  std::ofstream(dir / "p.yaml") << "name: streams_bench\nseed: 1\ncomponents:\n"
-                                   "  arm: {interface: robot, plugin: bullet_arm, params: {urdf: "
-                                << MIMIC_SOURCE_DIR
-                                << "/configs/urdf/mimic_arm.urdf, joints: [shoulder_yaw, shoulder_pitch], "
-                                   "hold: [1.87, 0.0, 0.70, 0.0], initial: [-0.78, -0.43]}}\n"
-                                   "  camera: {interface: camera, plugin: sim_camera, params: {scene: arm, noise: 3.0}}\n"
-                                   "  cnn: {interface: estimator, plugin: imitation_cnn, params: {grid: 5}}\n"
-                                   "  ddpg: {interface: policy, plugin: ddpg, params: {actor_hidden: [128, 128], "
-                                   "critic_hidden: [128, 128], batch: 128, warmup: 200}}\n"
-                                   "  heuristic: {interface: explorer, plugin: heuristic}\n"
-                                   "  imitate: {interface: task, plugin: imitate}\n"
-                                   "stages:\n  - stage: preview\n    params: {camera: camera}\n";
-  std::vector<Diagnostic> d;
-  PipelineSpec spec = ParsePipelineFile(dir / "p.yaml", d);
-  RegisterWorkflowStages();
-  w->registry.Scan({{MIMIC_PLUGIN_DIR, "built-in"}});
-  if (d.empty()) d = Validate(spec, w->registry, &w->pipeline);
-  if (!d.empty()) throw Error(FormatDiagnostic(d[0]));
-  BuildComponents(w->pipeline, w->components);
-  w->demo.grid = 5;
-  for (int t = 0; t <= 150; ++t) {
-    w->demo.stamp_s.push_back(t / 30.0);
-    w->demo.estimate.push_back({0.3 + 0.4 * t / 150.0, 0.6});
-    w->demo.confidence.push_back(1.0);
-  }
-  return w;
-}
+std::unique_ptr<World> MakeWorld() { return bench::MakeWorld("streams_bench", "joints: [shoulder_yaw, shoulder_pitch], hold: [1.87, 0.0, 0.70, 0.0], initial: [-0.78, -0.43]"); }
 
 // A viewer on its own thread: connects, subscribes to every channel advertised, reads all.
 class Viewer {

@@ -16,6 +16,8 @@
 
 #include <nlohmann/json.hpp>
 
+#include "shell.h"
+
 namespace {
 
 using ::testing::HasSubstr;
@@ -24,21 +26,9 @@ namespace fs = std::filesystem;
 
 const std::string kUrdf = std::string(MIMIC_SOURCE_DIR) + "/tests/data/urdf/";
 
-struct Result {
-  int status = -1;
-  std::string output;
-};
+using mimic::test::Result;
 
-Result Mimic(const std::string& args) {
-  Result r;
-  FILE* pipe = ::popen((std::string(MIMIC_EXE) + " " + args + " 2>&1").c_str(), "r");
-  char buf[4096];
-  size_t n;
-  while ((n = std::fread(buf, 1, sizeof buf, pipe)) > 0) r.output.append(buf, n);
-  const int raw = ::pclose(pipe);
-  r.status = WIFEXITED(raw) ? WEXITSTATUS(raw) : 128 + WTERMSIG(raw);
-  return r;
-}
+Result Mimic(const std::string& args) { return mimic::test::Shell(std::string(MIMIC_EXE) + " " + args + " 2>&1"); }
 
 // A fresh folder with `yaml` written to p.yaml in it.
 fs::path Pipeline(const std::string& yaml) {

@@ -85,6 +85,29 @@ void PlainString(std::string& s, const std::string& v) {
   s += v;
 }
 
+void PlainValue(std::string& s, float v) { Plain(s, v); }
+void PlainValue(std::string& s, const std::string& v) { PlainString(s, v); }
+
+// A LIST column's levels and values: repetition 0 opens a row, 1 continues it; an empty list is
+// one level entry (definition 0) with no value.
+template <typename ColumnT, typename Row>
+void FillList(ColumnT& c, const std::vector<Row>& rows) {
+  for (const Row& row : rows) {
+    if (row.empty()) {
+      c.repetition.push_back(0);
+      c.definition.push_back(0);
+      ++c.num_values;
+    }
+    for (size_t k = 0; k < row.size(); ++k) {
+      c.repetition.push_back(k == 0 ? 0 : 1);
+      c.definition.push_back(1);
+      PlainValue(c.values, row[k]);
+      ++c.num_values;
+    }
+  }
+  c.rows = int64_t(rows.size());
+}
+
 // The RLE/bit-packed hybrid of levels 0 or 1 (bit width 1), as runs, with its 4-byte length.
 std::string Levels(const std::vector<uint8_t>& levels) {
   std::string runs;
@@ -166,39 +189,13 @@ void ParquetWriter::String(const std::string& name, const std::vector<std::strin
 
 void ParquetWriter::FloatList(const std::string& name, const std::vector<std::vector<float>>& values) {
   Column c = Make(name, kFloat, false, true);
-  for (const auto& row : values) {
-    if (row.empty()) {  // an empty list: one level entry, no value
-      c.repetition.push_back(0);
-      c.definition.push_back(0);
-      ++c.num_values;
-    }
-    for (size_t k = 0; k < row.size(); ++k) {
-      c.repetition.push_back(k == 0 ? 0 : 1);
-      c.definition.push_back(1);
-      Plain(c.values, row[k]);
-      ++c.num_values;
-    }
-  }
-  c.rows = int64_t(values.size());
+  FillList(c, values);
   Add(std::move(c));
 }
 
 void ParquetWriter::StringList(const std::string& name, const std::vector<std::vector<std::string>>& values) {
   Column c = Make(name, kByteArray, true, true);
-  for (const auto& row : values) {
-    if (row.empty()) {
-      c.repetition.push_back(0);
-      c.definition.push_back(0);
-      ++c.num_values;
-    }
-    for (size_t k = 0; k < row.size(); ++k) {
-      c.repetition.push_back(k == 0 ? 0 : 1);
-      c.definition.push_back(1);
-      PlainString(c.values, row[k]);
-      ++c.num_values;
-    }
-  }
-  c.rows = int64_t(values.size());
+  FillList(c, values);
   Add(std::move(c));
 }
 

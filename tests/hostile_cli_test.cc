@@ -5,6 +5,7 @@
 
 #include <signal.h>
 #include <sys/stat.h>
+#include <sys/sysmacros.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -360,6 +361,163 @@ TEST_F(Hostile, AMissingPluginPathWarns) {
   const Result r = Mimic("plugins --plugin-path /nonexistent/plugins");
   EXPECT_EQ(r.status, 0);
   EXPECT_THAT(r.output, HasSubstr("--plugin-path /nonexistent/plugins: does not exist"));
+}
+
+// --- the third round: a hostile tester against the second round's fixes ------------------------
+
+TEST_F(Hostile, ARegistryCacheThatIsNotMimicsOwnFileIsLeftAlone) {
+  // A FIFO, a folder, a user's file, and (as root) a device node of the test's own: each stays
+  // what it was, and the warning names it. Before, each was replaced by a JSON file (as root,
+  // MIMIC_REGISTRY_CACHE=/dev/urandom replaced the system's /dev/urandom).
+  const fs::path fifo = d_ / "fifo", folder = d_ / "folder", notes = d_ / "notes.txt", dev = d_ / "null";
+  ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
+  fs::create_directories(folder);
+  std::ofstream(notes) << "my notes\n";
+  const bool have_dev = ::geteuid() == 0 && ::mknod(dev.c_str(), S_IFCHR | 0666, makedev(1, 3)) == 0;
+  for (const fs::path& cache : {fifo, folder, notes, dev}) {
+    if (cache == dev && !have_dev) continue;
+    const Result r = Mimic("plugins", "MIMIC_REGISTRY_CACHE=" + cache.string());
+    EXPECT_EQ(r.status, 0) << r.output;
+    EXPECT_THAT(r.output, HasSubstr("registry cache " + cache.string())) << r.output;
+    EXPECT_THAT(r.output, HasSubstr("pattern_camera"));  // the plugins are listed all the same
+  }
+  struct stat st {};
+  ASSERT_EQ(::stat(fifo.c_str(), &st), 0);
+  EXPECT_TRUE(S_ISFIFO(st.st_mode));
+  EXPECT_TRUE(fs::is_directory(folder));
+  EXPECT_EQ(ReadText(notes), "my notes\n");
+  if (have_dev) {
+    ASSERT_EQ(::stat(dev.c_str(), &st), 0);
+    EXPECT_TRUE(S_ISCHR(st.st_mode));
+  }
+  // A symlink to mimic's own cache keeps the link; the file it names is the one written.
+  fs::create_directories(d_ / "real");
+  fs::create_symlink(d_ / "real/cache.json", d_ / "link.json");
+  EXPECT_EQ(Mimic("plugins", "MIMIC_REGISTRY_CACHE=" + (d_ / "link.json").string()).status, 0);
+  EXPECT_TRUE(fs::is_symlink(d_ / "link.json"));
+  EXPECT_THAT(ReadText(d_ / "real/cache.json"), HasSubstr("\"libraries\""));
+}
+
+TEST_F(Hostile, ARunDirOrResumeFolderHoldingTheUsersFilesIsRefused) {
+  const std::string p = Write("p.yaml", kPreview);
+  fs::create_directories(d_ / "mine/01_preview");
+  std::ofstream(d_ / "mine/notes.txt") << "mine\n";
+  Result r = Mimic("run " + p + " --run-dir " + (d_ / "mine").string());
+  EXPECT_EQ(r.status, 2) << r.output;
+  EXPECT_THAT(r.output, HasSubstr("holds 'notes.txt', which no mimic run wrote"));
+  EXPECT_EQ(ReadText(d_ / "mine/notes.txt"), "mine\n");
+  EXPECT_FALSE(fs::exists(d_ / "mine/pipeline.yaml"));
+  // --resume on a folder that holds no run (a dataset, say) is refused the same way.
+  std::ofstream(d_ / "mine/manifest.json") << "{}";
+  r = Mimic("run " + p + " --resume " + (d_ / "mine").string());
+  EXPECT_EQ(r.status, 2) << r.output;
+  EXPECT_THAT(r.output, HasSubstr("--resume needs the folder of a run"));
+  EXPECT_FALSE(fs::exists(d_ / "mine/summary.json"));
+  // An empty folder is a new run's; a run's own folder resumes (files the user added stay).
+  fs::create_directories(d_ / "empty");
+  r = Mimic("run " + p + " --run-dir " + (d_ / "empty").string());
+  ASSERT_EQ(r.status, 0) << r.output;
+  std::ofstream(d_ / "empty/my_note.txt") << "note\n";
+  r = Mimic("run " + p + " --resume " + (d_ / "empty").string());
+  EXPECT_EQ(r.status, 0) << r.output;
+  EXPECT_EQ(ReadText(d_ / "empty/my_note.txt"), "note\n");
+}
+
+TEST_F(Hostile, RunsLatestThatIsTheUsersFileIsLeftAlone) {
+  const std::string p = Write("p.yaml", kPreview);
+  fs::create_directories(d_ / "runs");
+  std::ofstream(d_ / "runs/latest") << "mine\n";
+  Result r = Mimic("run " + p + " --runs " + (d_ / "runs").string());
+  EXPECT_EQ(r.status, 0) << r.output;
+  EXPECT_THAT(r.output, HasSubstr("latest: not a link mimic made (a file): left alone"));
+  EXPECT_EQ(ReadText(d_ / "runs/latest"), "mine\n");
+  fs::remove(d_ / "runs/latest");
+  r = Mimic("run " + p + " --runs " + (d_ / "runs").string());
+  ASSERT_EQ(r.status, 0) << r.output;
+  ASSERT_TRUE(fs::is_symlink(d_ / "runs/latest"));
+  EXPECT_TRUE(fs::exists(d_ / "runs/latest/summary.json"));
+}
+
+TEST_F(Hostile, MoreCommandLineMistakesExitTwoAndNameWhatIsWrong) {
+  const std::string p = Write("p.yaml", kPreview);
+  const std::string file = Write("notes.txt", "x\n");
+  struct Case {
+    std::string args, says;
+  };
+  const Case cases[] = {
+      {"run " + p + " --runs " + file, "is not a folder; --runs names the folder"},
+      {"run " + p + " --runs ''", "--runs is empty"},
+      {"run " + p + " --live 0 --live-address 999.1.1.1", "'999.1.1.1' is not an IP address"},
+      {"run " + p + " --seed ''", "must be an integer from 0 to 18446744073709551615, got ''"},
+      {"export csv " + d_.string() + " -o " + (d_ / "x").string(), "unknown export format 'csv'"},
+      {"-x plugins", "unknown option '-x' before the command"},
+      {"record " + p + " -o " + (d_ / "rec").string() + " --frames abc", "'abc' is not an integer"},
+      {"record " + p + " -o " + (d_ / "rec").string() + " --frames 99999999999999999999",
+       "must be an integer from 0 to 1000000000000"},
+      {"plugins --pipeline " + (d_ / "none.yaml").string(), "cannot read the pipeline: does not exist"},
+  };
+  for (const Case& c : cases) {
+    const Result r = Mimic(c.args);
+    EXPECT_EQ(r.status, 2) << c.args << ": " << r.output;
+    EXPECT_THAT(r.output, HasSubstr(c.says)) << c.args;
+  }
+  EXPECT_FALSE(fs::exists(d_ / "rec"));
+}
+
+TEST_F(Hostile, APipelineThatIsNotUtf8OrHoldsANulIsRefusedAtCheck) {
+  Result r = Mimic("check " + Write("a.yaml", std::string("name: pre\xff\xfeview\n") + kPreview));
+  EXPECT_EQ(r.status, 2) << r.output;
+  EXPECT_THAT(r.output, HasSubstr("a.yaml:1:10: error: the byte 0xFF is not UTF-8 text"));
+  r = Mimic("check " + Write("b.yaml", std::string(kPreview) + "# \xc3\x28\n"));  // a broken sequence
+  EXPECT_EQ(r.status, 2) << r.output;
+  EXPECT_THAT(r.output, HasSubstr("the byte 0xC3 is not UTF-8 text"));
+  r = Mimic("check " + Write("c.yaml", std::string("name: \"a\0b\"\n", 12) + kPreview));
+  EXPECT_EQ(r.status, 2) << r.output;
+  EXPECT_THAT(r.output, HasSubstr("c.yaml:1:9: error: a NUL byte (0x00)"));
+  // UTF-8 with a byte-order mark and characters of every length is text.
+  r = Mimic("check " + Write("d.yaml", "\xef\xbb\xbf# caf\xc3\xa9 \xe2\x82\xac \xf0\x9f\xa4\x96\n" + std::string(kPreview)));
+  EXPECT_EQ(r.status, 0) << r.output;
+  // Deep block nesting says nothing of aliases (there are none).
+  std::string deep = "x:\n";
+  for (int i = 1; i < 80; ++i) deep += std::string(2 * i, ' ') + "k:\n";
+  r = Mimic("check " + Write("deep.yaml", deep));
+  EXPECT_EQ(r.status, 2) << r.output;
+  EXPECT_THAT(r.output, HasSubstr("levels deep; a pipeline needs only a few levels"));
+  EXPECT_THAT(r.output, Not(HasSubstr("aliases")));
+}
+
+TEST_F(Hostile, AUrdfOrOnnxModelThatIsNoFileSaysWhatItIs) {
+  ASSERT_EQ(::mkfifo((d_ / "fifo.urdf").c_str(), 0600), 0);
+  fs::create_directories(d_ / "folder.onnx");
+  const std::string yaml = Write("notes.urdf", "name: not a urdf\n");
+  const auto pipeline = [&](const std::string& arm_urdf, const std::string& model) {
+    return Write("p.yaml", "components:\n"
+                           "  cam: {interface: camera, plugin: pattern_camera, params: {width: 32, height: 32}}\n"
+                           "  arm: {interface: robot, plugin: bullet_arm, params: {urdf: " + arm_urdf + "}}\n"
+                           "  est: {interface: estimator, plugin: onnx_estimator, params: {model: " + model + "}}\n"
+                           "stages:\n"
+                           "  - stage: preview\n"
+                           "    params: {camera: cam, estimator: est, frames: 2, save_frames: false}\n");
+  };
+  const std::string good_urdf = std::string(MIMIC_SOURCE_DIR) + "/configs/urdf/mimic_arm.urdf";
+  Result r = Mimic("check --build " + pipeline((d_ / "fifo.urdf").string(), (d_ / "folder.onnx").string()));
+  EXPECT_NE(r.status, 0);
+  EXPECT_THAT(r.output, HasSubstr("fifo.urdf: is a FIFO (named pipe), not a file")) << r.output;
+  r = Mimic("check --build " + pipeline(yaml, (d_ / "folder.onnx").string()));
+  EXPECT_THAT(r.output, HasSubstr("not a URDF: it has no <robot> element")) << r.output;
+  r = Mimic("check --build " + pipeline(good_urdf, (d_ / "folder.onnx").string()));
+  EXPECT_NE(r.status, 0);
+  EXPECT_THAT(r.output, HasSubstr("folder.onnx is a directory, not a file")) << r.output;
+}
+
+TEST_F(Hostile, AResumeWhosePipelineCopyIsNoFileExitsTwo) {
+  const std::string p = Write("p.yaml", kPreview);
+  ASSERT_EQ(Mimic("run " + p + " --run-dir " + (d_ / "r").string()).status, 0);
+  fs::remove(d_ / "r/pipeline.yaml");
+  ASSERT_EQ(::mkfifo((d_ / "r/pipeline.yaml").c_str(), 0600), 0);
+  const Result r = Mimic("run " + p + " --resume " + (d_ / "r").string());
+  EXPECT_EQ(r.status, 2) << r.output;
+  EXPECT_THAT(r.output, HasSubstr("pipeline.yaml: is a FIFO (named pipe), not a file: resume compares it with"));
 }
 
 // A run of the small learning pipeline (collect, train_estimator, preview), then stage 2 marked

@@ -91,7 +91,7 @@ TEST(Urdf, BadFilesGetClearErrors) {
   EXPECT_THAT(malformed, Not(HasSubstr("(loaded)")));
   EXPECT_THAT(UrdfError("unknown_link.urdf"), HasSubstr("ghost"));
   EXPECT_THAT(UrdfError("all_joints.urdf"), HasSubstr("package 'fixture_pkg' is not in any package folder"));
-  EXPECT_THAT(UrdfError("nonexistent.urdf"), HasSubstr("the file does not exist"));
+  EXPECT_THAT(UrdfError("nonexistent.urdf"), HasSubstr(": does not exist"));
 }
 
 TEST(Urdf, DefaultArmHasSixJointsAndATool) {

@@ -1,5 +1,8 @@
 #include "cli/command_line.h"
 
+#include <arpa/inet.h>
+
+#include <algorithm>
 #include <charconv>
 #include <cmath>
 #include <cstdlib>
@@ -29,6 +32,27 @@ std::string FindVerb(int argc, const char* const* argv) {
   return "";
 }
 
+// The first argument before the verb that starts with '-' and is no global option ("" if none).
+std::string UnknownGlobalOption(int argc, const char* const* argv) {
+  static const char* const kGlobal[] = {"--plugin-path", "-v", "--verbose", "-q", "--quiet", "-h", "--help", "--version"};
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    if (a.empty() || a[0] != '-') return "";  // the verb: what follows is its own
+    const std::string name = a.substr(0, a.find('='));
+    if (std::find(std::begin(kGlobal), std::end(kGlobal), name) == std::end(kGlobal)) return a;
+    if (a == "--plugin-path") ++i;
+  }
+  return "";
+}
+
+// The argument that follows `word` ("" if none, or if it is an option).
+std::string ArgAfter(int argc, const char* const* argv, const std::string& word) {
+  for (int i = 1; i + 1 < argc; ++i) {
+    if (argv[i] == word) return argv[i + 1][0] == '-' ? "" : argv[i + 1];
+  }
+  return "";
+}
+
 uint64_t ParseSeed(const std::string& text, const std::string& option) {
   uint64_t value = 0;
   const char* end = text.data() + text.size();
@@ -53,6 +77,36 @@ CLI::Validator AtLeast(double min) {
         return "";
       },
       ">=" + CLI::detail::to_string(min));
+}
+
+// An integer option in [lo, hi]: "'abc' is not an integer" and "must be an integer from lo to
+// hi" instead of CLI11's "Value abc not in range" (and no saturation of a huge value).
+CLI::Validator IntegerIn(int64_t lo, int64_t hi) {
+  return CLI::Validator(
+      [lo, hi](std::string& text) -> std::string {
+        int64_t value = 0;
+        const char* end = text.data() + text.size();
+        const auto [ptr, ec] = std::from_chars(text.data(), end, value);
+        if (text.empty() || ptr != end || (ec != std::errc() && ec != std::errc::result_out_of_range)) {
+          return "'" + text + "' is not an integer";
+        }
+        if (ec == std::errc::result_out_of_range || value < lo || value > hi) {
+          return "must be an integer from " + std::to_string(lo) + " to " + std::to_string(hi) + ", got " + text;
+        }
+        return "";
+      },
+      "INT in [" + std::to_string(lo) + " - " + std::to_string(hi) + "]");
+}
+
+// An IP address literal, as the live view binds it.
+CLI::Validator IpAddress() {
+  return CLI::Validator(
+      [](std::string& text) -> std::string {
+        unsigned char buf[sizeof(struct in6_addr)];
+        if (::inet_pton(AF_INET, text.c_str(), buf) == 1 || ::inet_pton(AF_INET6, text.c_str(), buf) == 1) return "";
+        return "'" + text + "' is not an IP address (for example 127.0.0.1, 0.0.0.0 for every interface, or ::1)";
+      },
+      "ADDRESS");
 }
 
 }  // namespace
@@ -86,6 +140,7 @@ CommandLine::CommandLine()
       ->type_name("PORT")
       ->check(CLI::Range(0, 65535));
   run->add_option("--live-address", stream_options.live_address, "the live view's address (loopback unless changed)")
+      ->check(IpAddress())
       ->capture_default_str();
   run->add_option("--live-wait", stream_options.live_wait_s,
                   "before the first stage, wait up to this long for a viewer to connect")
@@ -132,13 +187,13 @@ CommandLine::CommandLine()
   record->add_option("-o,--out", record_args.options.out, "the dataset folder to write (appended to if it exists)")
       ->required();
   record->add_option("--frames", record_args.options.frames, "frames to write; 0 = until the stream ends or Ctrl-C")
-      ->check(CLI::Range(int64_t{0}, std::numeric_limits<int64_t>::max()))
+      ->check(IntegerIn(0, 1000000000000))
       ->capture_default_str();
   record->add_option("--seconds", record_args.options.seconds, "stop after this much stream time; 0 = no limit")
       ->check(AtLeast(0))
       ->capture_default_str();
   record->add_option("--every", record_args.options.every, "keep one frame in this many")
-      ->check(CLI::Range(int64_t{1}, int64_t{100000}))
+      ->check(IntegerIn(1, 100000))
       ->capture_default_str();
   record->add_option("--grid", record_args.options.grid, "the grid written into the manifest")
       ->check(CLI::Range(1, 64))
@@ -176,8 +231,8 @@ int CommandLine::Parse(int argc, const char* const* argv) {
   // is the one that is unknown.
   try {
     app.parse(argc, argv);
-    if (!seed_text.empty()) ParseSeed(seed_text, "--seed");
-    if (!record_args.seed.empty()) ParseSeed(record_args.seed, "--seed");
+    if (run->count("--seed") > 0) ParseSeed(seed_text, "--seed");  // `--seed ""` too
+    if (record->count("--seed") > 0) ParseSeed(record_args.seed, "--seed");
   } catch (const CLI::CallForHelp& e) {
     return app.exit(e);
   } catch (const CLI::CallForAllHelp& e) {
@@ -186,10 +241,18 @@ int CommandLine::Parse(int argc, const char* const* argv) {
     return app.exit(e);
   } catch (const CLI::ParseError& e) {
     const std::string verb = FindVerb(argc, argv);
+    const std::string option = UnknownGlobalOption(argc, argv);
     if (!verb.empty() && std::find(kVerbs.begin(), kVerbs.end(), verb) == kVerbs.end() &&
         app.get_subcommands().empty()) {
       std::cerr << "error: unknown command '" << verb << "'" << DidYouMean(verb, kVerbs)
                 << "\n    commands: " << JoinNames(kVerbs) << "\n    (mimic --help tells more)\n";
+    } else if (!option.empty()) {
+      std::cerr << "error: unknown option '" << option << "' before the command; options before it: --plugin-path, "
+                << "-v, -q, --help, --version\n    (mimic --help tells more)\n";
+    } else if (exporter->parsed() && exporter->get_subcommands().empty()) {
+      const std::string format = ArgAfter(argc, argv, "export");
+      std::cerr << "error: " << (format.empty() ? "export needs a format" : "unknown export format '" + format + "'")
+                << "\n    formats: lerobot\n    (mimic export --help tells more)\n";
     } else {
       std::cerr << "error: " << e.what() << "\n    (mimic " << (app.get_subcommands().empty() ? std::string() : app.get_subcommands().front()->get_name() + " ")
                 << "--help tells more)\n";

@@ -63,17 +63,26 @@ void OnSignal(int signal) {
 }
 
 Registry ScanFor(const Globals& g, const std::vector<fs::path>& pipeline_dirs, bool load_all = false) {
-  for (const fs::path& d : g.plugin_paths) {
+  const std::vector<SearchDir> search = PluginSearchPath(g.plugin_paths, pipeline_dirs);
+  for (const SearchDir& d : search) {
+    if (d.origin == "built-in") continue;  // absent in a build without plugins: nothing to say
     std::error_code ec;
-    const fs::file_status st = fs::status(d, ec);
+    const fs::file_status st = fs::status(d.dir, ec);
     if (!fs::exists(st)) {
-      spdlog::warn("--plugin-path {}: does not exist", d.string());
+      spdlog::warn("{} {}: does not exist", d.origin, d.dir.string());
     } else if (!fs::is_directory(st)) {
-      spdlog::warn("--plugin-path {}: is not a folder (it names a folder of plugins, not a library)", d.string());
+      spdlog::warn("{} {}: is not a folder (it names a folder of plugins, not a library)", d.origin, d.dir.string());
     }
   }
   Registry registry;
-  registry.Scan(PluginSearchPath(g.plugin_paths, pipeline_dirs), DefaultRegistryCache());
+  registry.Scan(search, DefaultRegistryCache());
+  if (!registry.cache_problem().empty()) {
+    if (registry.cache_problem_is_warning()) {
+      spdlog::warn("{}", registry.cache_problem());
+    } else {
+      spdlog::debug("{}", registry.cache_problem());
+    }
+  }
   if (load_all) registry.LoadAll();
   for (const BrokenPlugin& b : registry.broken()) {
     spdlog::debug("plugin not loaded: {}: {}", b.path.string(), b.reason);
@@ -365,8 +374,13 @@ int main(int argc, char** argv) {
     if (*plugins) {
       std::vector<fs::path> extra;
       if (!plugins_pipeline.empty()) {
-        std::vector<Diagnostic> ignored;
-        extra = ParsePipelineFile(plugins_pipeline, ignored).plugin_path;
+        std::vector<Diagnostic> diagnostics;
+        extra = ParsePipelineFile(plugins_pipeline, diagnostics).plugin_path;
+        for (const Diagnostic& d : diagnostics) std::cerr << FormatDiagnostic(d) << "\n";
+        if (!diagnostics.empty()) {
+          std::cerr << "--pipeline " << plugins_pipeline.string() << ": its plugin_path cannot be read\n";
+          return kExitInvalid;
+        }
       }
       Registry registry = ScanFor(g, extra, /*load_all=*/true);
       if (plugins_json) {

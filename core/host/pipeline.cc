@@ -1,6 +1,8 @@
 #include "pipeline.h"
 
 #include <algorithm>
+#include <cstdint>
+#include <cstdio>
 #include <cstring>
 #include <unordered_map>
 #include <unordered_set>
@@ -40,6 +42,51 @@ constexpr uint64_t kMaxExpandedNodes = 20000000;
 
 // The first place where brackets nest deeper than kMaxDepth (line 0: nowhere). Brackets inside
 // quotes and comments are skipped; a rough scan, which is all a bound needs.
+// The first byte that is not well-formed UTF-8 (or is NUL): where it stands (line, and column in
+// characters) and its offset; line 0 if the text is UTF-8. A byte-order mark is well-formed.
+struct BadByte {
+  SourceMark mark;
+  size_t offset = 0;
+};
+
+BadByte FirstInvalidUtf8(const std::string& text) {
+  int line = 1, column = 0;
+  for (size_t i = 0; i < text.size();) {
+    const auto c = static_cast<unsigned char>(text[i]);
+    ++column;
+    size_t n = 0;
+    uint32_t cp = 0;
+    if (c == 0) return {{line, column}, i};
+    if (c < 0x80) {
+      if (c == '\n') {
+        ++line;
+        column = 0;
+      }
+      ++i;
+      continue;
+    }
+    if (c >= 0xC2 && c <= 0xDF) {
+      n = 1, cp = c & 0x1F;
+    } else if (c >= 0xE0 && c <= 0xEF) {
+      n = 2, cp = c & 0x0F;
+    } else if (c >= 0xF0 && c <= 0xF4) {
+      n = 3, cp = c & 0x07;
+    } else {
+      return {{line, column}, i};
+    }
+    for (size_t k = 1; k <= n; ++k) {
+      if (i + k >= text.size() || (static_cast<unsigned char>(text[i + k]) & 0xC0) != 0x80) return {{line, column}, i};
+      cp = (cp << 6) | (static_cast<unsigned char>(text[i + k]) & 0x3F);
+    }
+    // Overlong forms, surrogates and code points past U+10FFFF are not UTF-8.
+    if ((n == 2 && cp < 0x800) || (n == 3 && cp < 0x10000) || cp > 0x10FFFF || (cp >= 0xD800 && cp <= 0xDFFF)) {
+      return {{line, column}, i};
+    }
+    i += n + 1;
+  }
+  return {};
+}
+
 SourceMark TooDeep(const std::string& text) {
   int depth = 0, line = 1, column = 0;
   char quote = 0;
@@ -126,7 +173,8 @@ class Parser {
   // than the bounds.
   bool CheckTree(const YAML::Node& node, Walk& walk, int depth) {
     if (++walk.nodes > kMaxExpandedNodes || depth > kMaxDepth) {
-      Error(MarkOf(node), depth > kMaxDepth ? "the YAML nests more than " + std::to_string(kMaxDepth) + " levels deep (through aliases)"
+      Error(MarkOf(node), depth > kMaxDepth ? "the YAML nests more than " + std::to_string(kMaxDepth) +
+                                                  " levels deep; a pipeline needs only a few levels (components, params, a list)"
                                             : "the YAML expands (through its aliases) into more than " +
                                                   std::to_string(kMaxExpandedNodes) + " nodes; refused");
       return false;
@@ -282,6 +330,14 @@ class Parser {
     spec.base_dir = file.has_parent_path() ? file.parent_path() : fs::path(".");
     spec.text = text;
     spec.name = file.stem().string();
+    if (const BadByte bad = FirstInvalidUtf8(text); bad.mark.line > 0) {
+      char byte[8];
+      std::snprintf(byte, sizeof byte, "0x%02X", static_cast<unsigned char>(text[bad.offset]));
+      Error(bad.mark, text[bad.offset] == '\0'
+                          ? std::string("a NUL byte (0x00): a pipeline is text, and YAML allows no NUL in it")
+                          : std::string("the byte ") + byte + " is not UTF-8 text: YAML files are UTF-8 (save the file as UTF-8)");
+      return spec;
+    }
     if (const SourceMark deep = TooDeep(text); deep.line > 0) {
       Error(deep, "the YAML nests more than " + std::to_string(kMaxDepth) +
                       " levels deep; a pipeline needs only a few levels (components, params, a list)");

@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cstdlib>
+#include <stdexcept>
 #include <system_error>
 
 #include <mimic/files.h>
@@ -72,15 +73,36 @@ FileStamp Stamp(const fs::path& file) {
 
 void Registry::Scan(const std::vector<SearchDir>& path, const fs::path& cache_file) {
   nlohmann::json cache = nlohmann::json::object(), updated = nlohmann::json::object();
+  // The cache is rewritten only where it is mimic's own: a regular file (or a symlink to one)
+  // that holds a registry cache of any ABI, or is empty, or nothing yet. A device, a FIFO, a
+  // folder or a user's other file named by MIMIC_REGISTRY_CACHE is read past and left alone.
+  bool may_write = !cache_file.empty();
   if (!cache_file.empty()) {
-    try {
-      cache = nlohmann::json::parse(ReadFile(cache_file));
-      if (!cache.is_object() || cache.value("abi", 0u) != kAbiVersion || !cache.contains("libraries") ||
-          !cache["libraries"].is_object()) {
-        cache = nlohmann::json::object();
+    const std::string why_not = WhyNotAFile(cache_file);
+    std::error_code ec;
+    const bool exists = fs::exists(fs::status(cache_file, ec));
+    if (exists && !why_not.empty()) {
+      may_write = false;
+      cache_problem_ = "registry cache " + cache_file.string() + " " + why_not +
+                       ": not used (MIMIC_REGISTRY_CACHE names a file mimic may write, or off)";
+    } else if (exists) {
+      std::string text;
+      try {
+        text = ReadFile(cache_file);
+        const nlohmann::json parsed = nlohmann::json::parse(text);
+        if (parsed.is_object() && parsed.contains("abi") && parsed.contains("libraries")) {
+          if (parsed.value("abi", 0u) == kAbiVersion && parsed["libraries"].is_object()) cache = parsed;
+        } else {
+          throw std::runtime_error("not a registry cache");
+        }
+      } catch (const std::exception&) {
+        if (text.find_first_not_of(" \t\r\n") != std::string::npos) {
+          may_write = false;
+          cache_problem_ = "registry cache " + cache_file.string() +
+                           ": holds something else than mimic's registry cache: left alone and not used "
+                           "(delete it, or point MIMIC_REGISTRY_CACHE elsewhere)";
+        }
       }
-    } catch (const std::exception&) {
-      cache = nlohmann::json::object();  // missing or unreadable: rebuilt below
     }
   }
   bool changed = false;
@@ -143,15 +165,17 @@ void Registry::Scan(const std::vector<SearchDir>& path, const fs::path& cache_fi
       }
     }
   }
-  if (!cache_file.empty() && (changed || !cache.contains("libraries") ||
+  if (may_write && (changed || !cache.contains("libraries") ||
                               cache["libraries"].size() != updated.value("libraries", nlohmann::json::object()).size())) {
     updated["abi"] = kAbiVersion;
     std::error_code ec;
     fs::create_directories(cache_file.parent_path(), ec);
     try {
       WriteFileAtomic(cache_file, updated.dump(1) + "\n");
-    } catch (const std::exception&) {
-      // A read-only cache folder only costs speed.
+    } catch (const std::exception& e) {
+      // A read-only cache folder only costs speed; it is said once, at debug level.
+      cache_problem_ = std::string("registry cache not written: ") + e.what();
+      cache_problem_is_warning_ = false;
     }
   }
 }

@@ -66,6 +66,10 @@ class Registry {
   const std::vector<std::shared_ptr<const LoadedPlugin>>& plugins() const { return plugins_; }
   const std::vector<BrokenPlugin>& broken() const { return broken_; }
   const std::vector<ShadowedComponent>& shadowed() const { return shadowed_; }
+  // Why the cache file was not used or not written ("" when it was); a warning unless it is only
+  // a folder the cache cannot be written into.
+  const std::string& cache_problem() const { return cache_problem_; }
+  bool cache_problem_is_warning() const { return cache_problem_is_warning_; }
   size_t library_count() const { return libraries_.size(); }
 
   // The component kind `name` (its library loaded on first use), or nullptr.
@@ -97,6 +101,8 @@ class Registry {
   mutable std::vector<std::shared_ptr<const LoadedPlugin>> plugins_;
   mutable std::vector<BrokenPlugin> broken_;
   std::vector<ShadowedComponent> shadowed_;
+  std::string cache_problem_;
+  bool cache_problem_is_warning_ = true;
   mutable std::vector<Library> libraries_;
   mutable std::vector<Entry> components_;
   mutable bool verified_ = false;

@@ -30,7 +30,9 @@ class RunFolder {
   // suffix if that exists), or uses `exact` when it is not empty (created if missing). The folder
   // is locked (flock) for the object's lifetime: a second run into it, at the same time, is
   // refused (RunFolderRefused). Unless `resume`, an `exact` folder that holds a run already
-  // (summary.json or pipeline.yaml) is refused as well.
+  // (summary.json or pipeline.yaml) is refused as well; an `exact` folder that holds no run but
+  // other files (the user's, or `/`) is always refused. `root`/latest is pointed at a new run
+  // when it is mimic's link or absent.
   RunFolder(const std::filesystem::path& root, const std::string& pipeline_name,
             const std::filesystem::path& exact = {}, bool resume = false);
   ~RunFolder();
@@ -46,12 +48,15 @@ class RunFolder {
   // summary.json, rewritten atomically after every change so it always tells what finished.
   nlohmann::json& summary() { return summary_; }
   void WriteSummary() const;
+  // Why `root`/latest was not updated ("" if it was, or with `exact`).
+  const std::string& latest_problem() const { return latest_problem_; }
 
  private:
   void Lock();
   std::filesystem::path dir_;
   nlohmann::json summary_;
   int lock_fd_ = -1;
+  std::string latest_problem_;
 };
 
 // Local time as "2026-12-12T20:34:12".

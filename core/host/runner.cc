@@ -236,7 +236,13 @@ int RunPipeline(const ValidatedPipeline& pipeline, const RunOptions& options) {
   }
   if (resume) {
     run.LoadSummary();
-    const std::string before = ReadFile(run.dir() / "pipeline.yaml", kMaxPipelineBytes);
+    std::string before;
+    try {
+      before = ReadFile(run.dir() / "pipeline.yaml", kMaxPipelineBytes);
+    } catch (const Error& e) {
+      throw RunFolderRefused(std::string(e.what()) + ": resume compares it with " + pipeline.spec.file.string() +
+                             " (the run's own copy of its pipeline)");
+    }
     if (before != pipeline.spec.text) {
       throw RunFolderRefused(pipeline.spec.file.string() + " has changed since the run in " + run.dir().string() +
                              " started; resume needs the same pipeline (start a new run instead)");
@@ -247,6 +253,7 @@ int RunPipeline(const ValidatedPipeline& pipeline, const RunOptions& options) {
   WriteFileAtomic(run.dir() / "resolved.yaml", ResolvedYaml(pipeline));
   RunLog log(run.dir() / "log.txt");
   spdlog::info("run folder: {}{}", run.dir().string(), resume ? " (resuming)" : "");
+  if (!run.latest_problem().empty()) spdlog::warn("{}", run.latest_problem());
   if (job.size() > 1) {
     spdlog::info("MPI job of {} ranks; this is rank 0 (pid {}), the others log to log.rank<N>.txt", job.size(), ::getpid());
     summary["ranks"] = job.size();

@@ -17,7 +17,25 @@ namespace mimic {
 
 namespace fs = std::filesystem;
 
-void WriteFileAtomic(const fs::path& path, const std::string& content) {
+namespace {
+std::string KindOf(mode_t mode);
+}  // namespace
+
+void WriteFileAtomic(const fs::path& target, const std::string& content) {
+  // What is there already decides where the new file goes: a regular file is replaced, a
+  // symlink to one keeps the link (its target is replaced), and anything else (a device, a FIFO,
+  // a folder, a socket) is never renamed over: as root that would have replaced /dev/urandom.
+  fs::path path = target;
+  std::error_code ec;
+  for (int hops = 0; hops < 40 && fs::is_symlink(fs::symlink_status(path, ec)); ++hops) {
+    const fs::path next = fs::read_symlink(path, ec);  // the file it names, made or not yet
+    if (ec) break;
+    path = next.is_absolute() ? next : path.parent_path() / next;
+  }
+  struct stat st {};
+  if (::stat(path.c_str(), &st) == 0 && !S_ISREG(st.st_mode)) {
+    throw Error(target.string() + " " + KindOf(st.st_mode) + ": mimic does not replace it");
+  }
   const fs::path tmp = path.string() + ".tmp" + std::to_string(::getpid());
   const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
   if (fd < 0) throw Error(tmp.string() + ": cannot create: " + std::strerror(errno));

@@ -14,6 +14,7 @@
 
 #include <console_bridge/console.h>
 #include <mimic/error.h>
+#include <mimic/files.h>
 #include <urdf_parser/urdf_parser.h>
 
 namespace mimic::sim {
@@ -500,12 +501,23 @@ class Reader {
   }
 
   urdf::ModelInterfaceSharedPtr Parse(std::vector<std::string>& leftover) {
-    std::error_code ec;
-    if (!fs::is_regular_file(file_, ec)) Fail("the file does not exist");
-    std::ifstream in(file_);
-    if (!in) Fail(std::string("the file cannot be opened: ") + std::strerror(errno));
+    // ReadFile says what the path is when it is no file (a folder, a FIFO, /dev/zero) and bounds
+    // the size; a URDF of a real arm is well under a megabyte.
+    if (const std::string why = WhyNotAFile(file_); !why.empty()) Fail(why);
+    std::string content;
+    try {
+      content = ReadFile(file_, kMaxJsonBytes);
+    } catch (const Error& e) {
+      std::string why = e.what();
+      const std::string prefix = file_.string() + ": ";
+      if (why.rfind(prefix, 0) == 0) why = why.substr(prefix.size());
+      Fail(why);
+    }
+    if (content.find("<robot") == std::string::npos) {
+      Fail("not a URDF: it has no <robot> element (a URDF is the XML file of the arm's links and joints)");
+    }
     std::stringstream text;
-    text << in.rdbuf();
+    text << content;
 
     urdf::ModelInterfaceSharedPtr urdf;
     CollectingHandler handler;

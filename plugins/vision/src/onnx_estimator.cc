@@ -5,6 +5,8 @@
 #include <filesystem>
 #include <opencv2/imgproc.hpp>
 
+#include <mimic/files.h>
+
 namespace mimic::vision {
 
 ParamSchema OnnxEstimator::Schema() {
@@ -56,9 +58,9 @@ OnnxEstimator::OnnxEstimator(const ComponentContext& ctx) {
             : output == "probs" ? Output::kProbs
                                 : Output::kHeatmap;
   output_name_ = p.GetString("output_name");
-  std::error_code ec;
-  if (!std::filesystem::is_regular_file(model, ec))
-    throw Error(where_ + ": parameter 'model': no such file");
+  if (const std::string why = WhyNotAFile(model); !why.empty()) {
+    throw Error(where_ + ": parameter 'model': " + model.string() + " " + why);
+  }
   try {
     net_ = cv::dnn::readNetFromONNX(model.string());
   } catch (const cv::Exception& e) {

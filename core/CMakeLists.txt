@@ -43,6 +43,7 @@ add_library(mimic_workflow STATIC
   workflow/labeling.cc
   workflow/overlay.cc
   workflow/plot.cc
+  workflow/progress_record.cc
   workflow/recording.cc
   workflow/stages/collect.cc
   workflow/stages/demonstrate.cc

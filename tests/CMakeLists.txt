@@ -92,6 +92,15 @@ target_compile_definitions(mimic_hostile_cli_tests PRIVATE
   MIMIC_TEST_GOOD_DIR="${good_dir}")
 gtest_discover_tests(mimic_hostile_cli_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
 
+# Issue 20's data half: videos, resume records, dataset folders and exports (hostile_data_test.cc).
+add_executable(mimic_hostile_data_tests hostile_data_test.cc)
+target_link_libraries(mimic_hostile_data_tests PRIVATE GTest::gtest_main GTest::gmock nlohmann_json::nlohmann_json)
+add_dependencies(mimic_hostile_data_tests mimic_test_plugins mimic mimic_camera mimic_vision mimic_video)
+target_compile_definitions(mimic_hostile_data_tests PRIVATE
+  MIMIC_EXE="$<TARGET_FILE:mimic>"
+  MIMIC_TEST_GOOD_DIR="${good_dir}")
+gtest_discover_tests(mimic_hostile_data_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
+
 # mimic label's real window under Xvfb, clicked by xdotool (skipped where either is missing).
 add_test(NAME label_window_under_xvfb
   COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/label_window_test.sh" "$<TARGET_FILE:mimic>"

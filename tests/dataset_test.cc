@@ -7,6 +7,8 @@
 
 #include <mimic/dataset.h>
 #include <mimic/error.h>
+#include <mimic/files.h>
+#include <nlohmann/json.hpp>
 
 #include "workflow/augment.h"
 
@@ -105,6 +107,65 @@ TEST_F(DatasetTest, BadManifestIsNamed) {
   EXPECT_THAT(LoadError(), HasSubstr("manifest.json: must be a JSON object"));
   std::ofstream(dir_ / "manifest.json") << "{\"format\": 1, \"grid\": 5}";
   EXPECT_THAT(LoadError(), HasSubstr("manifest.json: field 'format' must be \"mimic-dataset\""));
+}
+
+// Issue 20: the manifest's own fields were not checked (a count of -1, frames: 5 for 300 rows, a
+// key given twice, a height the images do not have).
+TEST_F(DatasetTest, TheManifestsFieldsAreCheckedAgainstTheRows) {
+  Write(6);
+  const fs::path manifest = dir_ / "manifest.json";
+  nlohmann::json good = nlohmann::json::parse(ReadFile(manifest));
+  EXPECT_FALSE(good.contains("in_progress")) << "a writer that finished says so";
+  EXPECT_EQ(good["count"], 6);
+  EXPECT_EQ(good["frames"], 6);
+  const auto with = [&](const std::string& key, const nlohmann::json& value) {
+    nlohmann::json j = good;
+    j[key] = value;
+    std::ofstream(manifest) << j.dump(2);
+    return LoadError();
+  };
+  const std::string m = manifest.string() + ": ";
+  EXPECT_THAT(with("count", -1), HasSubstr(m + "field 'count' must be an integer from 0 to "));
+  EXPECT_THAT(with("count", -1), HasSubstr(", got -1"));
+  EXPECT_THAT(with("count", "6"), HasSubstr(m + "field 'count' must be an integer"));
+  EXPECT_THAT(with("frames", 5), HasSubstr(m + "field 'frames' is 5, but frames.csv lists images: 6; set it to 6"));
+  EXPECT_THAT(with("count", 300), HasSubstr(m + "field 'count' is 300, but labels.csv has labels: 6"));
+  EXPECT_THAT(with("height", 64), HasSubstr(m + "fields 'width' and 'height' are 8x64, but "));
+  EXPECT_THAT(with("height", 64), HasSubstr("000000.png is 8x8"));
+  EXPECT_THAT(with("version", 2), HasSubstr(m + "field 'version' is 2; this mimic reads version 1 datasets"));
+  EXPECT_THAT(with("made_by", 3), HasSubstr(m + "field 'made_by' must be a string, got 3"));
+  EXPECT_THAT(with("in_progress", "yes"), HasSubstr(m + "field 'in_progress' must be true or false"));
+  std::ofstream(manifest) << R"({"format": "mimic-dataset", "grid": 5, "count": 6, "count": 7})";
+  EXPECT_THAT(LoadError(), HasSubstr(m + "field 'count' is given twice; keep one"));
+  // A writer that has it open (or was stopped by a crash) may be behind its rows: still read.
+  EXPECT_EQ(with("in_progress", true), "(loaded)");
+  nlohmann::json behind = good;
+  behind["in_progress"] = true;
+  behind["frames"] = 2;
+  behind["count"] = 0;
+  std::ofstream(manifest) << behind.dump();
+  EXPECT_EQ(LoadError(), "(loaded)");
+  behind["frames"] = 9;  // but never ahead
+  std::ofstream(manifest) << behind.dump();
+  EXPECT_THAT(LoadError(), HasSubstr("field 'frames' is 9, but frames.csv lists images: 6"));
+  std::ofstream(manifest) << good.dump();
+  EXPECT_EQ(LoadError(), "(loaded)");
+}
+
+TEST_F(DatasetTest, AWriterHoldsItsFolderAndAnotherIsRefused) {
+  Write(2);
+  {
+    DatasetWriter first(dir_, 5, "test");
+    EXPECT_TRUE(nlohmann::json::parse(ReadFile(dir_ / "manifest.json")).value("in_progress", false));
+    try {
+      DatasetWriter second(dir_, 5, "test");
+      ADD_FAILURE() << "a second writer of the same folder was allowed";
+    } catch (const Error& e) {
+      EXPECT_THAT(e.what(), HasSubstr(dir_.string() + ": another mimic is writing into this dataset right now"));
+    }
+  }
+  DatasetWriter again(dir_, 5, "test");  // once the first is gone
+  EXPECT_EQ(again.frames(), 2u);
 }
 
 TEST(Augment, NeverMovesAnythingAndRepeatsWithTheSeed) {

@@ -16,6 +16,7 @@ stages:
 YAML
 "$mimic" record "$work/p.yaml" -o "$work/rec" --frames 5 > /dev/null
 printf 'file,u,v,cell,kind,source\n' > "$work/rec/labels.csv"   # as a webcam recording: no labels
+sed -i 's/"count": [0-9]*/"count": 0/' "$work/rec/manifest.json"   # (and its manifest counts none)
 
 cat > "$work/drive.sh" <<'EOF2'
 set -eu

@@ -30,7 +30,7 @@ sed 's/save_episodes: true, //' "$work/pipeline.yaml" > "$work/plain.yaml"
 "$mimic" run "$work/plain.yaml" --run-dir "$work/plain" -q
 expect_error "save_episodes: true" "$mimic" export lerobot "$work/plain" -o "$work/out1"
 mkdir -p "$work/notes" && echo keep > "$work/notes/mine.txt"
-expect_error "not a LeRobot dataset" "$mimic" export lerobot "$work/run" -o "$work/notes"
+expect_error "holds files and is not an export of mimic" "$mimic" export lerobot "$work/run" -o "$work/notes"
 [ -f "$work/notes/mine.txt" ] || fail "an export wrote over a folder that was not a dataset"
 cp -r "$work/run/03_evaluate/episodes" "$work/bad"
 sed -i '3s/^\([^,]*,[^,]*,[^,]*,[^,]*\),[^,]*/\1,oops/' "$work/bad/steps.csv"

@@ -16,6 +16,7 @@
 #include <mimic/files.h>
 #include <mimic/image_io.h>
 #include <mimic/position_estimator.h>
+#include <nlohmann/json.hpp>
 #include <opencv2/imgproc.hpp>
 #include <opencv2/videoio.hpp>
 
@@ -202,7 +203,13 @@ TEST_F(RealWorldTest, RecordThenReplayKeepsFramesStampsAndLabels) {
 }
 
 // Strips a dataset's labels, as a webcam recording would have none.
-void DropLabels(const fs::path& dir) { WriteFileAtomic(dir / "labels.csv", "file,u,v,cell,kind,source\n"); }
+// As a webcam's recording would be: no labels (and a manifest that counts none).
+void DropLabels(const fs::path& dir) {
+  WriteFileAtomic(dir / "labels.csv", "file,u,v,cell,kind,source\n");
+  nlohmann::json manifest = nlohmann::json::parse(ReadFile(dir / "manifest.json"));
+  manifest["count"] = 0;
+  WriteFileAtomic(dir / "manifest.json", manifest.dump(2));
+}
 
 TEST_F(RealWorldTest, AutoLabelWithColorMarkerMatchesTheTruth) {
   Build("  cam: {interface: camera, plugin: pattern_camera, params: {motion: random, background: plain, noise: 2}}\n"

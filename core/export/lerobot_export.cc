@@ -91,6 +91,51 @@ json Feature(const std::string& dtype, std::vector<int> shape, json names = null
   return {{"dtype", dtype}, {"shape", shape}, {"names", names}};
 }
 
+// What marks a folder as mimic's export, and lists the files the export wrote (LeRobot reads
+// only the files info.json names, so it is ignored there).
+constexpr const char* kExportMark = "meta/mimic_export.json";
+
+// Removes an earlier export from `out`: the files its mark lists, then the folders they leave
+// empty; anything else (the user's own files) stays. A folder that holds files but no mark is
+// refused.
+void RemoveEarlierExport(const fs::path& out) {
+  std::error_code ec;
+  if (!fs::exists(fs::symlink_status(out, ec))) return;
+  if (!fs::is_directory(out, ec)) throw Error(out.string() + ": exists and is not a folder; export into a new or empty folder");
+  if (fs::is_empty(out, ec)) return;
+  const fs::path mark = out / kExportMark;
+  if (!WhyNotAFile(mark).empty()) {
+    throw Error(out.string() + ": holds files and is not an export of mimic (it has no " + std::string(kExportMark) +
+                "); export into a new or empty folder (nothing in it was touched)");
+  }
+  std::vector<std::string> files;
+  try {
+    const json j = json::parse(ReadFile(mark));
+    if (!j.is_object() || j.value("format", "") != "mimic-lerobot-export") throw Error("'format' is not \"mimic-lerobot-export\"");
+    if (!j.contains("files") || !j["files"].is_array()) throw Error("'files' is not a list");
+    for (const json& f : j["files"]) {
+      if (!f.is_string()) throw Error("'files' holds " + f.dump() + ", not a file name");
+      const fs::path p(f.get<std::string>());
+      bool outside = p.empty() || p.is_absolute() || p.has_root_name();
+      for (const fs::path& part : p) outside = outside || part == "..";
+      if (outside) throw Error("'files' names " + f.dump() + ", which is not inside the export");
+      files.push_back(p.lexically_normal().string());
+    }
+  } catch (const std::exception& e) {
+    throw Error(mark.string() + ": " + e.what() + "; the mark of mimic's export is damaged, so nothing in " +
+                out.string() + " was touched (delete the folder yourself if it is an export, or export elsewhere)");
+  }
+  files.push_back(kExportMark);
+  for (const std::string& f : files) {
+    const fs::path p = out / f;
+    if (fs::is_regular_file(fs::symlink_status(p, ec)) || fs::is_symlink(fs::symlink_status(p, ec))) fs::remove(p, ec);
+    // The folders it leaves empty (remove() leaves a folder that is not).
+    for (fs::path d = fs::path(f).parent_path(); !d.empty(); d = d.parent_path()) {
+      if (!fs::remove(out / d, ec)) break;
+    }
+  }
+}
+
 }  // namespace
 
 LeRobotExportResult ExportLeRobot(const fs::path& source, const fs::path& out) {
@@ -216,21 +261,21 @@ LeRobotExportResult ExportLeRobot(const fs::path& source, const fs::path& out) {
   result.episodes = int64_t(lengths.size());
   result.frames = int64_t(index.size());
 
-  // Replace an earlier export, never anything else.
-  if (fs::exists(out)) {
-    if (!fs::is_directory(out)) throw Error(out.string() + ": exists and is not a folder");
-    if (!fs::is_empty(out) && !fs::exists(out / "meta" / "info.json")) {
-      throw Error(out.string() + ": a folder that is not a LeRobot dataset; choose an empty or new one");
-    }
-    fs::remove_all(out);
-  }
-  fs::create_directories(out / "meta" / "episodes" / "chunk-000");
-  fs::create_directories(out / "data" / "chunk-000");
-
   json features = json::object();
   const std::string video_key = "observation.images." + (camera.empty() ? std::string("camera") : camera);
   int width = 0, height = 0;
   const bool video = !camera.empty() && !files.front().empty();
+
+  // Replace an earlier export (only the files it wrote), never anything else. The mark goes
+  // first, so that an interrupted export is replaced by the next one too.
+  RemoveEarlierExport(out);
+  fs::create_directories(out / "meta" / "episodes" / "chunk-000");
+  fs::create_directories(out / "data" / "chunk-000");
+  std::vector<std::string> written = {"meta/info.json", "meta/stats.json", "meta/tasks.parquet",
+                                      "meta/episodes/chunk-000/file-000.parquet", "data/chunk-000/file-000.parquet"};
+  if (video) written.push_back("videos/" + video_key + "/chunk-000/file-000.mp4");
+  WriteFileAtomic(out / kExportMark,
+                  json({{"format", "mimic-lerobot-export"}, {"version", 1}, {"files", written}}).dump(2) + "\n");
   if (video) {
     fs::create_directories(out / "videos" / video_key / "chunk-000");
     std::unique_ptr<Mp4Writer> mp4;

@@ -20,8 +20,10 @@ struct LeRobotExportResult {
   bool video = false;
 };
 
-// Throws mimic::Error naming the file, field and value of any problem. `out` must not hold
-// anything but an earlier export (it is replaced).
+// Throws mimic::Error naming the file, field and value of any problem. `out` is a new or empty
+// folder, or an earlier export (marked by meta/mimic_export.json, which lists the files it
+// wrote): those files are replaced, anything else in the folder is kept. Any other non-empty
+// folder is refused, untouched.
 LeRobotExportResult ExportLeRobot(const std::filesystem::path& source, const std::filesystem::path& out);
 
 }  // namespace mimic

@@ -1,6 +1,7 @@
 #include "pipeline.h"
 
 #include <algorithm>
+#include <charconv>
 #include <cstring>
 #include <unordered_map>
 #include <unordered_set>
@@ -325,10 +326,18 @@ class Parser {
       spec.name = "pipeline";  // the file's name cannot name a folder (say, "..yaml")
     }
     if (const YAML::Node s = root["seed"]) {
-      try {
-        spec.seed = s.as<uint64_t>();
-      } catch (const YAML::Exception&) {
-        Error(MarkOf(s), "'seed' must be a non-negative integer, got '" + s.Scalar() + "'");
+      // Decimal digits only, as --seed takes it (YAML would also read 0x10 and 0o17).
+      const std::string text = s.IsScalar() ? s.Scalar() : std::string();
+      uint64_t value = 0;
+      const auto [end, ec] = std::from_chars(text.data(), text.data() + text.size(), value);
+      const bool digits = !text.empty() && text.find_first_not_of("0123456789") == std::string::npos;
+      if (digits && ec == std::errc::result_out_of_range) {
+        Error(MarkOf(s), "'seed' is " + text + ", more than the largest seed, 18446744073709551615 (2^64 - 1)");
+      } else if (!digits || ec != std::errc() || end != text.data() + text.size()) {
+        Error(MarkOf(s), "'seed' must be an integer from 0 to 18446744073709551615 written in decimal digits, got '" +
+                             (s.IsScalar() ? text : std::string("a ") + (s.IsMap() ? "map" : "list")) + "'");
+      } else {
+        spec.seed = value;
       }
     }
     if (const YAML::Node r = root["record_mcap"]) {

@@ -2,9 +2,12 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cstdio>
+#include <new>
 #include <iostream>
 #include <memory>
 
+#include <sys/resource.h>
 #include <unistd.h>
 
 #include <mimic/stop.h>
@@ -96,6 +99,20 @@ void BuildComponents(const ValidatedPipeline& pipeline, ComponentSet& out, const
 }
 
 namespace {
+
+// "this machine has 23.4 GiB" (and the process's limit under `ulimit -v`), for out-of-memory messages.
+std::string MemoryNote() {
+  char text[160];
+  const double gib = double(1ull << 30);
+  std::snprintf(text, sizeof text, "this machine has %.1f GiB", double(::sysconf(_SC_PHYS_PAGES)) * double(::sysconf(_SC_PAGESIZE)) / gib);
+  std::string note = text;
+  rlimit limit{};
+  if (::getrlimit(RLIMIT_AS, &limit) == 0 && limit.rlim_cur != RLIM_INFINITY) {
+    std::snprintf(text, sizeof text, ", this process may use %.1f GiB (ulimit -v)", double(limit.rlim_cur) / gib);
+    note += text;
+  }
+  return note;
+}
 
 // `path` relative to `run_dir` when it lies inside it ("01_collect/dataset"), else as it is.
 std::string InRunFolder(const fs::path& run_dir, const std::string& path) {
@@ -354,6 +371,12 @@ int RunPipeline(const ValidatedPipeline& pipeline, const RunOptions& options) {
       StreamBus::Global().SetStage(s.name);
       try {
         s.info->factory()->Run(context);
+      } catch (const std::bad_alloc&) {
+        // What ran out, not a bare "std::bad_alloc".
+        entry["status"] = "failed";
+        throw Error("stage '" + s.name + "' (" + s.info->name + "): ran out of memory (an allocation failed; " +
+                    MemoryNote() + "); make what it builds smaller (a network's sizes, a batch), or free memory, "
+                    "then continue with: mimic run --resume " + run.dir().string());
       } catch (const std::exception& e) {
         entry["status"] = "failed";
         throw Error("stage '" + s.name + "' (" + s.info->name + "): " + e.what());

@@ -2,7 +2,9 @@
 #pragma once
 
 #include <cstdio>
+#include <cstdint>
 #include <filesystem>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -30,6 +32,9 @@ cv::Mat ContactSheet(const std::vector<cv::Mat>& images, int columns);
 
 // Writes BGR frames of one size into an MP4 (H.264, yuv420p) through ffmpeg's standard input.
 // open() is false when ffmpeg is not installed: callers then skip the video, never fail.
+// Close() checks the finished file, since ffmpeg 5 exits 0 when it cannot write the MP4's index
+// (a full disk: "Error writing trailer"): ffmpeg runs with -xerror, and the file must be whole
+// MP4 boxes with a 'moov' index listing every frame written.
 class VideoPipe {
  public:
   VideoPipe(const std::filesystem::path& path, int width, int height, double fps);
@@ -38,11 +43,21 @@ class VideoPipe {
   VideoPipe& operator=(const VideoPipe&) = delete;
   bool open() const { return pipe_ != nullptr; }
   void Write(const cv::Mat& frame);  // must be width x height, CV_8UC3
-  bool Close();                      // true if ffmpeg finished without error
+  bool Close();                      // true if ffmpeg finished and the file holds every frame
+  const std::string& error() const { return error_; }  // why Close() was false
+  int64_t frames() const { return frames_; }            // frames handed to ffmpeg
 
  private:
   FILE* pipe_ = nullptr;
+  std::filesystem::path path_;
   int width_, height_;
+  int64_t frames_ = 0;
+  bool write_failed_ = false;
+  std::string error_;
 };
+
+// The number of video samples (frames) an MP4 file's index lists (moov/trak/.../stsz), or an
+// empty optional with `why` set when the file is not whole MP4 boxes (truncated, no 'moov').
+std::optional<int64_t> Mp4FrameCount(const std::filesystem::path& path, std::string& why);
 
 }  // namespace mimic

@@ -90,10 +90,16 @@ RecordResult Record(Camera& camera, const std::string& camera_name, const Record
   if (video && video->open()) {
     result.video = video->Close();
     if (!result.video) {
-      // The frames are safe (each PNG and its row are on disk); the video is not.
-      throw Error("record: the video " + options.video.string() +
-                  " could not be written (ffmpeg failed: a full disk, a folder that cannot be written?); the " +
-                  std::to_string(result.total) + " frames are kept in " + options.out.string());
+      // The frames are safe (each PNG and its row are on disk); the video is not: an MP4 without
+      // its index does not play, so none is left behind.
+      std::error_code ec;
+      const bool file = std::filesystem::is_regular_file(std::filesystem::symlink_status(options.video, ec));
+      if (file) std::filesystem::remove(options.video, ec);
+      throw Error("record: the video " + options.video.string() + " could not be written: " + video->error() +
+                  " (a full disk or a file size limit? ffmpeg's message is above)" +
+                  std::string(file ? "; it is removed" : "") + "; the " +
+                  std::to_string(result.total) + " frames are kept in " + options.out.string() +
+                  " (free some space and record the video again)");
     }
   }
   return result;

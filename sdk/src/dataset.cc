@@ -3,7 +3,9 @@
 #include <algorithm>
 #include <charconv>
 #include <cmath>
+#include <cstring>
 #include <ctime>
+#include <fstream>
 #include <functional>
 #include <sstream>
 
@@ -40,6 +42,73 @@ std::string Now() {
   char buf[32];
   std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%S", &tm);
   return buf;
+}
+
+void WriteManifestFile(const fs::path& dir, int grid, int width, int height, size_t count, size_t frames,
+                       const std::string& made_by, bool in_progress = false);
+
+// ": got <value>" for messages (shortened).
+std::string Got(const nlohmann::json& object, const char* key) {
+  if (!object.contains(key)) return " (it is missing)";
+  std::string text = object[key].dump();
+  if (text.size() > 40) text = text.substr(0, 37) + "...";
+  return ", got " + text;
+}
+
+// Parses `text`, refusing a key given twice in one object (nlohmann keeps the last silently).
+nlohmann::json ParseJsonObjectNoDuplicates(const std::string& text, const std::string& where) {
+  std::vector<std::vector<std::string>> keys;  // per open object
+  std::string duplicate;
+  const nlohmann::json::parser_callback_t check = [&](int, nlohmann::json::parse_event_t event, nlohmann::json& parsed) {
+    using E = nlohmann::json::parse_event_t;
+    if (event == E::object_start) {
+      keys.emplace_back();
+    } else if (event == E::object_end) {
+      if (!keys.empty()) keys.pop_back();
+    } else if (event == E::key && !keys.empty() && duplicate.empty()) {
+      const std::string k = parsed.get<std::string>();
+      if (std::find(keys.back().begin(), keys.back().end(), k) != keys.back().end()) duplicate = k;
+      keys.back().push_back(k);
+    }
+    return true;
+  };
+  nlohmann::json j = nlohmann::json::parse(text, check);
+  if (!duplicate.empty()) throw Error(where + ": field '" + duplicate + "' is given twice; keep one");
+  return j;
+}
+
+// The width and height in a PNG file's header (IHDR); false if it is not a PNG file.
+bool PngSize(const fs::path& path, int& width, int& height) {
+  std::ifstream in(path, std::ios::binary);
+  unsigned char h[24];
+  if (!in.read(reinterpret_cast<char*>(h), sizeof h)) return false;
+  static const unsigned char kSignature[8] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n'};
+  if (std::memcmp(h, kSignature, 8) != 0 || std::memcmp(h + 12, "IHDR", 4) != 0) return false;
+  const auto be = [](const unsigned char* p) { return (uint32_t(p[0]) << 24) | (uint32_t(p[1]) << 16) | (uint32_t(p[2]) << 8) | p[3]; };
+  if (be(h + 16) > 1u << 30 || be(h + 20) > 1u << 30) return false;
+  width = int(be(h + 16));
+  height = int(be(h + 20));
+  return true;
+}
+
+// "a, b, c" (sorted, at most five, then "...").
+std::string NameList(std::vector<std::string> names) {
+  std::sort(names.begin(), names.end());
+  std::string list;
+  for (size_t i = 0; i < names.size() && i < 5; ++i) list += (i ? ", " : "") + names[i];
+  if (names.size() > 5) list += ", ... (" + std::to_string(names.size()) + " in all)";
+  return list;
+}
+
+// The number of an image named like the writer's (NNNNNN.png), or -1.
+int64_t ImageNumber(const std::string& name) {
+  const fs::path p(name);
+  const std::string stem = p.stem().string();
+  if (p.extension() != ".png" || stem.empty() || stem.find_first_not_of("0123456789") != std::string::npos) return -1;
+  int64_t number = 0;
+  const auto [end, error] = std::from_chars(stem.data(), stem.data() + stem.size(), number);
+  if (error != std::errc() || number >= (int64_t{1} << 50)) return -1;  // not one of ours
+  return number;
 }
 
 // Calls `row(where, fields)` for every non-empty line after the header of `path`, which must be
@@ -112,32 +181,53 @@ Dataset Dataset::Load(const fs::path& dir) {
   if (!fs::exists(manifest_path, ec) && !fs::is_symlink(manifest_path, ec)) {
     throw Error(dir.string() + ": is not a mimic dataset: it has no manifest.json (`mimic record` or the collect stage make datasets)");
   }
+  const std::string mp = manifest_path.string();
   nlohmann::json manifest;
   try {
-    manifest = nlohmann::json::parse(ReadFile(manifest_path));
+    manifest = ParseJsonObjectNoDuplicates(ReadFile(manifest_path), mp);
   } catch (const nlohmann::json::exception& e) {
-    throw Error(manifest_path.string() + ": not valid JSON: " + e.what());
+    throw Error(mp + ": not valid JSON: " + e.what());
   }
   if (!manifest.is_object()) {
-    throw Error(manifest_path.string() + ": must be a JSON object ({\"format\": \"mimic-dataset\", ...}), not " +
+    throw Error(mp + ": must be a JSON object ({\"format\": \"mimic-dataset\", ...}), not " +
                 std::string(manifest.type_name()));
   }
   if (!manifest.contains("format") || !manifest["format"].is_string() || manifest["format"] != "mimic-dataset") {
-    throw Error(manifest_path.string() + ": field 'format' must be \"mimic-dataset\"");
+    throw Error(mp + ": field 'format' must be \"mimic-dataset\"");
   }
   if (!manifest.contains("grid") || !manifest["grid"].is_number_integer() || manifest["grid"].get<int64_t>() < 1 ||
       manifest["grid"].get<int64_t>() > 64) {
-    throw Error(manifest_path.string() + ": field 'grid' must be an integer from 1 to 64");
+    throw Error(mp + ": field 'grid' must be an integer from 1 to 64" + Got(manifest, "grid"));
   }
   d.grid_ = static_cast<int>(manifest["grid"].get<int64_t>());
-  for (const char* key : {"width", "height"}) {
-    if (manifest.contains(key) && (!manifest[key].is_number_integer() || manifest[key].get<int64_t>() < 0 ||
-                                   manifest[key].get<int64_t>() > 65536)) {
-      throw Error(manifest_path.string() + ": field '" + key + "' must be an integer from 0 to 65536");
+  // An integer field from `min` to `max`, or -1 when absent.
+  const auto integer = [&](const char* key, int64_t min, int64_t max) -> int64_t {
+    if (!manifest.contains(key)) return -1;
+    const nlohmann::json& v = manifest[key];
+    if (!v.is_number_integer() || (v.is_number_unsigned() && v.get<uint64_t>() > uint64_t(max)) ||
+        v.get<int64_t>() < min || v.get<int64_t>() > max) {
+      throw Error(mp + ": field '" + key + "' must be an integer from " + std::to_string(min) + " to " +
+                  std::to_string(max) + Got(manifest, key));
     }
+    return v.get<int64_t>();
+  };
+  const int64_t version = integer("version", 1, 1000000);
+  if (version > 1) {
+    throw Error(mp + ": field 'version' is " + std::to_string(version) +
+                "; this mimic reads version 1 datasets (a newer mimic made this one)");
   }
-  d.width_ = manifest.contains("width") ? static_cast<int>(manifest["width"].get<int64_t>()) : 0;
-  d.height_ = manifest.contains("height") ? static_cast<int>(manifest["height"].get<int64_t>()) : 0;
+  d.width_ = static_cast<int>(std::max<int64_t>(0, integer("width", 0, 65536)));
+  d.height_ = static_cast<int>(std::max<int64_t>(0, integer("height", 0, 65536)));
+  const int64_t count = integer("count", 0, int64_t{1} << 50), frames = integer("frames", 0, int64_t{1} << 50);
+  for (const char* key : {"made_by", "created"}) {
+    if (manifest.contains(key) && !manifest[key].is_string()) throw Error(mp + ": field '" + key + "' must be a string" + Got(manifest, key));
+  }
+  if (manifest.contains("in_progress") && !manifest["in_progress"].is_boolean()) {
+    throw Error(mp + ": field 'in_progress' must be true or false" + Got(manifest, "in_progress"));
+  }
+  // A writer that has the folder open (or was interrupted) counts fewer rows than the CSV files
+  // may already hold; a finished dataset's counts are exact.
+  const bool in_progress = manifest.value("in_progress", false);
 
   ForEachRow(dir / "labels.csv", kHeader, [&](const std::string& where, const std::vector<std::string>& f) {
     DatasetItem item;
@@ -187,6 +277,30 @@ Dataset Dataset::Load(const fs::path& dir) {
       }
     }
   }
+  const auto check_count = [&](const char* key, int64_t said, size_t rows, const std::string& what) {
+    if (said < 0 || said == int64_t(rows) || (in_progress && said < int64_t(rows))) return;
+    throw Error(mp + ": field '" + key + "' is " + std::to_string(said) + ", but " + what + " " + std::to_string(rows) +
+                "; set it to " + std::to_string(rows) + " if the CSV files are right");
+  };
+  check_count("count", count, d.items_.size(), "labels.csv has labels:");
+  check_count("frames", frames, d.frames_.size(), (fs::exists(frames_path) ? "frames.csv lists images:" : "labels.csv names images:"));
+  // Every image has the manifest's size (a dataset holds frames of one size).
+  for (const DatasetFrame& frame : d.frames_) {
+    const fs::path image = dir / frame.file;
+    int w = 0, h = 0;
+    if (!PngSize(image, w, h)) throw Error(image.string() + ": is not a PNG image (a dataset's images are PNG files)");
+    if (d.width_ == 0 && d.height_ == 0 && in_progress) {
+      d.width_ = w;  // not in the manifest yet: the first image's
+      d.height_ = h;
+    }
+    if (w != d.width_ || h != d.height_) {
+      const bool first = &frame == &d.frames_.front();
+      throw Error(mp + ": fields 'width' and 'height' are " + std::to_string(d.width_) + "x" + std::to_string(d.height_) +
+                  ", but " + image.string() + " is " + std::to_string(w) + "x" + std::to_string(h) +
+                  (first ? "; correct the manifest if the images are right"
+                         : "; a dataset holds frames of one size (move the others to a folder of their own)"));
+    }
+  }
   return d;
 }
 
@@ -198,7 +312,37 @@ DatasetWriter::DatasetWriter(const fs::path& dir, int grid, std::string made_by)
   if (fs::exists(dir_, ec) && !fs::is_directory(dir_, ec)) {
     throw Error(dir_.string() + ": is not a folder; a dataset is written into a folder");
   }
-  if (fs::is_directory(dir_, ec) && !fs::exists(dir_ / "manifest.json", ec)) {
+  // What this constructor creates is removed again when it refuses the folder: nothing is left
+  // behind (the folder itself, and its parents, if they were made here and are empty).
+  std::vector<fs::path> created;
+  for (fs::path p = dir_; !p.empty() && !fs::exists(p, ec); p = p.parent_path()) {
+    created.insert(created.begin(), p);
+    if (p == p.parent_path()) break;
+  }
+  fs::create_directories(dir_, ec);
+  if (ec) throw Error(dir_.string() + ": cannot create the dataset folder: " + ec.message());
+  for (const char* name : {"images", "labels.csv", "frames.csv", "manifest.json"}) {
+    if (!fs::exists(fs::symlink_status(dir_ / name, ec))) created.push_back(dir_ / name);
+  }
+  try {
+    if (!lock_.Lock(dir_)) {
+      throw Error(dir_.string() + ": another mimic is writing into this dataset right now (`mimic record`, or a run's "
+                  "record or collect stage); wait for it to end, or record into another folder");
+    }
+    Open();
+  } catch (...) {
+    csv_.close();
+    frames_csv_.close();
+    lock_.Unlock();
+    for (auto it = created.rbegin(); it != created.rend(); ++it) fs::remove(*it, ec);  // a folder only if empty
+    throw;
+  }
+}
+
+void DatasetWriter::Open() {
+  std::error_code ec;
+  const bool had_manifest = fs::exists(dir_ / "manifest.json", ec);
+  if (!had_manifest) {
     // Not a dataset: only what a writer interrupted before its first manifest leaves (labels.csv
     // with the dataset's header, frames.csv, images/) may be there, so that the user's own files
     // are never appended to.
@@ -219,11 +363,7 @@ DatasetWriter::DatasetWriter(const fs::path& dir, int grid, std::string made_by)
       if (!ours) foreign.push_back(name);
     }
     if (!foreign.empty()) {
-      std::sort(foreign.begin(), foreign.end());
-      std::string list;
-      for (size_t i = 0; i < foreign.size() && i < 5; ++i) list += (i ? ", " : "") + foreign[i];
-      if (foreign.size() > 5) list += ", ...";
-      throw Error(dir_.string() + ": holds files that are not part of a mimic dataset (" + list +
+      throw Error(dir_.string() + ": holds files that are not part of a mimic dataset (" + NameList(foreign) +
                   "); record into a new or empty folder, or into an existing dataset");
     }
   }
@@ -233,6 +373,7 @@ DatasetWriter::DatasetWriter(const fs::path& dir, int grid, std::string made_by)
   const bool existing_frames = fs::exists(dir_ / "frames.csv") || fs::is_symlink(dir_ / "frames.csv");
   const bool existing = fs::exists(dir_ / "labels.csv") || fs::is_symlink(dir_ / "labels.csv") ||
                         fs::exists(dir_ / "manifest.json") || existing_frames;
+  std::vector<std::string> listed;
   if (existing) {
     if (!fs::exists(dir_ / "labels.csv") && !fs::is_symlink(dir_ / "labels.csv")) {
       WriteFileAtomic(dir_ / "labels.csv", std::string(kHeader) + "\n");  // interrupted before it
@@ -247,18 +388,32 @@ DatasetWriter::DatasetWriter(const fs::path& dir, int grid, std::string made_by)
     frames_ = old.frames().size();
     width_ = old.width();
     height_ = old.height();
+    for (const DatasetFrame& f : old.frames()) listed.push_back(fs::path(f.file).lexically_normal().string());
+    for (const DatasetItem& i : old.items()) listed.push_back(fs::path(i.file).lexically_normal().string());
+  }
+  std::sort(listed.begin(), listed.end());
+  // images/ holds the dataset's images, and after a crash an image of the writer's (its name, the
+  // dataset's frame size) or a PNG's temporary file, written just before its row: the user's own
+  // files there are not recorded next to.
+  std::vector<std::string> foreign;
+  for (const auto& entry : fs::directory_iterator(dir_ / "images")) {
+    const std::string name = entry.path().filename().string();
+    if (std::binary_search(listed.begin(), listed.end(), "images/" + name)) continue;
+    bool crash_leftover = false;
+    if (had_manifest && entry.is_regular_file(ec)) {
+      int w = 0, h = 0;
+      crash_leftover = name.find(".png.tmp") != std::string::npos ||
+                       (ImageNumber(name) >= 0 && (frames_ == 0 || (PngSize(entry.path(), w, h) && w == width_ && h == height_)));
+    }
+    if (!crash_leftover) foreign.push_back(name);
+  }
+  if (!foreign.empty()) {
+    throw Error((dir_ / "images").string() + ": holds files that the dataset does not list (" + NameList(foreign) +
+                "); record into a new or empty folder, or move them out of images/");
   }
   // New images are numbered past every image on disk, listed or not: nothing is overwritten.
   for (const auto& entry : fs::directory_iterator(dir_ / "images")) {
-    const std::string stem = entry.path().stem().string();
-    if (entry.path().extension() != ".png" || stem.empty() ||
-        stem.find_first_not_of("0123456789") != std::string::npos) {
-      continue;
-    }
-    int64_t number = 0;
-    const auto [end, error] = std::from_chars(stem.data(), stem.data() + stem.size(), number);
-    if (error != std::errc() || number >= (int64_t{1} << 50)) continue;  // not one of ours
-    next_number_ = std::max<int64_t>(next_number_, number + 1);
+    next_number_ = std::max<int64_t>(next_number_, ImageNumber(entry.path().filename().string()) + 1);
   }
   CompleteLastLine(dir_ / "labels.csv", kHeader);
   csv_.open(dir_ / "labels.csv", std::ios::app);
@@ -281,7 +436,7 @@ DatasetWriter::DatasetWriter(const fs::path& dir, int grid, std::string made_by)
 
 DatasetWriter::~DatasetWriter() {
   try {
-    WriteManifest();
+    if (lock_.locked()) WriteManifestFile(dir_, grid_, width_, height_, items_.size(), frames_, made_by_);  // finished
   } catch (...) {
     // A destructor must not throw; the rows are already on disk.
   }
@@ -337,10 +492,11 @@ std::string DatasetWriter::AddFrame(const cv::Mat& image, const std::vector<Labe
 namespace {
 
 void WriteManifestFile(const fs::path& dir, int grid, int width, int height, size_t count, size_t frames,
-                       const std::string& made_by) {
+                       const std::string& made_by, bool in_progress) {
   nlohmann::json m = {{"format", "mimic-dataset"}, {"version", 1},       {"grid", grid},
                       {"width", width},            {"height", height},   {"count", count},
                       {"frames", frames},          {"made_by", made_by}, {"created", Now()}};
+  if (in_progress) m["in_progress"] = true;  // a writer has it open: rows may be ahead of the counts
   WriteFileAtomic(dir / "manifest.json", m.dump(2) + "\n");
 }
 
@@ -355,7 +511,7 @@ std::string MadeBy(const fs::path& dir) {
 }  // namespace
 
 void DatasetWriter::WriteManifest() {
-  WriteManifestFile(dir_, grid_, width_, height_, items_.size(), frames_, made_by_);
+  WriteManifestFile(dir_, grid_, width_, height_, items_.size(), frames_, made_by_, true);
 }
 
 LabelBook::LabelBook(const fs::path& dir) : dataset_(Dataset::Load(dir)), items_(dataset_.items()) {}

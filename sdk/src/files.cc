@@ -1,6 +1,7 @@
 #include "mimic/files.h"
 
 #include <fcntl.h>
+#include <sys/file.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
@@ -188,6 +189,27 @@ void TruncateCsvRows(const std::filesystem::path& path, long long last) {
     if (rest != line.c_str() && (*rest == ',' || *rest == '\0') && first <= last) out += line + "\n";
   }
   WriteFileAtomic(path, out);
+}
+
+FolderLock::~FolderLock() { Unlock(); }
+
+bool FolderLock::Lock(const fs::path& dir) {
+  Unlock();
+  const int fd = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
+  if (fd < 0) throw Error(dir.string() + ": cannot open the folder to lock it: " + std::strerror(errno));
+  if (::flock(fd, LOCK_EX | LOCK_NB) != 0) {
+    const int error = errno;
+    ::close(fd);
+    if (error == EWOULDBLOCK) return false;
+    throw Error(dir.string() + ": cannot lock the folder: " + std::strerror(error));
+  }
+  fd_ = fd;
+  return true;
+}
+
+void FolderLock::Unlock() {
+  if (fd_ >= 0) ::close(fd_);  // releases the flock
+  fd_ = -1;
 }
 
 }  // namespace mimic

@@ -1,4 +1,5 @@
 // mimic_test_good: small, predictable components of every interface, for the host's tests.
+#include <new>
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -369,6 +370,7 @@ class GlitchCamera : public Camera, Glitch {
     if (fault_ == "wrong_size") cv::resize(out.image, out.image, cv::Size(out.image.cols / 2, out.image.rows / 2));
     if (fault_ == "empty") out.image.release();
     if (fault_ == "timeout") return Status::Timeout("frame late");
+    if (fault_ == "bad_alloc") throw std::bad_alloc();  // as a huge allocation would
     return s;
   }
 
@@ -461,7 +463,7 @@ MIMIC_PLUGIN("mimic_test_good", "1.2.3") {
   registrar.Add<SlowStartCamera>("slow_start_camera", "its factory takes a minute", SlowStartCamera::Schema());
   using mimic::Interface;
   registrar.Add<GlitchCamera>("glitch_camera", "a camera that misbehaves",
-                              GlitchSchema(Interface::kCamera, "camera", {"wrong_size", "empty", "timeout"}));
+                              GlitchSchema(Interface::kCamera, "camera", {"wrong_size", "empty", "timeout", "bad_alloc"}));
   registrar.Add<GlitchEstimator>("glitch_estimator", "an estimator that misbehaves",
                                  GlitchSchema(Interface::kEstimator, "estimator", {"nan", "wrong_grid"}));
   registrar.Add<GlitchRobot>("glitch_robot", "a robot that misbehaves",

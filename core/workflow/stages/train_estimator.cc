@@ -7,6 +7,7 @@
 #include <chrono>
 #include <cmath>
 #include <fstream>
+#include <limits>
 #include <numeric>
 #include <random>
 #include <sstream>
@@ -23,6 +24,7 @@
 
 #include "workflow/augment.h"
 #include "workflow/plot.h"
+#include "workflow/progress_record.h"
 #include "builtin_stages.h"
 
 namespace mimic {
@@ -149,26 +151,15 @@ class TrainEstimatorStage : public Stage {
       trainable->LoadCheckpoint(checkpoint);
       // The checkpoint's own record of where training is: checked, since a hand-edited or damaged
       // file would otherwise be believed (epoch 999 of 20).
-      try {
-        const auto st = nlohmann::json::parse(ReadFile(state_file));
-        epoch = st.at("epoch").get<int64_t>();
-        best = st.at("best").get<double>();
-        best_epoch = st.at("best_epoch").get<int64_t>();
-        since_best = st.at("since_best").get<int64_t>();
-        lr = st.at("learning_rate").get<double>();
-      } catch (const nlohmann::json::exception& e) {
-        throw Error(state_file.string() + ": not a valid checkpoint record (" + e.what() +
-                    "); delete the stage's checkpoint/ folder to train this stage from the start");
-      }
-      const auto bad = [&](const std::string& what) {
-        throw Error(state_file.string() + ": " + what + "; the checkpoint record is damaged or was edited (delete the "
-                    "stage's checkpoint/ folder to train this stage from the start)");
-      };
-      if (epoch < 1 || epoch > epochs) bad("'epoch' is " + std::to_string(epoch) + ", not from 1 to the stage's " + std::to_string(epochs) + " epochs");
-      if (best_epoch < 1 || best_epoch > epoch) bad("'best_epoch' is " + std::to_string(best_epoch) + ", not from 1 to 'epoch' (" + std::to_string(epoch) + ")");
-      if (since_best < 0 || since_best > epoch - best_epoch) bad("'since_best' is " + std::to_string(since_best) + ", not from 0 to " + std::to_string(epoch - best_epoch));
-      if (!(best >= 0 && best <= 1)) bad("'best' is " + std::to_string(best) + ", not an accuracy from 0 to 1");
-      if (!(lr > 0) || !std::isfinite(lr)) bad("'learning_rate' is " + std::to_string(lr) + ", not a positive number");
+      const ProgressRecord st(state_file, "the stage's checkpoint/ folder");
+      const double lr0 = lr;
+      epoch = st.Int("epoch", 1, epochs, "from 1 to the stage's " + std::to_string(epochs) + " epochs");
+      best_epoch = st.Int("best_epoch", 1, epoch, "from 1 to 'epoch' (" + std::to_string(epoch) + ")");
+      since_best = st.Int("since_best", 0, epoch - best_epoch, "from 0 to " + std::to_string(epoch - best_epoch) + " ('epoch' - 'best_epoch')");
+      best = st.Number("best", 0, 1, "an accuracy from 0 to 1");
+      // The rate only ever halves from the stage's learning_rate.
+      lr = st.Number("learning_rate", std::numeric_limits<double>::min(), lr0,
+                     "a positive number no larger than the stage's learning_rate (" + nlohmann::json(lr0).dump() + ")");
       trainable->SetLearningRate(lr);
       if (writer) TruncateCsvRows(metrics_path, epoch);  // epochs after the checkpoint are done again
       spdlog::info("train_estimator: resuming after epoch {} (best validation accuracy {:.4f})", epoch, best);

@@ -19,6 +19,7 @@
 #include "builtin_stages.h"
 #include "workflow/loop_stage.h"
 #include "workflow/plot.h"
+#include "workflow/progress_record.h"
 
 namespace mimic {
 
@@ -93,6 +94,51 @@ void Curves(const fs::path& metrics_path, const fs::path& out) {
   cv::Mat all;
   cv::vconcat(lines, all);
   WritePng(out, all);
+}
+
+// Where the checkpoint says training is (policy/progress.json), every field checked (a damaged
+// or hand-edited file would otherwise be believed: episode 999 of 40, a success rate of 7):
+// episode from 1 to `episodes`, total_steps at most episode_steps per episode and what
+// metrics.csv's row for that episode says, the best evaluation's episode, success rate and return.
+void ReadProgress(const fs::path& file, int64_t episodes, int64_t episode_steps, const fs::path& metrics_path,
+                  int64_t& episode, int64_t& total_steps, int64_t& best_episode, double& best_success,
+                  double& best_return) {
+  const ProgressRecord st(file, "the stage's policy/ folder");
+  episode = st.Int("episode", 1, episodes, "from 1 to the stage's " + std::to_string(episodes) + " episodes");
+  const int64_t most = episode * episode_steps;
+  total_steps = st.Int("total_steps", 0, most,
+                       "from 0 to " + std::to_string(most) + " (" + std::to_string(episode) + " episodes of at most " +
+                           std::to_string(episode_steps) + " steps)");
+  // metrics.csv's row for the checkpoint's episode is written just before the checkpoint.
+  std::error_code ec;
+  if (fs::is_regular_file(metrics_path, ec)) {
+    const std::string text = ReadFile(metrics_path, kMaxCsvBytes);
+    const std::string key = "\n" + std::to_string(episode) + ",";
+    const size_t at = text.find(key);
+    if (at != std::string::npos) {
+      const size_t from = at + key.size(), to = text.find_first_of(",\n", from);
+      const std::string steps = text.substr(from, to == std::string::npos ? std::string::npos : to - from);
+      if (steps != std::to_string(total_steps)) {
+        st.Fail("'total_steps' is " + std::to_string(total_steps) + ", but " + metrics_path.string() +
+                " says episode " + std::to_string(episode) + " ended at step " + steps);
+      }
+    }
+  }
+  best_episode = st.Has("best_episode") ? st.Int("best_episode", -1, episode, "-1 (no evaluation yet) or from 1 to 'episode' (" +
+                                                                              std::to_string(episode) + ")")
+                                        : -1;
+  if (best_episode == 0) st.Fail("'best_episode' is 0, not -1 (no evaluation yet) or from 1 to 'episode' (" + std::to_string(episode) + ")");
+  if (best_episode < 0) {
+    if (st.Has("best_success") && st.Value("best_success") != "-1" && st.Value("best_success") != "-1.0") {
+      st.Fail("'best_success' is " + st.Value("best_success") + ", but 'best_episode' is -1 (no evaluation yet): it must be -1");
+    }
+    if (st.Has("best_return")) st.Fail("'best_return' is " + st.Value("best_return") + ", but 'best_episode' is -1 (no evaluation yet)");
+    best_success = -1;
+    best_return = -INFINITY;
+    return;
+  }
+  best_success = st.Number("best_success", 0, 1, "a success rate from 0 to 1");
+  best_return = st.Has("best_return") ? st.Number("best_return", -1e300, 1e300, "a finite number (a mean return)") : -INFINITY;
 }
 
 // Every rank's share of the evaluation episodes (rank r ran episodes r, r + N, ...), on every
@@ -173,12 +219,8 @@ class TrainPolicyStage : public Stage {
     if (have_checkpoint) {
       policy.Load(policy_dir);
       if (explorer) explorer->LoadState(policy_dir / "explorer");
-      const auto j = nlohmann::json::parse(ReadFile(state));
-      episode = j.at("episode");
-      total_steps = j.at("total_steps");
-      best_success = j.value("best_success", -1.0);
-      best_return = j.contains("best_return") ? j.at("best_return").get<double>() : -INFINITY;
-      best_episode = j.value("best_episode", int64_t(-1));
+      ReadProgress(state, episodes, layout.episode_steps, metrics_path, episode, total_steps, best_episode, best_success,
+                   best_return);
       if (writer) TruncateCsvRows(metrics_path, episode);  // episodes after the checkpoint are run again
       spdlog::info("train_policy: resuming after episode {} ({} steps)", episode, total_steps);
     } else if (writer) {

@@ -1,6 +1,7 @@
 #include "imitation_cnn.h"
 
 #include <sched.h>
+#include <sys/resource.h>
 #include <unistd.h>
 
 #include <cstdio>
@@ -57,27 +58,79 @@ ParamSchema ImitationCnn::Schema() {
   return s;
 }
 
-std::vector<ParamProblem> ImitationCnn::Preflight(const Params& p) {
-  std::vector<ParamProblem> problems;
+TrainingMemory ImitationCnn::EstimateTrainingMemory(const Params& p, int64_t batch, int threads) {
+  TrainingMemory m;
   const auto& ch = p.GetDoubles("channels");
   const auto& k = p.GetDoubles("kernels");
-  if (ch.size() == 3 && k.size() == 3) {
-    const double input = double(p.GetInt("input")), hidden = double(p.GetInt("hidden"));
-    const double outputs = double(p.GetInt("grid") * p.GetInt("subcells"));
-    const double parameters = 3 * ch[0] * k[0] * k[0] + ch[0] + ch[0] * ch[1] * k[1] * k[1] + ch[1] +
-                              ch[1] * ch[2] * k[2] * k[2] + ch[2] + ch[2] * (input / 4) * (input / 4) * hidden + hidden +
-                              hidden * outputs * outputs + outputs * outputs;
-    // Weights, gradients and Adam's two moments, again for the moving average's copy.
-    const double bytes = parameters * sizeof(float) * 4 * (p.GetDouble("average") > 0 ? 2 : 1);
-    const double memory = double(::sysconf(_SC_PHYS_PAGES)) * double(::sysconf(_SC_PAGESIZE));
-    if (memory > 0 && bytes > memory) {
-      char text[320];
-      std::snprintf(text, sizeof text,
-                    "a network of these sizes has %.3g parameters and needs about %.1f GiB (weights, gradients, "
-                    "optimiser state), more than this machine's %.1f GiB; make 'hidden', 'channels' or 'input' smaller",
-                    parameters, bytes / double(1ull << 30), memory / double(1ull << 30));
-      problems.push_back({"hidden", text});
-    }
+  if (ch.size() != 3 || k.size() != 3) return m;
+  const double input = double(p.GetInt("input")), hidden = double(p.GetInt("hidden"));
+  const double outputs = double(p.GetInt("grid") * p.GetInt("subcells"));
+  m.parameters = 3 * ch[0] * k[0] * k[0] + ch[0] + ch[0] * ch[1] * k[1] * k[1] + ch[1] + ch[1] * ch[2] * k[2] * k[2] +
+                 ch[2] + ch[2] * (input / 4) * (input / 4) * hidden + hidden + hidden * outputs * outputs +
+                 outputs * outputs;
+  // Weights, gradients and Adam's two moments, again for the moving average's copy.
+  m.weights = m.parameters * sizeof(float) * 4 * (p.GetDouble("average") > 0 ? 2 : 1);
+  // One frame's activations: every layer's output (conv, ReLU, pool at each size; the pools'
+  // arg-max as ints), each with its gradient in the backward pass, and the copies the
+  // convolutions reorder their operands into (oneDNN's blocked layouts), forward and backward.
+  const double s0 = input * input, s1 = s0 / 4, s2 = s0 / 16;
+  const double outs = 3 * s0 + ch[0] * s0 * 2 + ch[0] * s1 * 2 + ch[1] * s1 * 2 + ch[1] * s2 * 2 + ch[2] * s2 * 3 +
+                      2 * hidden + 2 * outputs * outputs;
+  const double reorders = 3 * s0 + ch[0] * s0 + ch[0] * s1 + ch[1] * s1 + ch[1] * s2 + ch[2] * s2;
+  m.per_frame = (2 * outs + 2 * reorders) * sizeof(float);
+  // Per thread, each convolution's im2col block and its gradient: at least one output row of
+  // (in channels x kernel x kernel) columns (layers.cc keeps blocks near 256 KB, never less than a row).
+  const double in_c[3] = {3, ch[0], ch[1]}, width[3] = {input, input / 2, input / 4};
+  double block = 0;
+  for (int i = 0; i < 3; ++i) block = std::max(block, 2 * std::max(65536.0, width[i] * in_c[i] * k[i] * k[i]));
+  m.workspace = block * sizeof(float) * std::max(1, threads);
+  return m.For(batch);
+}
+
+TrainingMemory TrainingMemory::For(int64_t frames) const {
+  TrainingMemory m = *this;
+  m.batch = frames;
+  m.total = weights + double(frames) * per_frame + workspace;
+  return m;
+}
+
+namespace {
+// The memory this process may use: the machine's, or less under `ulimit -v`.
+double MachineMemory(bool* limited = nullptr) {
+  double memory = double(::sysconf(_SC_PHYS_PAGES)) * double(::sysconf(_SC_PAGESIZE));
+  rlimit limit{};
+  if (limited) *limited = false;
+  if (::getrlimit(RLIMIT_AS, &limit) == 0 && limit.rlim_cur != RLIM_INFINITY && double(limit.rlim_cur) < memory) {
+    memory = double(limit.rlim_cur);  // ulimit -v: what this process may have
+    if (limited) *limited = true;
+  }
+  return memory;
+}
+}  // namespace
+
+std::string TrainingMemory::Describe(double memory, bool limited) const {
+  char text[640];
+  std::snprintf(text, sizeof text,
+                "a network of these sizes has %.3g parameters and its training (for these 'input', 'channels', "
+                "'kernels' and 'hidden') needs about %.1f GiB for a batch of %lld frame%s (%.1f GiB of weights, gradients and "
+                "optimiser state, %.2f GiB of activations per frame, %.2f GiB of convolution workspace), more than "
+                "%s %.1f GiB%s",
+                parameters, total / double(1ull << 30), static_cast<long long>(batch), batch == 1 ? "" : "s",
+                weights / double(1ull << 30), per_frame / double(1ull << 30), workspace / double(1ull << 30),
+                limited ? "the" : "this machine's", memory / double(1ull << 30),
+                limited ? " this process may use (ulimit -v)" : "");
+  return text;
+}
+
+std::vector<ParamProblem> ImitationCnn::Preflight(const Params& p) {
+  std::vector<ParamProblem> problems;
+  // The least any training needs: one frame at a time, on one thread (train_estimator's `batch`
+  // is checked against the same estimate when training starts).
+  const TrainingMemory need = EstimateTrainingMemory(p, 1, 1);
+  bool limited = false;
+  const double memory = MachineMemory(&limited);
+  if (memory > 0 && need.total > memory) {
+    problems.push_back({"hidden", need.Describe(memory, limited) + "; make 'input', 'channels', 'kernels' or 'hidden' smaller"});
   }
   const std::filesystem::path weights = p.GetPath("weights");
   if (!weights.empty()) {
@@ -143,6 +196,7 @@ ImitationCnn::ImitationCnn(const ComponentContext& ctx) : job_(&ctx.collective()
   const int threads = static_cast<int>(p.GetInt("threads"));
   net_->SetThreads(threads > 0 ? threads : DefaultThreads(*job_));
   if (average_) average_->SetThreads(net_->threads());
+  memory_ = EstimateTrainingMemory(p, 1, net_->threads());
   if (p.GetString("training") == "bf16") {
     try {
       net_->SetPrecision(nn::Precision::kBf16);
@@ -231,6 +285,15 @@ double ImitationCnn::TrainBatch(const std::vector<cv::Mat>& images, const std::v
     throw Error("imitation_cnn: a batch needs as many points and cells as images");
   }
   const int n = static_cast<int>(images.size());
+  if (n > checked_batch_) {  // before the first batch of this size allocates its activations
+    const TrainingMemory need = memory_.For(n);
+    bool limited = false;
+    const double memory = MachineMemory(&limited);
+    if (memory > 0 && need.total > memory) {
+      throw Error("imitation_cnn: " + need.Describe(memory, limited) + "; make train_estimator's 'batch' or the network smaller");
+    }
+    checked_batch_ = n;
+  }
   if (n == 0) {  // this rank's shard of a batch smaller than the job: it takes the others' step
     net_->ZeroGrad();
     double loss = 0;

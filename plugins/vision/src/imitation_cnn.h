@@ -3,7 +3,9 @@
 // (5 x 5 in the paper): where the hand, or the robot's gripper, is. One network for both.
 #pragma once
 
+#include <cstdint>
 #include <memory>
+#include <string>
 
 #include <mimic/nn/bf16.h>
 #include <mimic/nn/inference.h>
@@ -13,6 +15,21 @@
 
 namespace mimic::vision {
 
+// What training a network needs, in bytes (an estimate, checked before anything is allocated:
+// a network that cannot fit is refused by name instead of ending in std::bad_alloc).
+struct TrainingMemory {
+  double parameters = 0;  // weights and biases
+  double weights = 0;     // weights, gradients, Adam's moments (twice with `average`)
+  double per_frame = 0;   // activations and their gradients, for one frame of a batch
+  double workspace = 0;   // the convolutions' im2col blocks, all threads
+  int64_t batch = 1;
+  double total = 0;       // weights + batch * per_frame + workspace
+  TrainingMemory For(int64_t frames) const;  // the same network, another batch
+  // "a network of these sizes ... needs about X GiB ..., more than this machine's M GiB" (`limited`:
+  // "the M GiB this process may use (ulimit -v)")
+  std::string Describe(double memory, bool limited) const;
+};
+
 class ImitationCnn : public PositionEstimator, public TrainableEstimator, public ExportableEstimator {
  public:
   explicit ImitationCnn(const ComponentContext& context);
@@ -20,6 +37,8 @@ class ImitationCnn : public PositionEstimator, public TrainableEstimator, public
   // Before anything is built (`mimic check`): the memory a network of these sizes needs against
   // the machine's, and the weights file.
   static std::vector<ParamProblem> Preflight(const Params& params);
+  // The memory training a network of these parameters needs for `batch` frames on `threads`.
+  static TrainingMemory EstimateTrainingMemory(const Params& params, int64_t batch, int threads);
 
   int grid() const override { return grid_; }
   // Estimate.probs: the softmax; point: soft-argmax over cell centres; confidence: max prob.
@@ -68,6 +87,8 @@ class ImitationCnn : public PositionEstimator, public TrainableEstimator, public
   std::unique_ptr<nn::Bf16Inference> bf16_;
   std::unique_ptr<nn::Inference> fp32_;
   bool stale_ = false;
+  TrainingMemory memory_;    // for a batch of one; TrainBatch checks each larger batch first
+  int checked_batch_ = 0;
   // Workspace (no allocation per Locate once sized).
   nn::Tensor one_, batch_, grad_;
   nn::Matrix probs_, grad_logits_, targets_, point_targets_, grad_point_;

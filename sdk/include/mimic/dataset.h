@@ -11,7 +11,9 @@
 // frames.csv lists every image in stream order with its time stamp; a dataset without it (made
 // before it existed, or by hand) has one frame per labelled image. DatasetWriter appends a CSV
 // row only after its PNG is safely on disk, and flushes it, so a crash or Ctrl-C leaves a
-// dataset that loads, with every frame written before the stop.
+// dataset that loads, with every frame written before the stop. While a writer has the folder
+// open, the manifest says "in_progress": true and its counts may be behind the rows; otherwise
+// Load requires them to match, and every image to be width x height.
 #pragma once
 
 #include <cstdint>
@@ -22,6 +24,7 @@
 
 #include <opencv2/core/mat.hpp>
 
+#include "mimic/files.h"
 #include "mimic/types.h"
 
 namespace mimic {
@@ -71,7 +74,10 @@ class Dataset {
 class DatasetWriter {
  public:
   // Opens `dir` for writing. An existing dataset there is continued (its rows kept, new images
-  // numbered after them) if it has the same grid; otherwise mimic::Error.
+  // numbered after them) if it has the same grid; otherwise mimic::Error. Also refused, with
+  // nothing left behind: a folder holding other files (or images/ holding files the dataset does
+  // not list), and a dataset another writer has open (the folder is locked, flock, while the
+  // writer lives).
   DatasetWriter(const std::filesystem::path& dir, int grid, std::string made_by);
   ~DatasetWriter();  // writes the manifest
   DatasetWriter(const DatasetWriter&) = delete;
@@ -89,6 +95,7 @@ class DatasetWriter {
   void WriteManifest();
 
  private:
+  void Open();  // the constructor's checks and files, once the folder is locked
   std::filesystem::path dir_;
   int grid_;
   std::string made_by_;
@@ -97,6 +104,7 @@ class DatasetWriter {
   size_t frames_ = 0;
   int64_t next_number_ = 0;  // images/NNNNNN.png: one past the highest number on disk
   std::ofstream csv_, frames_csv_;
+  FolderLock lock_;  // held while the writer lives: one writer per dataset at a time
 };
 
 // The labels of a dataset as an editable table, for labelling tools: each (file, kind) has at

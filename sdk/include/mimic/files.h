@@ -52,6 +52,25 @@ class FolderCommit {
   std::filesystem::path dir_, next_, old_;
 };
 
+// An advisory lock (flock) on a folder, held until the object goes or the process ends: the
+// kernel drops it when the process dies, even by SIGKILL, so a crash never leaves a stale lock.
+// Two writers of one dataset at once (two `mimic record -o DIR`) would interleave their rows.
+class FolderLock {
+ public:
+  FolderLock() = default;
+  ~FolderLock();
+  FolderLock(const FolderLock&) = delete;
+  FolderLock& operator=(const FolderLock&) = delete;
+  // Locks `dir` (an existing folder) for this object: false when another process (or another
+  // FolderLock) holds it; throws mimic::Error naming the folder when it cannot be opened.
+  bool Lock(const std::filesystem::path& dir);
+  void Unlock();
+  bool locked() const { return fd_ >= 0; }
+
+ private:
+  int fd_ = -1;
+};
+
 // Keeps a CSV file's header and the rows whose first field is an integer <= `last` (rewritten
 // atomically): after resuming from a checkpoint, the rows of work done after it are dropped.
 void TruncateCsvRows(const std::filesystem::path& path, long long last);

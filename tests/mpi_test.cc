@@ -43,7 +43,8 @@ std::string ReadAll(const fs::path& p) {
 }
 
 // A small estimator pipeline: pattern_camera frames, a small CNN on a 3x3 grid.
-std::string EstimatorPipeline(int epochs, int frames = 400, const std::string& cnn = "grid: 3, input: 16, channels: [4, 8, 8], hidden: 32") {
+std::string EstimatorPipeline(int epochs, int frames = 400, const std::string& cnn = "grid: 3, input: 16, channels: [4, 8, 8], hidden: 32",
+                              int batch = 16) {
   return R"(name: mpi_learn
 seed: 5
 components:
@@ -61,7 +62,7 @@ stages:
          std::to_string(frames) + R"(, grid: 3}
   - stage: train_estimator
     params: {estimator: cnn, epochs: )" +
-         std::to_string(epochs) + R"(, batch: 16, patience: 1000, learning_rate: 0.003}
+         std::to_string(epochs) + R"(, batch: )" + std::to_string(batch) + R"(, patience: 1000, learning_rate: 0.003}
 )";
 }
 
@@ -139,6 +140,34 @@ TEST_F(MpiTest, TwoRanksTrainTheEstimatorAsOneAndTheSameSeedGivesTheSameFigures)
   files2.erase("log.rank1.txt");
   EXPECT_EQ(files1, files2);
   EXPECT_THAT(ReadAll(dir_ / "two" / "log.rank1.txt"), HasSubstr("rank 1 of 2"));
+}
+
+// The CNN's fully connected weights (65,536 here, as many as the host's ring allreduce takes on:
+// core/host/job.cc) summed round the ring of three ranks: chunks of 21,846 and 21,844 numbers,
+// each rank's shard of a batch of 8 two or three frames. Past step 100 the ranks compare their
+// weights (the job fails if they differ), and the sums are the one rank's: the same training loss
+// epoch by epoch up to the order of the additions.
+TEST_F(MpiTest, ThreeRanksSumALargeLayerRoundTheRingAsOneRankDoes) {
+  const fs::path pipeline = Write("ring.yaml", EstimatorPipeline(4, 300, "grid: 3, input: 32, channels: [4, 8, 16], hidden: 64", 8));
+  const Result one = Run(1, pipeline, dir_ / "one");
+  ASSERT_EQ(one.status, 0) << one.output;
+  const Result three = Run(3, pipeline, dir_ / "three");
+  ASSERT_EQ(three.status, 0) << three.output;
+  const auto losses = [](const fs::path& csv) {
+    std::vector<double> out;
+    std::stringstream in(ReadAll(csv));
+    std::string line;
+    std::getline(in, line);  // epoch,train_loss,...
+    while (std::getline(in, line)) out.push_back(std::stod(line.substr(line.find(',') + 1)));
+    return out;
+  };
+  const std::vector<double> l1 = losses(dir_ / "one/02_train_estimator/metrics.csv");
+  const std::vector<double> l3 = losses(dir_ / "three/02_train_estimator/metrics.csv");
+  ASSERT_EQ(l1.size(), 4u);
+  ASSERT_EQ(l3.size(), 4u);
+  EXPECT_GT(l1[0], l1[3]) << "one rank did not learn";
+  for (size_t e = 0; e < 2; ++e) EXPECT_NEAR(l3[e], l1[e], 0.01 * l1[e]) << "epoch " << e + 1;
+  EXPECT_EQ(Summary(dir_ / "three").at("ranks"), 3);
 }
 
 TEST_F(MpiTest, ARankKilledMidRunEndsTheJobWithAClearErrorAndTheRunResumesWithAnotherN) {

@@ -1,8 +1,10 @@
 #include "job.h"
 
 #include <algorithm>
+#include <climits>
 #include <cstdlib>
 #include <ctime>
+#include <vector>
 
 #include <mimic/error.h>
 #include <mimic/stop.h>
@@ -35,6 +37,12 @@ bool MpiBuiltIn() { return true; }
 namespace {
 
 constexpr int kFailureTag = 7301;
+constexpr int kRingTag = 7302;
+// Float sums of at least this many numbers (the CNN's gradients) go round the ring (Ring below);
+// smaller ones (DDPG's, the stages' figures) through MPI_Iallreduce, whose latency is lower.
+constexpr size_t kRingMin = size_t(1) << 16;
+// How long a wait polls without sleeping (Wait).
+constexpr double kSpinSeconds = 0.002;
 
 class MpiJob final : public Job {
  public:
@@ -50,6 +58,8 @@ class MpiJob final : public Job {
     MPI_Comm_split_type(MPI_COMM_WORLD, MPI_COMM_TYPE_SHARED, rank_, MPI_INFO_NULL, &local);
     MPI_Comm_size(local, &local_size_);
     MPI_Comm_free(&local);
+    MPI_Comm_dup(MPI_COMM_WORLD, &ring_);  // the ring's messages apart from everything else
+    MPI_Comm_set_errhandler(ring_, MPI_ERRORS_RETURN);
     if (rank_ == 0) MPI_Irecv(failure_, sizeof failure_ - 1, MPI_CHAR, MPI_ANY_SOURCE, kFailureTag, MPI_COMM_WORLD, &failure_request_);
   }
   ~MpiJob() override {
@@ -61,6 +71,7 @@ class MpiJob final : public Job {
   int local_size() const override { return local_size_; }
 
   void AllreduceSum(float* data, size_t n) const override {
+    if (size_ > 1 && n >= kRingMin && n / size_t(size_) < size_t(INT_MAX) / 2) return Ring(data, n);
     Chunks(n, "a sum of " + std::to_string(n) + " numbers (gradients)", [&](size_t at, int count, MPI_Request* r) {
       return MPI_Iallreduce(MPI_IN_PLACE, data + at, count, MPI_FLOAT, MPI_SUM, MPI_COMM_WORLD, r);
     });
@@ -83,7 +94,7 @@ class MpiJob final : public Job {
   void Barrier() const override {
     MPI_Request r;
     Check(MPI_Ibarrier(MPI_COMM_WORLD, &r), "MPI_Ibarrier");
-    Wait(r, "a barrier");
+    Wait(&r, 1, "a barrier");
   }
 
   void End(int status) override {
@@ -94,6 +105,7 @@ class MpiJob final : public Job {
         MPI_Cancel(&failure_request_);
         MPI_Request_free(&failure_request_);
       }
+      MPI_Comm_free(&ring_);
       MPI_Finalize();
       return;
     }
@@ -122,6 +134,41 @@ class MpiJob final : public Job {
     nanosleep(&t, nullptr);
   }
 
+  // The ring allreduce (Patarasuk and Yuan 2009; what OpenMPI's tuned MPI_Allreduce and NCCL do
+  // for large buffers) on non-blocking point-to-point messages, each waited for (Wait): a
+  // reduce-scatter (N - 1 steps: each rank passes a 1/N chunk to its right and adds the one from
+  // its left) and an all-gather (N - 1 steps passing the summed chunks on). Each rank sends and
+  // receives 2 (N - 1) / N of the buffer. MPI_Iallreduce (libnbc's schedule) took 2.9 ms for the
+  // CNN's 2.13 M gradients between two ranks here, this 1.2 ms (blocking MPI_Allreduce: 1.3 ms;
+  // docs/RESULTS.md, issue 22); blocking calls cannot be left when a rank dies. The sums are
+  // added in a fixed order (chunk c: rank c's, then c + 1's, ...) and the all-gather copies the
+  // results: the same bits on every rank, and for the same N the same bits every run.
+  void Ring(float* data, size_t n) const {
+    const int right = (rank_ + 1) % size_, left = (rank_ + size_ - 1) % size_;
+    const size_t chunk = (n + size_t(size_) - 1) / size_t(size_);
+    const auto lo = [&](int c) { return std::min(n, size_t(c) * chunk); };
+    const auto count = [&](int c) { return int(std::min(n, size_t(c + 1) * chunk) - lo(c)); };
+    const auto at = [&](int c) { return ((c % size_) + size_) % size_; };
+    ring_buffer_.resize(chunk);
+    const std::string what = "a sum of " + std::to_string(n) + " numbers (gradients)";
+    MPI_Request r[2];
+    for (int s = 0; s < size_ - 1; ++s) {  // reduce-scatter: rank r ends with chunk r + 1 summed
+      const int send = at(rank_ - s), take = at(rank_ - s - 1);
+      Check(MPI_Irecv(ring_buffer_.data(), count(take), MPI_FLOAT, left, kRingTag, ring_, &r[0]), "MPI_Irecv");
+      Check(MPI_Isend(data + lo(send), count(send), MPI_FLOAT, right, kRingTag, ring_, &r[1]), "MPI_Isend");
+      Wait(r, 2, what);
+      float* __restrict d = data + lo(take);
+      const float* __restrict t = ring_buffer_.data();
+      for (int i = 0, m = count(take); i < m; ++i) d[i] += t[i];
+    }
+    for (int s = 0; s < size_ - 1; ++s) {  // all-gather
+      const int send = at(rank_ + 1 - s), take = at(rank_ - s);
+      Check(MPI_Irecv(data + lo(take), count(take), MPI_FLOAT, left, kRingTag, ring_, &r[0]), "MPI_Irecv");
+      Check(MPI_Isend(data + lo(send), count(send), MPI_FLOAT, right, kRingTag, ring_, &r[1]), "MPI_Isend");
+      Wait(r, 2, what);
+    }
+  }
+
   // A non-blocking operation on large buffers in pieces an int counts, each waited for (Wait).
   template <class F>
   void Chunks(size_t n, const std::string& what, F&& op) const {
@@ -129,7 +176,7 @@ class MpiJob final : public Job {
     for (size_t at = 0; at < n || (n == 0 && at == 0); at += kMax) {
       MPI_Request r;
       Check(op(at, int(std::min(kMax, n - at)), &r), "an MPI collective");
-      Wait(r, what);
+      Wait(&r, 1, what);
       if (n == 0) break;
     }
   }
@@ -144,13 +191,14 @@ class MpiJob final : public Job {
 
   // Waits for a non-blocking operation, polling: meanwhile a stop request (Ctrl-C, or mpirun
   // ending the job because a rank died) or another rank's failure ends the wait with an error
-  // instead of a process stuck in MPI for ever (no call here blocks). Spins a little, then naps
+  // instead of a process stuck in MPI for ever (no call here blocks). Spins, then naps
   // (a rank waiting for rank 0's collect stage costs no CPU).
-  void Wait(MPI_Request& barrier, const std::string& what) const {
+  void Wait(MPI_Request* requests, int count, const std::string& what) const {
+    const double start = MPI_Wtime();
     int done = 0;
     double stop_seen = -1;
-    for (long spins = 0; !done; ++spins) {
-      MPI_Test(&barrier, &done, MPI_STATUS_IGNORE);
+    while (!done) {
+      MPI_Testall(count, requests, &done, MPI_STATUSES_IGNORE);
       if (done) break;
       if (rank_ == 0) TakeFailure();
       // A stop request reaches the ranks at about the same time (mpirun passes Ctrl-C on to
@@ -163,10 +211,12 @@ class MpiJob final : public Job {
                     "(mpirun's message names it); what the last checkpoint holds is kept: continue with "
                     "mpirun -np N mimic run --resume RUN_FOLDER (any N)");
       }
-      // Spin a little (a partner a few microseconds late), then sleep between polls, longer the
-      // longer the wait (from 50 us to 1 ms: a wake-up costs CPU the other processes need, and a
-      // rank asleep for rank 0's collect stage must cost nothing).
-      if (spins > 200) Nap(std::min(1000L, 50L << std::min(5L, (spins - 200) / 20)));
+      // Spin for 2 ms (the ranks of a data-parallel step arrive up to a millisecond or two apart:
+      // napping after 200 polls, as before, made rank 0 wait 1.0 s over the CNN's three epochs
+      // on two ranks, spinning 0.7 s), then sleep between polls, longer the longer the wait (from
+      // 50 us to 1 ms: a rank asleep for rank 0's collect stage must cost nothing).
+      const double waited = MPI_Wtime() - start;
+      if (waited > kSpinSeconds) Nap(std::min(1000L, 50L << std::min(5L, long((waited - kSpinSeconds) / 0.001))));
     }
   }
 
@@ -186,6 +236,8 @@ class MpiJob final : public Job {
   bool ended_ = false;
   mutable char failure_[2048] = {};
   mutable MPI_Request failure_request_ = MPI_REQUEST_NULL;
+  MPI_Comm ring_ = MPI_COMM_NULL;
+  mutable std::vector<float> ring_buffer_;  // the chunk coming from the left
 };
 
 }  // namespace

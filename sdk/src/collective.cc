@@ -1,6 +1,7 @@
 // The Collective helpers and the single-process job (collective.h).
 #include "mimic/collective.h"
 
+#include <algorithm>
 #include <vector>
 
 namespace mimic {
@@ -12,6 +13,24 @@ void Collective::AllreduceAverage(float* data, size_t n) const {
   if (size() == 1) return;
   const float inv = 1.0f / float(size());
   for (size_t i = 0; i < n; ++i) data[i] *= inv;
+}
+
+void Collective::AllreduceSumEach(const std::vector<std::pair<float*, size_t>>& pieces, size_t pack_below) const {
+  if (size() == 1) return;
+  std::vector<float> packed;
+  for (const auto& [data, n] : pieces) {
+    if (n < pack_below) packed.insert(packed.end(), data, data + n);
+  }
+  if (!packed.empty()) AllreduceSum(packed.data(), packed.size());
+  size_t at = 0;
+  for (const auto& [data, n] : pieces) {
+    if (n >= pack_below) {
+      AllreduceSum(data, n);
+    } else {
+      std::copy(packed.begin() + long(at), packed.begin() + long(at + n), data);
+      at += n;
+    }
+  }
 }
 
 void Collective::Broadcast(std::string& text, int root) const {

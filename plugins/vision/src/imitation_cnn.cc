@@ -231,11 +231,20 @@ double ImitationCnn::TrainBatch(const std::vector<cv::Mat>& images, const std::v
     throw Error("imitation_cnn: a batch needs as many points and cells as images");
   }
   const int n = static_cast<int>(images.size());
+  // Under mpirun: this rank's share of the global batch (its frames over all ranks' frames). Its
+  // loss's gradient is scaled by it before the backward pass, so that the sum of the ranks'
+  // gradients (in place, AllreduceSumEach) is the mean over the global batch: no pass over the
+  // 2.1 M gradients to weight or average them (nn::GradientSum's two: 2.7 ms a step here).
+  float share = 1.0f;
+  if (job_->size() > 1) {
+    double frames = n;
+    job_->AllreduceSum(&frames, 1);
+    if (!(frames > 0)) throw Error("imitation_cnn: a training step with no frames on any of the " + std::to_string(job_->size()) + " ranks");
+    share = float(n / frames);
+  }
   if (n == 0) {  // this rank's shard of a batch smaller than the job: it takes the others' step
     net_->ZeroGrad();
-    double loss = 0;
-    gradients_.Sum(*job_, net_->Parameters(), 0.0, {&loss});
-    return Step(loss);
+    return SumAndStep(0.0);
   }
   batch_.Resize(n, net_->input_shape());
   for (int i = 0; i < n; ++i) Preprocess(images[i], i, batch_);
@@ -270,9 +279,20 @@ double ImitationCnn::TrainBatch(const std::vector<cv::Mat>& images, const std::v
   }
   grad_.Resize(n, net_->output_shape());
   grad_.m = grad_logits_;
+  if (share != 1.0f) grad_.m *= share;
   net_->Backward(grad_);
-  // Under mpirun: the mean gradient (and loss) over every rank's shard of the global batch.
-  gradients_.Sum(*job_, net_->Parameters(), double(n), {&loss});
+  return SumAndStep(loss * share);
+}
+
+double ImitationCnn::SumAndStep(double loss) {
+  if (job_->size() > 1) {  // the mean gradient (and loss) over every rank's shard of the global batch
+    float loss_share = float(loss);
+    std::vector<std::pair<float*, size_t>> pieces;
+    for (nn::Parameter* p : net_->Parameters()) pieces.emplace_back(p->grad.data(), size_t(p->grad.size()));
+    pieces.emplace_back(&loss_share, 1);
+    job_->AllreduceSumEach(pieces);
+    loss = loss_share;
+  }
   return Step(loss);
 }
 

@@ -40,6 +40,9 @@ class ImitationCnn : public PositionEstimator, public TrainableEstimator, public
   // Resizes an image to the input size and writes it, standardised (zero mean, unit standard
   // deviation over the image), as sample `index` of `batch`.
   void Preprocess(const cv::Mat& image, int index, nn::Tensor& batch);
+  // Under mpirun: the gradients (and `loss`, this rank's share of it) summed over the ranks; then
+  // Step. Returns the loss of the global batch.
+  double SumAndStep(double loss);
   // The optimiser step of TrainBatch once the gradients are summed over the job; returns `loss`.
   double Step(double loss);
 
@@ -62,7 +65,6 @@ class ImitationCnn : public PositionEstimator, public TrainableEstimator, public
   std::unique_ptr<nn::Network> average_;
   std::unique_ptr<nn::Adam> adam_;
   const Collective* job_;     // the ranks of an MPI job train one network together
-  nn::GradientSum gradients_;
   // `inference: bf16`: Locate runs this copy of the weights; else fp32's planned chain
   // (mimic/nn/inference.h). Either is refreshed when the weights have changed.
   std::unique_ptr<nn::Bf16Inference> bf16_;

@@ -18,6 +18,8 @@
 #include <cstddef>
 #include <cstdint>
 #include <string>
+#include <utility>
+#include <vector>
 
 namespace mimic {
 
@@ -44,6 +46,11 @@ class Collective {
   // Helpers on top of the above.
   // The sum over the ranks divided by size().
   void AllreduceAverage(float* data, size_t n) const;
+  // AllreduceSum of each of `pieces` (a network's gradients, where they are), in place: each
+  // piece of at least `pack_below` numbers by its own call, the smaller ones packed into one
+  // buffer and summed by one call (the CNN: its 2.1 M fully connected weights in place, its
+  // other 11 parameters in one buffer of 30,000). No copy of the large ones.
+  void AllreduceSumEach(const std::vector<std::pair<float*, size_t>>& pieces, size_t pack_below = size_t(1) << 16) const;
   // `text` from rank `root` to every rank (its size first).
   void Broadcast(std::string& text, int root = 0) const;
   // True on every rank when `value` is the same on every rank (e.g. a hash of the weights).

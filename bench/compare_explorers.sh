@@ -118,9 +118,11 @@ YAML
 done
 # Under mpirun (`mpirun -np N bench/compare_explorers.sh ...`, issue 22): one job, its runs spread
 # over the ranks (rank r takes runs r, r + N, ..., one at a time), rank 0 gathers the table once
-# every rank has finished its share (OUT/.rank<r>.done; the folder must be shared by the ranks).
+# every rank has finished its share (OUT/.<job>.rank<r>.done, named by the MPI job so that an
+# earlier job's files are not taken for this one's; the folder must be shared by the ranks).
+job=${PMIX_NAMESPACE:-${OMPI_MCA_ess_base_jobid:-${PMI_JOBID:-${SLURM_JOB_ID:-job}}}}
 if [ -n "$rank" ] && [ "$ranks" -gt 1 ]; then
-  rm -f "$out/.rank$rank.done"
+  rm -f "$out"/.*.rank"$rank".done
   mine=()
   for i in "${!jobs[@]}"; do [ $((i % ranks)) -eq "$rank" ] && mine+=("${jobs[$i]}"); done
   echo "compare_explorers: rank $rank of $ranks: ${#mine[@]} of ${#jobs[@]} runs in $out"
@@ -131,9 +133,10 @@ fi
 [ ${#jobs[@]} -eq 0 ] || printf '%s\n' "${jobs[@]}" | xargs -P "${JOBS:-$(nproc)}" -I{} bash -c \
   'yaml=${1%%|*}; dir=${1##*|}; '"$mimic"' -q run "$yaml" --run-dir "$dir" > "$dir.log" 2>&1 || echo "failed: $dir (see $dir.log)"' _ {}
 if [ -n "$rank" ] && [ "$ranks" -gt 1 ]; then
-  touch "$out/.rank$rank.done"
+  touch "$out/.$job.rank$rank.done"
   [ "$rank" -eq 0 ] || exit 0
-  while [ "$(ls "$out"/.rank*.done 2>/dev/null | wc -l)" -lt "$ranks" ]; do sleep 2; done
+  while [ "$(ls "$out"/."$job".rank*.done 2>/dev/null | wc -l)" -lt "$ranks" ]; do sleep 2; done
+  rm -f "$out"/."$job".rank*.done
 fi
 
 # The table: per run, the environment steps before the first evaluation from which on the

@@ -4,6 +4,9 @@
 #include <climits>
 #include <cstdlib>
 #include <ctime>
+#include <thread>
+
+#include <sched.h>
 #include <vector>
 
 #include <mimic/error.h>
@@ -41,7 +44,7 @@ constexpr int kRingTag = 7302;
 // Float sums of at least this many numbers (the CNN's gradients) go round the ring (Ring below);
 // smaller ones (DDPG's, the stages' figures) through MPI_Iallreduce, whose latency is lower.
 constexpr size_t kRingMin = size_t(1) << 16;
-// How long a wait polls without sleeping (Wait).
+// How long a wait polls without sleeping (Wait), unless the machine has more ranks than cores.
 constexpr double kSpinSeconds = 0.002;
 
 class MpiJob final : public Job {
@@ -58,6 +61,9 @@ class MpiJob final : public Job {
     MPI_Comm_split_type(MPI_COMM_WORLD, MPI_COMM_TYPE_SHARED, rank_, MPI_INFO_NULL, &local);
     MPI_Comm_size(local, &local_size_);
     MPI_Comm_free(&local);
+    // More ranks than cores here (mpirun --oversubscribe): a spinning rank would hold the core
+    // of one that has work to do.
+    if (local_size_ > int(std::max(1u, std::thread::hardware_concurrency()))) spin_seconds_ = 0;
     MPI_Comm_dup(MPI_COMM_WORLD, &ring_);  // the ring's messages apart from everything else
     MPI_Comm_set_errhandler(ring_, MPI_ERRORS_RETURN);
     if (rank_ == 0) MPI_Irecv(failure_, sizeof failure_ - 1, MPI_CHAR, MPI_ANY_SOURCE, kFailureTag, MPI_COMM_WORLD, &failure_request_);
@@ -197,6 +203,7 @@ class MpiJob final : public Job {
     const double start = MPI_Wtime();
     int done = 0;
     double stop_seen = -1;
+    long polls = 0;
     while (!done) {
       MPI_Testall(count, requests, &done, MPI_STATUSES_IGNORE);
       if (done) break;
@@ -211,12 +218,16 @@ class MpiJob final : public Job {
                     "(mpirun's message names it); what the last checkpoint holds is kept: continue with "
                     "mpirun -np N mimic run --resume RUN_FOLDER (any N)");
       }
-      // Spin for 2 ms (the ranks of a data-parallel step arrive up to a millisecond or two apart:
+      // Poll for 2 ms (the ranks of a data-parallel step arrive up to a millisecond or two apart:
       // napping after 200 polls, as before, made rank 0 wait 1.0 s over the CNN's three epochs
-      // on two ranks, spinning 0.7 s), then sleep between polls, longer the longer the wait (from
-      // 50 us to 1 ms: a rank asleep for rank 0's collect stage must cost nothing).
+      // on two ranks, polling 0.7 s), yielding the core after 200 polls to any process that
+      // shares it (the other rank, when the machine is busy: spinning on made the suite's MPI
+      // tests 5x slower beside another process's real-time job); with more ranks than cores not
+      // at all. Then sleep between polls, longer the longer the wait (from 50 us to 1 ms: a rank
+      // asleep for rank 0's collect stage must cost nothing).
       const double waited = MPI_Wtime() - start;
-      if (waited > kSpinSeconds) Nap(std::min(1000L, 50L << std::min(5L, long((waited - kSpinSeconds) / 0.001))));
+      if (waited <= spin_seconds_ && ++polls > 200) sched_yield();  // a rank sharing this core goes first
+      if (waited > spin_seconds_) Nap(std::min(1000L, 50L << std::min(5L, long((waited - spin_seconds_) / 0.001))));
     }
   }
 
@@ -237,6 +248,7 @@ class MpiJob final : public Job {
   mutable char failure_[2048] = {};
   mutable MPI_Request failure_request_ = MPI_REQUEST_NULL;
   MPI_Comm ring_ = MPI_COMM_NULL;
+  double spin_seconds_ = kSpinSeconds;
   mutable std::vector<float> ring_buffer_;  // the chunk coming from the left
 };
 

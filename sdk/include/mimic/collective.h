@@ -1,7 +1,7 @@
 // Collective: what the processes of one job (`mpirun -np N mimic run PIPELINE`) share, for a
 // component or a stage that trains data-parallel: each rank learns on its own shard (of a batch,
-// of the experience), the gradients are summed over the ranks in one flat buffer per step, and
-// every rank takes the same optimiser step.
+// of the experience), the gradients are summed over the ranks every step (in one flat buffer, or
+// where they are: AllreduceSumEach), and every rank takes the same optimiser step.
 //
 //   const Collective& c = ctx.collective();   // ComponentContext, or StageContext::collective
 //   grads.push_back(float(n));                // what this rank's gradient is worth

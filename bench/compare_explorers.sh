@@ -130,8 +130,12 @@ if [ -n "$rank" ] && [ "$ranks" -gt 1 ]; then
   JOBS=1
 fi
 [ "$rank" != "0" ] && [ -n "$rank" ] || echo "compare_explorers: ${#jobs[@]} runs to do in $out"
+# Each run is a plain `mimic run` of its own, not a rank of this job: without the launcher's
+# environment (with it, each mimic would join this MPI job and the ranks' runs would become one).
+export SWEEP_UNSET
+SWEEP_UNSET=$(env | sed -n 's/^\(OMPI_[A-Za-z0-9_]*\|PMIX_[A-Za-z0-9_]*\|PMI_[A-Za-z0-9_]*\|SLURM_NTASKS\)=.*/\1/p' | tr '\n' ' ')
 [ ${#jobs[@]} -eq 0 ] || printf '%s\n' "${jobs[@]}" | xargs -P "${JOBS:-$(nproc)}" -I{} bash -c \
-  'yaml=${1%%|*}; dir=${1##*|}; '"$mimic"' -q run "$yaml" --run-dir "$dir" > "$dir.log" 2>&1 || echo "failed: $dir (see $dir.log)"' _ {}
+  'unset $SWEEP_UNSET; yaml=${1%%|*}; dir=${1##*|}; '"$mimic"' -q run "$yaml" --run-dir "$dir" > "$dir.log" 2>&1 || echo "failed: $dir (see $dir.log)"' _ {}
 if [ -n "$rank" ] && [ "$ranks" -gt 1 ]; then
   touch "$out/.$job.rank$rank.done"
   [ "$rank" -eq 0 ] || exit 0

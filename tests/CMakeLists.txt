@@ -179,7 +179,7 @@ gtest_discover_tests(mimic_sixdof_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 
 if(MIMIC_MPI AND MIMIC_MPIEXEC AND NOT MIMIC_SANITIZE)
   add_executable(mimic_mpi_tests mpi_test.cc)
   target_link_libraries(mimic_mpi_tests PRIVATE GTest::gtest_main GTest::gmock nlohmann_json::nlohmann_json)
-  add_dependencies(mimic_mpi_tests mimic mimic_camera mimic_vision mimic_policy mimic_sim)
+  add_dependencies(mimic_mpi_tests mimic mimic_camera mimic_vision mimic_policy mimic_sim mimic_tasks)
   target_compile_definitions(mimic_mpi_tests PRIVATE MIMIC_EXE="$<TARGET_FILE:mimic>" MIMIC_MPIEXEC="${MIMIC_MPIEXEC}"
                              MIMIC_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   # Each test starts two processes on this machine's cores: one at a time.

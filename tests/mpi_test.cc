@@ -170,6 +170,43 @@ TEST_F(MpiTest, ThreeRanksSumALargeLayerRoundTheRingAsOneRankDoes) {
   EXPECT_EQ(Summary(dir_ / "three").at("ranks"), 3);
 }
 
+// The sweep as one MPI job (bench/compare_explorers.sh under mpirun): two runs over two ranks,
+// each a plain mimic run of its own (not a rank of the job), and rank 0's one table the same as
+// the one a single process writes for the same runs. The "finished push_button run" it starts
+// from is a tiny one: configs/push_button.yaml's components, 60 frames, one epoch, the
+// demonstration.
+TEST_F(MpiTest, ASweepOverTwoRanksGathersTheTableOneProcessWrites) {
+  std::string config = ReadAll(fs::path(MIMIC_SOURCE_DIR) / "configs/push_button.yaml");
+  for (size_t at; (at = config.find("urdf: urdf/")) != std::string::npos;) {
+    config.replace(at, 11, "urdf: " MIMIC_SOURCE_DIR "/configs/urdf/");
+  }
+  config = config.substr(0, config.find("\nstages:")) + R"(
+stages:
+  - stage: collect
+    params: {robot: arm_anywhere, robot_camera: camera_anywhere, hand_camera: hands, robot_frames: 30, hand_frames: 30}
+  - stage: train_estimator
+    params: {estimator: cnn, epochs: 1, onnx: false}
+  - stage: demonstrate
+    params: {camera: demo, estimator: cnn}
+)";
+  const Result base = Run(1, Write("push_button_tiny.yaml", config), dir_ / "base");
+  ASSERT_EQ(base.status, 0) << base.output;
+  const std::string sweep = std::string("cd ") + MIMIC_SOURCE_DIR + " && VARIANTS=heuristic_alone MIMIC=" MIMIC_EXE " ";
+  const std::string args = " bench/compare_explorers.sh " + (dir_ / "base").string() + " 2 2 ";
+  const Result one = Shell(sweep + "JOBS=1 bash" + args + (dir_ / "one").string() + " 2>&1");
+  ASSERT_EQ(one.status, 0) << one.output;
+  const Result two = Shell(sweep + Mpirun(2) + "bash" + args + (dir_ / "two").string() + " 2>&1");
+  ASSERT_EQ(two.status, 0) << two.output;
+  EXPECT_THAT(two.output, HasSubstr("rank 1 of 2: 1 of 2 runs"));
+  const std::string table = ReadAll(dir_ / "two/table.md");
+  EXPECT_THAT(table, HasSubstr("| heuristic_alone | 2 |"));  // both runs, one from each rank
+  EXPECT_EQ(table, ReadAll(dir_ / "one/table.md"));
+  for (const char* run : {"heuristic_alone-1", "heuristic_alone-2"}) {
+    EXPECT_EQ(Summary(dir_ / "two" / run).at("status"), "ok") << run;
+    EXPECT_FALSE(fs::exists(dir_ / "two" / run / "log.rank1.txt")) << run << " ran as a rank of the sweep's job";
+  }
+}
+
 TEST_F(MpiTest, ARankKilledMidRunEndsTheJobWithAClearErrorAndTheRunResumesWithAnotherN) {
   // Epochs of about a second or more here, so that the kill lands mid-run.
   const int epochs = 8;

@@ -43,7 +43,8 @@ std::string ReadAll(const fs::path& p) {
 }
 
 // A small estimator pipeline: pattern_camera frames, a small CNN on a 3x3 grid.
-std::string EstimatorPipeline(int epochs, int frames = 400, const std::string& cnn = "grid: 3, input: 16, channels: [4, 8, 8], hidden: 32") {
+std::string EstimatorPipeline(int epochs, int frames = 400, const std::string& cnn = "grid: 3, input: 16, channels: [4, 8, 8], hidden: 32",
+                              int batch = 16) {
   return R"(name: mpi_learn
 seed: 5
 components:
@@ -61,7 +62,7 @@ stages:
          std::to_string(frames) + R"(, grid: 3}
   - stage: train_estimator
     params: {estimator: cnn, epochs: )" +
-         std::to_string(epochs) + R"(, batch: 16, patience: 1000, learning_rate: 0.003}
+         std::to_string(epochs) + R"(, batch: )" + std::to_string(batch) + R"(, patience: 1000, learning_rate: 0.003}
 )";
 }
 
@@ -139,6 +140,71 @@ TEST_F(MpiTest, TwoRanksTrainTheEstimatorAsOneAndTheSameSeedGivesTheSameFigures)
   files2.erase("log.rank1.txt");
   EXPECT_EQ(files1, files2);
   EXPECT_THAT(ReadAll(dir_ / "two" / "log.rank1.txt"), HasSubstr("rank 1 of 2"));
+}
+
+// The CNN's fully connected weights (65,536 here, as many as the host's ring allreduce takes on:
+// core/host/job.cc) summed round the ring of three ranks: chunks of 21,846 and 21,844 numbers,
+// each rank's shard of a batch of 8 two or three frames. Past step 100 the ranks compare their
+// weights (the job fails if they differ), and the sums are the one rank's: the same training loss
+// epoch by epoch up to the order of the additions.
+TEST_F(MpiTest, ThreeRanksSumALargeLayerRoundTheRingAsOneRankDoes) {
+  const fs::path pipeline = Write("ring.yaml", EstimatorPipeline(4, 300, "grid: 3, input: 32, channels: [4, 8, 16], hidden: 64", 8));
+  const Result one = Run(1, pipeline, dir_ / "one");
+  ASSERT_EQ(one.status, 0) << one.output;
+  const Result three = Run(3, pipeline, dir_ / "three");
+  ASSERT_EQ(three.status, 0) << three.output;
+  const auto losses = [](const fs::path& csv) {
+    std::vector<double> out;
+    std::stringstream in(ReadAll(csv));
+    std::string line;
+    std::getline(in, line);  // epoch,train_loss,...
+    while (std::getline(in, line)) out.push_back(std::stod(line.substr(line.find(',') + 1)));
+    return out;
+  };
+  const std::vector<double> l1 = losses(dir_ / "one/02_train_estimator/metrics.csv");
+  const std::vector<double> l3 = losses(dir_ / "three/02_train_estimator/metrics.csv");
+  ASSERT_EQ(l1.size(), 4u);
+  ASSERT_EQ(l3.size(), 4u);
+  EXPECT_GT(l1[0], l1[3]) << "one rank did not learn";
+  for (size_t e = 0; e < 2; ++e) EXPECT_NEAR(l3[e], l1[e], 0.01 * l1[e]) << "epoch " << e + 1;
+  EXPECT_EQ(Summary(dir_ / "three").at("ranks"), 3);
+}
+
+// The sweep as one MPI job (bench/compare_explorers.sh under mpirun): two runs over two ranks,
+// each a plain mimic run of its own (not a rank of the job), and rank 0's one table the same as
+// the one a single process writes for the same runs. The "finished push_button run" it starts
+// from is a tiny one: configs/push_button.yaml's components, 60 frames, one epoch, the
+// demonstration.
+TEST_F(MpiTest, ASweepOverTwoRanksGathersTheTableOneProcessWrites) {
+  std::string config = ReadAll(fs::path(MIMIC_SOURCE_DIR) / "configs/push_button.yaml");
+  for (size_t at; (at = config.find("urdf: urdf/")) != std::string::npos;) {
+    config.replace(at, 11, "urdf: " MIMIC_SOURCE_DIR "/configs/urdf/");
+  }
+  config = config.substr(0, config.find("\nstages:")) + R"(
+stages:
+  - stage: collect
+    params: {robot: arm_anywhere, robot_camera: camera_anywhere, hand_camera: hands, robot_frames: 30, hand_frames: 30}
+  - stage: train_estimator
+    params: {estimator: cnn, epochs: 1, onnx: false}
+  - stage: demonstrate
+    params: {camera: demo, estimator: cnn}
+)";
+  const Result base = Run(1, Write("push_button_tiny.yaml", config), dir_ / "base");
+  ASSERT_EQ(base.status, 0) << base.output;
+  const std::string sweep = std::string("cd ") + MIMIC_SOURCE_DIR + " && VARIANTS=heuristic_alone MIMIC=" MIMIC_EXE " ";
+  const std::string args = " bench/compare_explorers.sh " + (dir_ / "base").string() + " 2 2 ";
+  const Result one = Shell(sweep + "JOBS=1 bash" + args + (dir_ / "one").string() + " 2>&1");
+  ASSERT_EQ(one.status, 0) << one.output;
+  const Result two = Shell(sweep + Mpirun(2) + "bash" + args + (dir_ / "two").string() + " 2>&1");
+  ASSERT_EQ(two.status, 0) << two.output;
+  EXPECT_THAT(two.output, HasSubstr("rank 1 of 2: 1 of 2 runs"));
+  const std::string table = ReadAll(dir_ / "two/table.md");
+  EXPECT_THAT(table, HasSubstr("| heuristic_alone | 2 |"));  // both runs, one from each rank
+  EXPECT_EQ(table, ReadAll(dir_ / "one/table.md"));
+  for (const char* run : {"heuristic_alone-1", "heuristic_alone-2"}) {
+    EXPECT_EQ(Summary(dir_ / "two" / run).at("status"), "ok") << run;
+    EXPECT_FALSE(fs::exists(dir_ / "two" / run / "log.rank1.txt")) << run << " ran as a rank of the sweep's job";
+  }
 }
 
 TEST_F(MpiTest, ARankKilledMidRunEndsTheJobWithAClearErrorAndTheRunResumesWithAnotherN) {

@@ -194,6 +194,25 @@ void BM_CnnInferenceBf16(benchmark::State& state) {
 }
 BENCHMARK(BM_CnnInferenceBf16)->Arg(1)->Unit(benchmark::kMillisecond);
 
+// One image through mimic::nn::Inference in bf16: what imitation_cnn's Locate runs with
+// `inference: bf16` (on AMX the planned chain with bf16 activations; elsewhere Bf16Inference).
+// Counter `planned`: 1 when the chain ran.
+void BM_CnnInferencePlannedBf16(benchmark::State& state) {
+  if (!Bf16Available()) {
+    state.SkipWithError("this CPU has no AVX512_BF16");
+    return;
+  }
+  Network net;
+  BuildReference(net);
+  Inference fast(net, Precision::kBf16);
+  const Tensor x = Input(1);
+  for (auto _ : state) benchmark::DoNotOptimize(fast.Forward(x).m.data());
+  state.counters["planned"] = fast.planned() ? 1 : 0;
+  state.SetItemsProcessed(state.iterations());
+  state.counters["GFLOP/s"] = benchmark::Counter(2.0 * net.ForwardMacs() * 1e-9, benchmark::Counter::kIsIterationInvariantRate);
+}
+BENCHMARK(BM_CnnInferencePlannedBf16)->Unit(benchmark::kMillisecond);
+
 
 // A peer on the same machine with no extra install: the same network exported to ONNX and run by
 // OpenCV DNN (what onnx_estimator does), one thread, one image.

@@ -701,6 +701,16 @@ TEST(Bf16, RefreshReadsChangedWeights) {
   EXPECT_GT((after - before).cwiseAbs().maxCoeff(), 0.5f * before.cwiseAbs().maxCoeff());
 }
 
+// |a - b| / |a| (Euclidean norms).
+double RelativeDistance(const float* a, const float* b, size_t n) {
+  double d = 0, s = 0;
+  for (size_t i = 0; i < n; ++i) {
+    d += double(a[i] - b[i]) * double(a[i] - b[i]);
+    s += double(a[i]) * double(a[i]);
+  }
+  return std::sqrt(d / std::max(s, 1e-30));
+}
+
 // ---- One sample's planned forward pass (mimic/nn/inference.h) ---------------------------------
 
 // The imitation CNN's shape of network (a stride-2 convolution too, and a Tanh on flat features):
@@ -782,6 +792,75 @@ TEST(Inference, AnUnplannedLayerRunsTheNetworkItself) {
   EXPECT_EQ(got, net.Forward(x).m);
 }
 
+// In bf16 the chain (AMX) rounds each layer's operands to bf16 as Bf16Inference does: close to
+// fp32, not equal; a misplaced weight row (the last convolution's blocked layout is read as it
+// lies) would be far off. Other batch sizes, and the paths without AMX, run Bf16Inference.
+TEST(Inference, Bf16OneSampleIsCloseToTheNetwork) {
+  if (!Bf16Available()) GTEST_SKIP() << "this CPU has no AVX512_BF16";
+  for (const int channels : {64, 24}) {  // 24: not a multiple of the blocked layouts' 16
+    SCOPED_TRACE(std::to_string(channels) + " channels last");
+    Network net;
+    net.Add<Conv2d>(3, 16, 5, 1, 2);
+    net.Add<ReLU>();
+    net.Add<MaxPool2d>(2);
+    net.Add<Conv2d>(16, 32, 3, 2, 1);
+    net.Add<ReLU>();
+    net.Add<Conv2d>(32, channels, 3, 1, 1);
+    net.Add<ReLU>();
+    net.Add<MaxPool2d>(2);
+    net.Add<Flatten>();
+    net.Add<Linear>(channels * 4 * 4, 136);  // the sparse product: 128 outputs, then 8
+    net.Add<ReLU>();
+    net.Add<Linear>(136, 25, Init::kXavier);
+    net.Build({3, 32, 32});
+    net.Initialize(6);
+    net.Parameters()[1]->value.setConstant(0.05f);  // biases, so a lost one shows
+    Inference fast(net, Precision::kBf16);
+    EXPECT_EQ(fast.planned(), ActiveKernels() == Kernels::kAmx) << KernelsDescription();
+    Bf16Inference reference(net);
+    for (uint64_t seed : {1, 2, 3}) {
+      const Tensor x = RandomInput(1, {3, 32, 32}, seed);
+      const Matrix got = fast.Forward(x).m;
+      const Matrix& want = net.Forward(x).m;
+      ASSERT_EQ(got.rows(), 1);
+      ASSERT_EQ(got.cols(), 25);
+      const float scale = want.cwiseAbs().maxCoeff();
+      EXPECT_GT(scale, 0.01f);
+      const float off = (got - want).cwiseAbs().maxCoeff();
+      EXPECT_LT(off, 0.02f * scale) << "seed " << seed;
+      EXPECT_GT(off, 1e-6f * scale) << "bf16 should round (seed " << seed << ")";
+      const Matrix bf16 = reference.Forward(x).m;
+      EXPECT_LT(RelativeDistance(bf16.data(), got.data(), size_t(got.size())), 0.01) << "seed " << seed;
+    }
+    const Tensor batch = RandomInput(3, {3, 32, 32}, 4);
+    const Matrix got = fast.Forward(batch).m;
+    EXPECT_EQ(got, reference.Forward(batch).m);
+  }
+}
+
+TEST(Inference, Bf16RefreshReadsChangedWeights) {
+  if (!Bf16Available()) GTEST_SKIP() << "this CPU has no AVX512_BF16";
+  Network net;
+  net.Add<Conv2d>(1, 16, 3, 1, 1);
+  net.Add<ReLU>();
+  net.Add<Flatten>();
+  net.Add<Linear>(16 * 16 * 16, 24);  // the sparse product, then a ReLU
+  net.Add<ReLU>();
+  net.Add<Linear>(24, 8);
+  net.Build({1, 16, 16});
+  net.Initialize(3);
+  Inference fast(net, Precision::kBf16);
+  const Tensor x = RandomInput(1, {1, 16, 16}, 4);
+  const Matrix before = fast.Forward(x).m;
+  for (Parameter* p : net.Parameters()) p->value *= 2.0f;  // three layers x2: outputs ~x8
+  EXPECT_EQ(fast.Forward(x).m, before);
+  fast.Refresh();
+  const Matrix after = fast.Forward(x).m;
+  const Matrix& exact = net.Forward(x).m;
+  EXPECT_LT((after - exact).cwiseAbs().maxCoeff(), 0.02f * (1.0f + exact.cwiseAbs().maxCoeff()));
+  EXPECT_GT((after - before).cwiseAbs().maxCoeff(), 0.5f * before.cwiseAbs().maxCoeff());
+}
+
 // ---- Run-time dispatch (mimic/nn/kernels.h) ---------------------------------------------------
 
 // A seeded network with every layer kind (a stride-2 convolution, products large enough for
@@ -816,6 +895,30 @@ void DispatchProbe(std::string* path, std::vector<float>* fp32, std::vector<floa
     const Matrix& y = fast.Forward(x).m;
     bf16->assign(y.data(), y.data() + y.size());
   }
+  // One sample through the planned chain (mimic/nn/inference.h), fp32 and bf16: a network it
+  // plans (the imitation CNN's shape, 24 channels last: a blocked layout may pad them).
+  Network cnn;
+  cnn.Add<Conv2d>(3, 16, 5, 1, 2);
+  cnn.Add<ReLU>();
+  cnn.Add<MaxPool2d>(2);
+  cnn.Add<Conv2d>(16, 24, 3, 1, 1);
+  cnn.Add<ReLU>();
+  cnn.Add<Flatten>();
+  cnn.Add<Linear>(24 * 8 * 8, 72);  // the sparse product
+  cnn.Add<ReLU>();
+  cnn.Add<Linear>(72, 10);
+  cnn.Build({3, 16, 16});
+  cnn.Initialize(5);
+  const Tensor one = RandomInput(1, {3, 16, 16}, 7);
+  Inference planned(cnn);
+  append(planned.Forward(one).m);
+  if (Bf16Available()) {
+    Inference half(cnn, Precision::kBf16);
+    const Matrix& y = half.Forward(one).m;
+    bf16->insert(bf16->end(), y.data(), y.data() + y.size());
+  } else {
+    EXPECT_THROW(Inference(cnn, Precision::kBf16), Error) << "no AVX512_BF16 here: refused, never a fault";
+  }
   *path = KernelsName(ActiveKernels());
 }
 
@@ -831,16 +934,6 @@ std::vector<float> ReadFloats(std::istream& f) {
   std::vector<float> v(size);
   f.read(reinterpret_cast<char*>(v.data()), std::streamsize(size * sizeof(float)));
   return v;
-}
-
-// |a - b| / |a| (Euclidean norms).
-double RelativeDistance(const float* a, const float* b, size_t n) {
-  double d = 0, s = 0;
-  for (size_t i = 0; i < n; ++i) {
-    d += double(a[i] - b[i]) * double(a[i] - b[i]);
-    s += double(a[i]) * double(a[i]);
-  }
-  return std::sqrt(d / std::max(s, 1e-30));
 }
 
 // Not a test on its own: the child of EveryForcedPathGivesTheSameResults, one process per path

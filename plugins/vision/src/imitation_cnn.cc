@@ -154,12 +154,13 @@ ImitationCnn::ImitationCnn(const ComponentContext& ctx) : job_(&ctx.collective()
   if (!weights.empty()) LoadWeights(weights);
   if (p.GetString("inference") == "bf16") {
     try {
-      bf16_ = std::make_unique<nn::Bf16Inference>(inference());  // says what the CPU lacks
+      fast_ = std::make_unique<nn::Inference>(inference(), nn::Precision::kBf16);  // says what the CPU lacks
     } catch (const Error& e) {
       throw Error(where + ": parameter 'inference' is bf16: " + e.what());
     }
+  } else {
+    fast_ = std::make_unique<nn::Inference>(inference());
   }
-  if (!bf16_) fp32_ = std::make_unique<nn::Inference>(inference());
 }
 
 void ImitationCnn::Preprocess(const cv::Mat& image, int index, nn::Tensor& batch) {
@@ -193,11 +194,10 @@ Status ImitationCnn::Locate(const Frame& frame, Estimate& out) {
   one_.Resize(1, inference().input_shape());
   Preprocess(frame.image, 0, one_);
   if (stale_) {
-    if (bf16_) bf16_->Refresh();
-    if (fp32_) fp32_->Refresh();
+    fast_->Refresh();
     stale_ = false;
   }
-  const nn::Tensor& logits = bf16_ ? bf16_->Forward(one_) : fp32_->Forward(one_);
+  const nn::Tensor& logits = fast_->Forward(one_);
   nn::Softmax(logits.m, probs_);
   if (!probs_.allFinite()) return Status::Failure("imitation_cnn: the network's output is not finite");
   out.grid = grid_;

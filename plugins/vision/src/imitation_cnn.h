@@ -63,10 +63,9 @@ class ImitationCnn : public PositionEstimator, public TrainableEstimator, public
   std::unique_ptr<nn::Adam> adam_;
   const Collective* job_;     // the ranks of an MPI job train one network together
   nn::GradientSum gradients_;
-  // `inference: bf16`: Locate runs this copy of the weights; else fp32's planned chain
-  // (mimic/nn/inference.h). Either is refreshed when the weights have changed.
-  std::unique_ptr<nn::Bf16Inference> bf16_;
-  std::unique_ptr<nn::Inference> fp32_;
+  // What Locate runs: the network planned for one frame (mimic/nn/inference.h) in fp32 or, with
+  // `inference: bf16`, bf16; refreshed when the weights have changed.
+  std::unique_ptr<nn::Inference> fast_;
   bool stale_ = false;
   // Workspace (no allocation per Locate once sized).
   nn::Tensor one_, batch_, grad_;

@@ -28,9 +28,7 @@ namespace {
 bool Sparse(int in, int out) { return double(in) * out >= 65536.0; }
 
 // ---- The sparse product: y = sum over the non-zero x_i of x_i * (row i of the weights) ----------
-// The rows are the layer's weights transposed (row i: input i's weights for every output), in the
-// order the input lies in memory: a convolution's blocked output is read as it is, its rows laid
-// out in that order by Refresh (a padding position of the layout gets a row of zeros). With
+// The rows are the layer's weights transposed (row i: input i's weights for every output). With
 // AVX-512: the non-zero inputs' indices and values found 16 at a time (VPCOMPRESSD into a
 // register, no branch to mispredict on a ReLU's random zeros), then up to 128 outputs kept in
 // registers while the rows stream by, the rows a few ahead prefetched; the terms are summed per
@@ -168,12 +166,10 @@ size_t HalfSlot(int o) {
   return size_t(32 * g + (k < 16 ? 2 * k : 2 * (k - 16) + 1));
 }
 
-void SetSparseWeights(const Matrix& weight, const std::vector<int>& logical, SparseWeights& s) {
-  // weight: in x out (row l: input l's weights); logical[i]: the input at memory position i, or
-  // -1 for a layout's padding (empty: the identity).
+// weight: in x out (row i: input i's weights).
+void SetSparseWeights(const Matrix& weight, SparseWeights& s) {
   s.out = int(weight.cols());
-  s.inputs = logical.empty() ? int(weight.rows()) : int(logical.size());
-  const auto input = [&](int i) { return logical.empty() ? i : logical[size_t(i)]; };
+  s.inputs = int(weight.rows());
   const size_t row_bytes = s.bf16 ? 2 * size_t((s.out + 31) / 32 * 32) : 4 * size_t(s.out);
   s.block_rows = int(std::max<size_t>(1, (size_t(256) << 10) / row_bytes));
   s.blocks = std::max(1, (s.inputs + s.block_rows - 1) / s.block_rows);
@@ -183,17 +179,11 @@ void SetSparseWeights(const Matrix& weight, const std::vector<int>& logical, Spa
     s.ld = size_t((s.out + 31) / 32 * 32);
     s.half.assign(s.ld * size_t(s.inputs), 0);
     for (int i = 0; i < s.inputs; ++i) {
-      const int l = input(i);
-      if (l < 0) continue;
       uint16_t* row = s.half.data() + size_t(i) * s.ld;
-      for (int o = 0; o < s.out; ++o) row[HalfSlot(o)] = Bf16Bits(weight(l, o));
+      for (int o = 0; o < s.out; ++o) row[HalfSlot(o)] = Bf16Bits(weight(i, o));
     }
   } else {
-    s.rows.setZero(s.out, s.inputs);
-    for (int i = 0; i < s.inputs; ++i) {
-      const int l = input(i);
-      if (l >= 0) s.rows.col(i) = weight.row(l).transpose();
-    }
+    s.rows = weight.transpose();
   }
 }
 
@@ -345,27 +335,6 @@ MIMIC_AVX512 void Pool16Run(const Pool16& p, const void* src, void* dst) {
   }
 }
 
-// The memory position -> logical ("n c h w" or "n c") index of an activation in a oneDNN layout,
-// -1 where the layout pads: a ramp 1..N reordered into it.
-std::vector<int> LogicalOrder(const memory& m, int elements) {
-  dnnl_memory_desc_t raw = m.get_desc().data;
-  raw.data_type = dnnl_f32;  // the same layout (its strides count elements) holding floats
-  const memory::desc blocked_desc(raw);
-  const memory::dims dims = blocked_desc.dims();
-  memory plain(memory::desc(dims, Dt::f32, dims.size() == 4 ? Tag::nchw : Tag::nc), dnnl_backend::Engine());
-  memory blocked(blocked_desc, dnnl_backend::Engine());
-  float* ramp = static_cast<float*>(plain.get_data_handle());
-  for (int i = 0; i < elements; ++i) ramp[i] = float(i + 1);
-  const size_t positions = blocked_desc.get_size() / sizeof(float);
-  float* out = static_cast<float*>(blocked.get_data_handle());
-  std::fill(out, out + positions, 0.0f);
-  dnnl::reorder(plain, blocked).execute(dnnl_backend::Stream(), plain, blocked);
-  dnnl_backend::Stream().wait();
-  std::vector<int> logical(positions);
-  for (size_t i = 0; i < positions; ++i) logical[i] = int(out[i]) - 1;
-  return logical;
-}
-
 dnnl::primitive_attr ReluAfter(bool relu) {
   dnnl::primitive_attr attr;
   if (relu) {
@@ -387,13 +356,12 @@ struct Inference::Plan {
     // A convolution: its weights, reordered from mimic's by Refresh.
     const Conv2d* conv = nullptr;
     memory weights, bias;
-    // A fully connected layer: x (in) -> y (out). A sparse one may read a convolution's output in
-    // its oneDNN layout (x_half: bf16), `logical` then maps its memory positions to inputs.
+    // A fully connected layer: x (in) -> y (out). A sparse one after the convolutions reads their
+    // output in oneDNN's memory ("c h w"; x_half: in bf16).
     const Linear* linear = nullptr;
     bool sparse = false, relu = false, x_half = false;
     Matrix weight, bias_row;  // copies (dense)
     SparseWeights rows;       // sparse
-    std::vector<int> logical;
     const void* x = nullptr;
     float* y = nullptr;
     int size = 0;  // elements of an elementwise step (on y)
@@ -555,13 +523,17 @@ void Inference::MakePlan() {
         s.rows.bf16 = half;
         if (flat == nullptr) {  // after the convolutions (1x1 maps: without Flatten)
           if (s.sparse) {
-            // Read where the last convolution or pooling wrote it, in its layout.
+            // In mimic's order ("c h w"), kept in the chain's precision: one channel's zeros
+            // (after a ReLU they come in runs per channel) then skip whole runs of rows, which
+            // the hardware prefetcher does not fetch (read in a blocked layout's order, "h w c",
+            // the same zeros are scattered and it fetches most rows anyway: fp32 0.476-0.516 ms
+            // against 0.492-0.532, bf16 0.189-0.200 against 0.215-0.253, alternating).
             flattened = false;
-            const memory::desc d = cur.get_desc();
+            const memory::dims dims = cur.get_desc().dims();
+            cur = staged(memory::desc(dims, act, dims.size() == 4 ? Tag::nchw : Tag::nc));
             int elements = 1;
-            for (const auto v : d.dims()) elements *= int(v);
+            for (const auto v : dims) elements *= int(v);
             if (elements != linear->in_features()) return;
-            s.logical = LogicalOrder(cur, elements);
             s.x = cur.get_data_handle();
             s.x_half = half;
           } else {
@@ -572,7 +544,7 @@ void Inference::MakePlan() {
           if (flat_size != linear->in_features()) return;
           s.x = flat;
         }
-        const size_t inputs = s.logical.empty() ? size_t(linear->in_features()) : s.logical.size();
+        const size_t inputs = size_t(linear->in_features());
         p.indices.resize(std::max(p.indices.size(), inputs + 16));
         p.values.resize(std::max(p.values.size(), inputs + 16));
         s.relu = IsRelu(net, i + 1);
@@ -633,7 +605,7 @@ void Inference::Refresh() {
       std::copy(s.conv->bias().data(), s.conv->bias().data() + oc, static_cast<float*>(s.bias.get_data_handle()));
     } else if (s.kind == Plan::Step::kLinear) {
       if (s.sparse) {
-        SetSparseWeights(s.linear->weight(), s.logical, s.rows);
+        SetSparseWeights(s.linear->weight(), s.rows);
       } else {
         s.weight = s.linear->weight();
       }

@@ -4,7 +4,6 @@
 
 #include <algorithm>
 #include <cstring>
-#include <type_traits>
 #include <unordered_map>
 #include <vector>
 
@@ -301,35 +300,30 @@ bool Vectors16(const memory::desc& d, int64_t* block, int64_t* h, int64_t* w) {
   return raw.offset0 == 0;
 }
 
-template <bool kHalf>
+MIMIC_AVX512 inline __m512 Load16(const float* at) { return _mm512_loadu_ps(at); }
+MIMIC_AVX512 inline __m512 Load16(const uint16_t* at) {
+  return _mm512_castsi512_ps(
+      _mm512_slli_epi32(_mm512_cvtepu16_epi32(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(at))), 16));
+}
+MIMIC_AVX512 inline void Store16(float* to, __m512 m) { _mm512_storeu_ps(to, m); }
+// bf16 values in, so their fp32 maximum is one of them: its top half is exact.
+MIMIC_AVX512 inline void Store16(uint16_t* to, __m512 m) {
+  _mm256_storeu_si256(reinterpret_cast<__m256i*>(to), _mm512_cvtepi32_epi16(_mm512_srli_epi32(_mm512_castps_si512(m), 16)));
+}
+
+template <typename T>
 MIMIC_AVX512 void Pool16Run(const Pool16& p, const void* src, void* dst) {
-  using T = std::conditional_t<kHalf, uint16_t, float>;
   const T* in = static_cast<const T*>(src);
   T* out = static_cast<T*>(dst);
-  const auto load = [](const T* at) {
-    if constexpr (kHalf) {
-      return _mm512_castsi512_ps(
-          _mm512_slli_epi32(_mm512_cvtepu16_epi32(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(at))), 16));
-    } else {
-      return _mm512_loadu_ps(at);
-    }
-  };
   for (int c = 0; c < p.blocks; ++c) {
     for (int y = 0; y < p.oh; ++y) {
       for (int x = 0; x < p.ow; ++x) {
         const T* first = in + c * p.src_block + int64_t(y) * p.k * p.src_h + int64_t(x) * p.k * p.src_w;
-        __m512 m = load(first);
+        __m512 m = Load16(first);
         for (int dy = 0; dy < p.k; ++dy) {
-          for (int dx = 0; dx < p.k; ++dx) m = _mm512_max_ps(m, load(first + dy * p.src_h + dx * p.src_w));
+          for (int dx = 0; dx < p.k; ++dx) m = _mm512_max_ps(m, Load16(first + dy * p.src_h + dx * p.src_w));
         }
-        T* to = out + c * p.dst_block + int64_t(y) * p.dst_h + int64_t(x) * p.dst_w;
-        if constexpr (kHalf) {
-          // bf16 values in, so their fp32 maximum is one of them: its top half is exact.
-          _mm256_storeu_si256(reinterpret_cast<__m256i*>(to),
-                              _mm512_cvtepi32_epi16(_mm512_srli_epi32(_mm512_castps_si512(m), 16)));
-        } else {
-          _mm512_storeu_ps(to, m);
-        }
+        Store16(out + c * p.dst_block + int64_t(y) * p.dst_h + int64_t(x) * p.dst_w, m);
       }
     }
   }
@@ -665,9 +659,9 @@ const Tensor& Inference::Forward(const Tensor& input) {
       case Plan::Step::kPool:
         stream.wait();
         if (s.pool.half) {
-          Pool16Run<true>(s.pool, s.x, s.y);
+          Pool16Run<uint16_t>(s.pool, s.x, s.y);
         } else {
-          Pool16Run<false>(s.pool, s.x, s.y);
+          Pool16Run<float>(s.pool, s.x, s.y);
         }
         break;
       case Plan::Step::kCopyOut: {

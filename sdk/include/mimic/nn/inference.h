@@ -1,4 +1,4 @@
-// One sample's forward pass in fp32, planned once: what a perception loop runs every frame (the
+// One sample's forward pass in fp32 or bf16, planned once: what a perception loop runs every frame (the
 // imitation CNN's Locate). On the oneDNN paths (kernels.h) the network's layers become one chain
 // of inference primitives whose activations stay in the blocked layouts the kernels want (no
 // conversion to mimic's layout between a convolution and the next), each ReLU after a
@@ -9,13 +9,12 @@
 // rounding (the products' sum order).
 //
 // In bf16 (Precision::kBf16) on the AMX path (kernels.h) the same chain runs with bf16
-// activations: the convolutions on AMX tiles (oneDNN's brgemm kernels) with fp32 sums and bf16
-// outputs, pooling on bf16, and the large fully connected layer reading the bf16 weights of its
-// non-zero inputs straight from the last convolution's blocked output (its weights are laid out
-// in that order once, by Refresh: no conversion between the two). Small fully connected layers
-// stay fp32. Results are as Bf16Inference's (operands rounded to bf16: about 1e-2 relative to
-// fp32). Without AMX, bf16 runs Bf16Inference (mimic's VDPBF16PS kernels), and any batch size
-// other than one does too.
+// activations: the convolutions on AMX tiles with fp32 sums and bf16 outputs, pooling on bf16,
+// and the large fully connected layer reading the bf16 weights (packed once, by Refresh) of its
+// non-zero inputs, the last convolution's bf16 output in mimic's order. Small fully connected
+// layers stay fp32. Results are as Bf16Inference's (operands rounded to bf16: about 1e-2
+// relative to fp32). Without AMX, bf16 runs Bf16Inference (mimic's VDPBF16PS kernels), and any
+// batch size other than one does too.
 //
 // Like Bf16Inference it reads the weights once: call Refresh after they change (training steps,
 // Load, CopyFrom). In fp32, batches of other sizes, the Eigen path and networks with a layer it

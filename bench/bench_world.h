@@ -26,8 +26,10 @@ struct World {
   Demonstration demo;
 };
 
-// `arm_params`: bullet_arm's parameters after its urdf, e.g. "initial: [0.0, 0.5, 1.2, 0.0, 0.9, 0.0]".
-inline std::unique_ptr<World> MakeWorld(const std::string& name, const std::string& arm_params) {
+// `arm_params`: bullet_arm's parameters after its urdf, e.g. "initial: [0.0, 0.5, 1.2, 0.0, 0.9, 0.0]";
+// `cnn_params`: imitation_cnn's, e.g. "grid: 5, inference: bf16".
+inline std::unique_ptr<World> MakeWorld(const std::string& name, const std::string& arm_params,
+                                        const std::string& cnn_params = "grid: 5") {
   auto w = std::make_unique<World>();
   const std::filesystem::path dir = std::filesystem::temp_directory_path() / ("mimic_" + name);
   std::filesystem::create_directories(dir);
@@ -35,7 +37,8 @@ inline std::unique_ptr<World> MakeWorld(const std::string& name, const std::stri
                                    "  arm: {interface: robot, plugin: bullet_arm, params: {urdf: "
                                 << MIMIC_SOURCE_DIR << "/configs/urdf/mimic_arm.urdf, " << arm_params << "}}\n"
                                    "  camera: {interface: camera, plugin: sim_camera, params: {scene: arm, noise: 3.0}}\n"
-                                   "  cnn: {interface: estimator, plugin: imitation_cnn, params: {grid: 5}}\n"
+                                   "  cnn: {interface: estimator, plugin: imitation_cnn, params: {"
+                                << cnn_params << "}}\n"
                                    "  ddpg: {interface: policy, plugin: ddpg, params: {actor_hidden: [128, 128], "
                                    "critic_hidden: [128, 128], batch: 128, warmup: 200}}\n"
                                    "  heuristic: {interface: explorer, plugin: heuristic}\n"

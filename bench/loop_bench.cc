@@ -26,10 +26,21 @@ namespace fs = std::filesystem;
 
 using bench::World;
 
-std::unique_ptr<World> MakeWorld() { return bench::MakeWorld("loop_bench", "initial: [0.0, 0.5, 1.2, 0.0, 0.9, 0.0]"); }
+std::unique_ptr<World> MakeWorld(const std::string& cnn_params) {
+  return bench::MakeWorld("loop_bench", "initial: [0.0, 0.5, 1.2, 0.0, 0.9, 0.0]", cnn_params);
+}
 
-void RunLoop(benchmark::State& state, bool learn, bool explore) {
-  auto w = MakeWorld();
+// `bf16`: the CNN with `inference: bf16` (Locate on AMX tiles or AVX512_BF16; skipped on a CPU
+// with neither).
+void RunLoop(benchmark::State& state, bool learn, bool explore, bool bf16 = false) {
+  std::unique_ptr<World> w;
+  try {
+    w = MakeWorld(bf16 ? "grid: 5, inference: bf16" : "grid: 5");
+  } catch (const Error& e) {
+    if (!bf16) throw;
+    state.SkipWithError(e.what());
+    return;
+  }
   LoopOptions options;
   options.learn = learn;
   LoopComponents names{"imitate", "arm", "camera", "cnn", "ddpg", explore ? "heuristic" : ""};
@@ -49,9 +60,11 @@ void RunLoop(benchmark::State& state, bool learn, bool explore) {
 void BM_LoopPerceiveActStep(benchmark::State& state) { RunLoop(state, false, false); }
 void BM_LoopWithHeuristic(benchmark::State& state) { RunLoop(state, false, true); }
 void BM_LoopWithHeuristicAndLearning(benchmark::State& state) { RunLoop(state, true, true); }
+void BM_LoopPerceiveActStepBf16(benchmark::State& state) { RunLoop(state, false, false, true); }
 
 BENCHMARK(BM_LoopPerceiveActStep)->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(4)->Repetitions(5)->ReportAggregatesOnly(true);
 BENCHMARK(BM_LoopWithHeuristic)->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(4)->Repetitions(5)->ReportAggregatesOnly(true);
+BENCHMARK(BM_LoopPerceiveActStepBf16)->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(4)->Repetitions(5)->ReportAggregatesOnly(true);
 BENCHMARK(BM_LoopWithHeuristicAndLearning)->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(2)->Repetitions(5)->ReportAggregatesOnly(true);
 
 }  // namespace

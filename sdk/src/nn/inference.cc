@@ -1,3 +1,7 @@
+// Before every include (Eigen includes the intrinsics too): GCC 12 warns that the intrinsics'
+// internal "undefined" registers (_mm512_undefined_*) are used uninitialized when they are inlined
+// without full optimisation (the sanitizer builds), a false positive (as in bf16.cc).
+#pragma GCC diagnostic ignored "-Wuninitialized"
 #include "mimic/nn/inference.h"
 
 #include <immintrin.h>

@@ -526,7 +526,14 @@ class Reader {
       std::lock_guard<std::mutex> lock(mutex);
       console_bridge::useOutputHandler(&handler);
       try {
-        urdf = urdf::parseURDF(AddMissingLimitAttributes(text.str()));
+        // TinyXML 2.6.2 (under urdfdom) steps over a UTF-8 lead byte's length without looking
+        // for the terminator, so a file that ends inside a multi-byte character makes it read on
+        // past the text (fuzz_urdf found it: heap-buffer-overflow in TiXmlBase::ReadName). NUL
+        // bytes after the text, more than the longest step, stop it where the text ends;
+        // parseURDF reads the C string, so the padding changes nothing it parses.
+        std::string xml = AddMissingLimitAttributes(text.str());
+        xml.append(16, '\0');
+        urdf = urdf::parseURDF(xml);
       } catch (const std::exception& e) {
         handler.messages.push_back(e.what());
       }

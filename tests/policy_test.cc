@@ -3,6 +3,7 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <filesystem>
 
 #include "ddpg.h"
@@ -144,6 +145,99 @@ TEST(Ddpg, TheSameSeedGivesTheSamePolicy) {
   a->Act({0.2, 0.9, -0.5}, x);
   b->Act({0.2, 0.9, -0.5}, y);
   EXPECT_EQ(x, y);
+}
+
+// action_scale bounds what the actor alone does per joint (mu = scale * tanh), is part of what a
+// checkpoint was saved from, and refuses values outside (0, 1] or of the wrong count.
+TEST(Ddpg, ActionScaleBoundsTheActorAndIsPartOfItsCheckpoint) {
+  auto largest = [](Ddpg& d) {
+    double m = 0;
+    std::vector<double> a;
+    for (double th = -3.0; th <= 3.0; th += 0.25) {
+      for (double w : {-6.0, 0.0, 6.0}) {
+        d.Act({std::cos(th), std::sin(th), w}, a);
+        m = std::max(m, std::abs(a[0]));
+      }
+    }
+    return m;
+  };
+  auto free = Train(3000, 6);
+  auto half = Train(3000, 6, {{"action_scale", std::vector<double>{0.5}}});
+  const double free_max = largest(*free), half_max = largest(*half);
+  EXPECT_GT(free_max, 0.6);  // the swing-up wants full torque: without the bound the actor exceeds it
+  EXPECT_LE(half_max, 0.5);
+  EXPECT_GT(half_max, 0.3);  // and with it the actor still uses what it is given
+  RecordProperty("largest_free", std::to_string(free_max));
+  RecordProperty("largest_half", std::to_string(half_max));
+
+  const fs::path dir = fs::temp_directory_path() / ("mimic_ddpg_scale_" + std::to_string(::getpid()));
+  half->Save(dir);
+  const std::map<std::string, ParamValue> nets = {{"actor_hidden", std::vector<double>{64, 64}},
+                                                  {"critic_hidden", std::vector<double>{64, 64}}};
+  Ddpg unscaled(Context(Defaults(Ddpg::Schema(), nets), 9));
+  unscaled.Configure({3, 1, 9});
+  EXPECT_THROW(unscaled.Load(dir), Error);
+  auto scaled_set = nets;
+  scaled_set["action_scale"] = std::vector<double>{0.5};
+  Ddpg scaled(Context(Defaults(Ddpg::Schema(), scaled_set), 9));
+  scaled.Configure({3, 1, 9});
+  scaled.Load(dir);
+  std::vector<double> a, b;
+  half->Act({0.2, 0.9, -0.5}, a);
+  scaled.Act({0.2, 0.9, -0.5}, b);
+  EXPECT_EQ(a, b);
+  fs::remove_all(dir);
+
+  for (double bad : {0.0, -0.5, 1.5}) {
+    EXPECT_THROW(Ddpg(Context(Defaults(Ddpg::Schema(), {{"action_scale", std::vector<double>{bad}}}))), Error) << bad;
+  }
+  Ddpg two(Context(Defaults(Ddpg::Schema(), {{"action_scale", std::vector<double>{0.5, 0.5}}})));
+  try {
+    two.Configure({3, 1, 1});
+    ADD_FAILURE() << "two values for one joint were accepted";
+  } catch (const Error& e) {
+    EXPECT_THAT(e.what(), ::testing::HasSubstr("action_scale has 2 entries"));
+  }
+}
+
+// bc_weight clones the replayed actions into the actor; the Q-filter clones only those the critic
+// rates above the actor's own. A one-step task (gamma 0): the reward -(a + 0.5)^2 whatever the
+// state, replayed actions uniform in [-1, 1].
+TEST(Ddpg, BehaviourCloningFollowsTheReplayAndTheQFilterKeepsOnlyTheBetterActions) {
+  auto train = [](double bc, bool filter) {
+    std::map<std::string, ParamValue> set = {
+        {"actor_hidden", std::vector<double>{32}}, {"critic_hidden", std::vector<double>{32}},
+        {"actor_lr", 3e-3}, {"critic_lr", 3e-3}, {"batch", int64_t{64}}, {"warmup", int64_t{64}},
+        {"gamma", 0.0}, {"bc_weight", bc}, {"bc_q_filter", filter}};
+    auto d = std::make_unique<Ddpg>(Context(Defaults(Ddpg::Schema(), set), 3));
+    d->Configure({2, 1, 3});
+    std::mt19937_64 rng(11);
+    std::uniform_real_distribution<double> u(-1.0, 1.0);
+    for (int t = 0; t < 3000; ++t) {
+      Transition tr;
+      tr.observation = {u(rng), u(rng)};
+      tr.action = {u(rng)};
+      tr.reward = -(tr.action[0] + 0.5) * (tr.action[0] + 0.5);
+      tr.next_observation = tr.observation;
+      tr.terminal = true;
+      d->Observe(tr);
+      d->Update();
+    }
+    double sum = 0;
+    std::vector<double> a;
+    for (double x : {-0.8, -0.3, 0.2, 0.7}) {
+      d->Act({x, -x}, a);
+      sum += a[0];
+    }
+    return sum / 4;
+  };
+  const double ddpg = train(0.0, true), filtered = train(20.0, true), unfiltered = train(20.0, false);
+  EXPECT_NEAR(ddpg, -0.5, 0.1);
+  EXPECT_NEAR(filtered, -0.5, 0.1);  // only actions nearer -0.5 than the actor's pass the filter
+  EXPECT_GT(unfiltered, -0.25);      // every replayed action cloned: pulled toward their mean, 0
+  RecordProperty("ddpg", std::to_string(ddpg));
+  RecordProperty("filtered", std::to_string(filtered));
+  RecordProperty("unfiltered", std::to_string(unfiltered));
 }
 
 // A linear "robot": the image point is p = p0 + A q. The heuristic must learn A by Broyden and

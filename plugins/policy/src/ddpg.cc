@@ -25,6 +25,9 @@ ParamSchema Ddpg::Schema() {
   s.Int("buffer", 1000000, "replay buffer capacity, transitions").Range(1, 100000000);
   s.Int("warmup", 1000, "transitions in the buffer before updates begin").Range(1, 100000000);
   s.DoubleList("observation_scale", {}, "per-entry factors applied to observations; empty: 1");
+  s.DoubleList("action_scale", {}, "per-joint bound of the actor's action mu(s) = action_scale * tanh(.), each in (0, 1]: "
+                                   "how fast the actor alone may move that joint (the explorer's correction and the "
+                                   "replayed actions are not scaled); empty: 1 for every joint");
   s.Bool("twin_critics", false, "TD3's clipped double Q: two critics, the target is the smaller of their two "
                                  "targets (Fujimoto et al., arXiv:1802.09477)");
   s.Double("target_noise", 0.0, "TD3's target policy smoothing: the std of the Gaussian noise on the target "
@@ -32,6 +35,11 @@ ParamSchema Ddpg::Schema() {
   s.Double("target_noise_clip", 0.5, "the smoothing noise is clipped to +- this").Range(0, 10);
   s.Int("policy_delay", 1, "TD3's delayed updates: the actor and the targets are updated once every this many "
                            "critic updates; 1: every update (DDPG)").Range(1, 1000);
+  s.Double("bc_weight", 0.0, "behaviour cloning in the actor's loss: -Q(s, mu(s)) / mean|Q| + bc_weight * |mu(s) - a|^2, "
+                             "a the replayed action (the policy's plus the explorer's: the heuristic's correction "
+                             "cloned into the actor); 0: none (DDPG's loss, unnormalised)").Range(0, 1e6);
+  s.Bool("bc_q_filter", true, "clone a replayed action only where the critic rates it above the actor's own, "
+                              "Q(s, a) > Q(s, mu(s)) (Nair et al.'s Q-filter, arXiv:1709.10089)");
   s.Bool("save_replay", true, "checkpoints include the replay buffer and the minibatch sampler's state, so that a "
                               "resumed run continues exactly as one never stopped; false: smaller checkpoints, "
                               "the buffer starts empty after a resume");
@@ -54,11 +62,19 @@ Ddpg::Ddpg(const ComponentContext& ctx) : name_(ctx.name()), seed_(ctx.seed()), 
   capacity_ = p.GetInt("buffer");
   warmup_ = std::max<int64_t>(p.GetInt("warmup"), 1);
   obs_scale_ = p.GetDoubles("observation_scale");
+  action_scale_ = p.GetDoubles("action_scale");
+  for (double a : action_scale_) {
+    if (!(a > 0 && a <= 1)) {
+      throw Error("component '" + name_ + "' (ddpg): action_scale values must be in (0, 1], not " + std::to_string(a));
+    }
+  }
   save_replay_ = p.GetBool("save_replay");
   twin_critics_ = p.GetBool("twin_critics");
   target_noise_ = p.GetDouble("target_noise");
   target_noise_clip_ = p.GetDouble("target_noise_clip");
   policy_delay_ = p.GetInt("policy_delay");
+  bc_weight_ = p.GetDouble("bc_weight");
+  bc_q_filter_ = p.GetBool("bc_q_filter");
 }
 
 void Ddpg::BuildMlp(nn::Network& net, int in, int out, const std::vector<double>& hidden, bool tanh_out) {
@@ -80,7 +96,13 @@ void Ddpg::Configure(const PolicySpec& spec) {
     throw Error("component '" + name_ + "' (ddpg): observation_scale has " + std::to_string(obs_scale_.size()) +
                 " entries, the observation has " + std::to_string(spec.observation_size));
   }
+  if (!action_scale_.empty() && int(action_scale_.size()) != spec.action_size) {
+    throw Error("component '" + name_ + "' (ddpg): action_scale has " + std::to_string(action_scale_.size()) +
+                " entries, the robot has " + std::to_string(spec.action_size) + " joints");
+  }
   spec_ = spec;
+  action_row_ = Eigen::RowVectorXf::Ones(spec.action_size);
+  for (size_t i = 0; i < action_scale_.size(); ++i) action_row_(Eigen::Index(i)) = float(action_scale_[i]);
   rng_.seed(spec.seed ^ seed_);
   for (auto* n : {&actor_, &critic_, &actor_target_, &critic_target_}) *n = std::make_unique<nn::Network>();
   BuildMlp(*actor_, spec.observation_size, spec.action_size, actor_hidden_, true);
@@ -128,7 +150,7 @@ void Ddpg::Act(const std::vector<double>& observation, std::vector<double>& acti
   Scale(observation, act_in_.m);
   const nn::Tensor& out = actor_->Forward(act_in_);
   action.resize(size_t(spec_.action_size));
-  for (int i = 0; i < spec_.action_size; ++i) action[i] = out.m(0, i);
+  for (int i = 0; i < spec_.action_size; ++i) action[i] = out.m(0, i) * action_row_(i);
 }
 
 void Ddpg::Observe(const Transition& t) {
@@ -161,6 +183,7 @@ UpdateStats Ddpg::Update() {
   next_t_.Resize(n, actor_target_->input_shape());
   next_t_.m = next_obs_;
   next_action_ = actor_target_->Forward(next_t_).m;
+  if (!action_scale_.empty()) next_action_ = next_action_.array().rowwise() * action_row_.array();
   if (target_noise_ > 0) {
     std::normal_distribution<double> noise(0.0, target_noise_);
     for (Eigen::Index k = 0; k < next_action_.size(); ++k) {
@@ -192,17 +215,42 @@ UpdateStats Ddpg::Update() {
   }
 
   // Actor: ascend Q(s, mu(s)); d(-mean Q)/da flows back through the critic into the actor.
+  // With bc_weight: -Q / mean|Q| (TD3+BC's normalisation, arXiv:2106.06860) plus the squared
+  // distance to the replayed action where the critic prefers it (the Q-filter).
+  const bool clone = bc_weight_ > 0;
+  if (clone) {
+    critic_in_.m.rightCols(as) = action_;
+    q_action_ = critic_->Forward(critic_in_).m;
+  }
   obs_t_.Resize(n, actor_->input_shape());
   obs_t_.m = obs_;
   actor_->ZeroGrad();
   const nn::Tensor& mu = actor_->Forward(obs_t_);
-  critic_in_.m.rightCols(as) = mu.m;
+  if (action_scale_.empty()) {
+    critic_in_.m.rightCols(as) = mu.m;
+  } else {
+    critic_in_.m.rightCols(as) = mu.m.array().rowwise() * action_row_.array();
+  }
   const nn::Tensor& q_mu = critic_->Forward(critic_in_);
   double actor_q = q_mu.m.mean();
-  grad_t_.m.setConstant(-1.0f / float(n));
+  float q_scale = 1.0f;
+  if (clone) {
+    q_mu_ = q_mu.m;
+    q_scale = float(1.0 / std::max(1e-6, double(q_mu_.array().abs().mean())));
+  }
+  grad_t_.m.setConstant(-q_scale / float(n));
   const nn::Tensor* dq_dinput = critic_->Backward(grad_t_, true);
   grad_t_.Resize(n, actor_->output_shape());
   grad_t_.m = dq_dinput->m.rightCols(as);
+  if (clone) {
+    // d/dmu of bc_weight / n * sum_k |scale * mu_k - a_k|^2, on the rows the filter passes.
+    const float g = float(2.0 * bc_weight_ / n);
+    for (int k = 0; k < n; ++k) {
+      if (bc_q_filter_ && !(q_action_(k, 0) > q_mu_(k, 0))) continue;
+      grad_t_.m.row(k) += g * (critic_in_.m.row(k).rightCols(as) - action_.row(k));
+    }
+  }
+  if (!action_scale_.empty()) grad_t_.m = grad_t_.m.array().rowwise() * action_row_.array();
   actor_->Backward(grad_t_);
   actor_sum_.Sum(*job_, actor_->Parameters(), double(n), {&actor_q});
   last_actor_q_ = actor_q;
@@ -236,6 +284,12 @@ double Ddpg::FitCritic(nn::Network& critic, nn::Adam& adam, nn::GradientSum& sum
 std::string Ddpg::Description() const {
   std::string d = actor_->Describe() + " || " + critic_->Describe();
   if (twin_critics_) d += " || twin " + critic2_->Describe();
+  if (!action_scale_.empty()) {
+    std::ostringstream a;
+    a << " || action_scale";
+    for (double v : action_scale_) a << ' ' << v;
+    d += a.str();
+  }
   return d;
 }
 

@@ -38,10 +38,11 @@ class Ddpg : public Policy {
   std::string Description() const;
 
   std::string name_;
-  std::vector<double> actor_hidden_, critic_hidden_, obs_scale_;
-  double actor_lr_, critic_lr_, tau_, gamma_, critic_decay_, target_noise_, target_noise_clip_;
+  std::vector<double> actor_hidden_, critic_hidden_, obs_scale_, action_scale_;
+  Eigen::RowVectorXf action_row_;  // action_scale as a row (1 where none)
+  double actor_lr_, critic_lr_, tau_, gamma_, critic_decay_, target_noise_, target_noise_clip_, bc_weight_;
   int64_t batch_, warmup_, capacity_, policy_delay_;
-  bool save_replay_, twin_critics_;
+  bool save_replay_, twin_critics_, bc_q_filter_;
   uint64_t seed_;
   PolicySpec spec_;
   std::unique_ptr<nn::Network> actor_, critic_, actor_target_, critic_target_, critic2_, critic2_target_;
@@ -57,7 +58,7 @@ class Ddpg : public Policy {
   bool warm_ = false;  // every rank's buffer holds `warmup` transitions
   // Workspace.
   nn::Tensor act_in_, obs_t_, next_t_, critic_in_, target_in_, grad_t_;
-  nn::Matrix next_action_, q_next2_;
+  nn::Matrix next_action_, q_next2_, q_action_, q_mu_;
   nn::Matrix obs_, action_, reward_, next_obs_, not_terminal_, y_, grad_;
 };
 

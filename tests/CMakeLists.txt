@@ -134,6 +134,11 @@ add_executable(mimic_nn_tests nn_test.cc)
 target_link_libraries(mimic_nn_tests PRIVATE mimic::nn GTest::gtest_main GTest::gmock)
 gtest_discover_tests(mimic_nn_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 120)
 
+# The imitate task alone: when its event counts (event_from).
+add_executable(mimic_imitate_tests imitate_test.cc)
+target_link_libraries(mimic_imitate_tests PRIVATE mimic_tasks_core GTest::gtest_main)
+gtest_discover_tests(mimic_imitate_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 120)
+
 add_executable(mimic_policy_tests policy_test.cc)
 target_link_libraries(mimic_policy_tests PRIVATE mimic_policy_core GTest::gtest_main GTest::gmock)
 gtest_discover_tests(mimic_policy_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)

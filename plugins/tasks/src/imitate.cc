@@ -16,6 +16,9 @@ ParamSchema Imitate::Schema() {
   s.String("event", "button_pressed", "the robot's event (TaskStatus::events) that is the goal; empty: none");
   s.String("name", "button", "the goal's name in reward terms and metrics (<name>, <name>_success_rate)");
   s.Double("bonus", 5.0, "reward when the event happens (once per episode)").Range(0, 1e6);
+  s.Double("event_from", 0.0, "the earliest phase t/T at which the event counts (the bonus and success): the "
+                              "demonstration's own timing, e.g. a press at its end; the robot's first event "
+                              "earlier (a button pressed on the way) never counts; 0: any time").Range(0, 1);
   s.Double("effort_weight", 0.0, "weight of an effort term -|a|^2 / n; 0: no such term").Range(0, 1e6);
   s.Double("posture_weight", 0.0, "weight of a posture term -sum_i W_i (x_i - x0_i)^2 / sum_i W_i over the joints' "
                                   "normalised positions x (joint_positions' [-1, 1]), x0 at the episode's start; "
@@ -53,6 +56,7 @@ Imitate::Imitate(const ComponentContext& ctx)
       bonus_(ctx.params().GetDouble("bonus")),
       tracking_weight_(ctx.params().GetDouble("tracking_weight")),
       effort_weight_(ctx.params().GetDouble("effort_weight")),
+      event_from_(ctx.params().GetDouble("event_from")),
       posture_weight_(ctx.params().GetDouble("posture_weight")),
       travel_weight_(ctx.params().GetDouble("travel_weight")),
       travel_scale_(ctx.params().GetDouble("travel_scale")),
@@ -76,6 +80,7 @@ TaskLayout Imitate::Configure(const TaskSetup& setup) {
   grid_ = setup.grid;
   TaskLayout layout;
   layout.episode_steps = static_cast<int64_t>(demo_->size()) - 1;
+  episode_steps_ = layout.episode_steps;
   composer_ = std::make_unique<ObservationComposer>(observe_, setup, layout.episode_steps);
   layout.observation = composer_->layout();
   layout.reward_terms = {"tracking", name_};
@@ -138,7 +143,12 @@ StepOutcome Imitate::Step(const TaskInput& in) {
   if (!event_.empty() && in.robot_task != nullptr) {
     for (const std::string& e : in.robot_task->events) event = event || e == event_;
   }
-  const bool first = event && event_step_ < 0;
+  // The event's step is in.t - 1 (0-based); too early (before event_from), it is spent.
+  if (event && event_step_ < 0 && double(in.t - 1) < event_from_ * double(episode_steps_)) {
+    event = false;
+    event_step_ = -2;
+  }
+  const bool first = event && event_step_ == -1;
   out.rewards.push_back(first ? bonus_ : 0.0);
   if (effort_weight_ > 0) {
     double sq = 0;

@@ -2,7 +2,8 @@
 // demonstrated image path Map_hand[t]; the robot's own event (the button pressed) earns a bonus
 // and counts as success. Reward terms, per step t (after the step):
 //   tracking = -tracking_weight * grid * |p_robot - Map_hand[t]|   (image distance in grid cells)
-//   <bonus>  = +bonus once, at the step the robot reports `event`   (e.g. "button")
+//   <bonus>  = +bonus once, at the step the robot reports `event`   (e.g. "button"), when that step's
+//              phase t/T is >= event_from (an event earlier, off the demonstration's timing, counts never)
 //   effort   = -effort_weight * |a|^2 / n                           (when effort_weight > 0)
 //   posture  = -posture_weight * sum_i W_i (x_i - x_i[0])^2 / sum W  (when posture_weight > 0; x the
 //              normalised joint positions, x[0] at the episode's start: what the camera cannot see)
@@ -38,7 +39,8 @@ class Imitate : public Task {
  private:
   std::vector<std::string> observe_;
   std::string event_, name_;  // the robot's event, and the word for it in terms and metrics
-  double bonus_, tracking_weight_, effort_weight_;
+  double bonus_, tracking_weight_, effort_weight_, event_from_;
+  int64_t episode_steps_ = 1;
   double posture_weight_, travel_weight_, travel_scale_;
   std::vector<double> posture_weights_;
   std::string travel_value_;

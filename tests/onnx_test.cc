@@ -140,7 +140,7 @@ TEST_F(OnnxTest, BadModelsAndMismatchedParametersAreClearErrors) {
   EXPECT_THAT(
       BuildError(
           "  e: {interface: estimator, plugin: onnx_estimator, params: {model: none.onnx}}\n"),
-      HasSubstr("none.onnx): parameter 'model': no such file"));
+      HasSubstr("none.onnx): parameter 'model': " + (dir_ / "none.onnx").string() + " does not exist"));
   WriteFileAtomic(dir_ / "junk.onnx", "this is not a protobuf");
   EXPECT_THAT(
       BuildError(

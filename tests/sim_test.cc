@@ -477,7 +477,7 @@ TEST(Packages, PreflightFindsEveryMissingFileWithoutBuilding) {
   EXPECT_THAT(many[0].message, HasSubstr("many_missing.urdf: 4 files named by it are missing or unreadable:\n  link "));
   EXPECT_THAT(many[0].message, HasSubstr("nope.stl"));
   EXPECT_TRUE(problems(kData / "ur5_like.urdf", {{"package_dirs", Words({kWs.c_str()})}}).empty());
-  EXPECT_THAT(problems(kData / "nonexistent.urdf", {}).at(0).message, HasSubstr("the file does not exist"));
+  EXPECT_THAT(problems(kData / "nonexistent.urdf", {}).at(0).message, HasSubstr("nonexistent.urdf: does not exist"));
 }
 
 // Item 5: an unreadable visual mesh is a warning; an unreadable collision mesh an error saying why.

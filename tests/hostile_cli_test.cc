@@ -19,6 +19,7 @@
 #include <nlohmann/json.hpp>
 
 #include "learn_pipeline.h"
+#include "scratch_dir.h"
 #include "shell.h"
 
 namespace {
@@ -27,6 +28,7 @@ using ::testing::HasSubstr;
 using ::testing::Not;
 namespace fs = std::filesystem;
 
+using mimic::test::ReadText;
 using mimic::test::Result;
 using mimic::test::Shell;
 
@@ -35,29 +37,9 @@ Result Mimic(const std::string& args, const std::string& env = "") {
   return Shell("MIMIC_REGISTRY_CACHE=off " + env + " timeout -s KILL 120 " + MIMIC_EXE + " " + args + " 2>&1");
 }
 
-std::string ReadText(const fs::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  return std::string((std::istreambuf_iterator<char>(in)), {});
-}
-
-class Hostile : public ::testing::Test {
+class Hostile : public mimic::test::ScratchDirTest {
  protected:
-  void SetUp() override {
-    d_ = fs::temp_directory_path() /
-         ("mimic_hostile_" + std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()) + "_" +
-          std::to_string(::getpid()));
-    fs::remove_all(d_);
-    fs::create_directories(d_);
-  }
-  void TearDown() override {
-    std::error_code ec;
-    fs::remove_all(d_, ec);
-  }
-  std::string Write(const std::string& name, const std::string& text) {
-    std::ofstream(d_ / name, std::ios::binary) << text;
-    return (d_ / name).string();
-  }
-  fs::path d_;
+  Hostile() : ScratchDirTest("mimic_hostile_") {}
 };
 
 const char* kPreview =

@@ -15,6 +15,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "scratch_dir.h"
 #include "shell.h"
 
 namespace {
@@ -23,6 +24,7 @@ using ::testing::HasSubstr;
 using ::testing::Not;
 namespace fs = std::filesystem;
 
+using mimic::test::ReadText;
 using mimic::test::Result;
 using mimic::test::Shell;
 
@@ -31,11 +33,6 @@ const std::string kGood = std::string("--plugin-path ") + MIMIC_TEST_GOOD_DIR;
 // A time limit (a hang fails instead of hanging); `prefix` runs first in the same shell (ulimit).
 Result Mimic(const std::string& args, const std::string& prefix = "") {
   return Shell(prefix + "MIMIC_REGISTRY_CACHE=off timeout -s KILL 120 " + MIMIC_EXE + " " + args + " 2>&1");
-}
-
-std::string ReadText(const fs::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  return std::string((std::istreambuf_iterator<char>(in)), {});
 }
 
 size_t Lines(const fs::path& path) {
@@ -50,29 +47,14 @@ const char* kPreviewStage =
     "  - stage: preview\n"
     "    params: {camera: cam, estimator: marker, frames: 2, save_frames: false}\n";
 
-class HostileData : public ::testing::Test {
+class HostileData : public mimic::test::ScratchDirTest {
  protected:
-  void SetUp() override {
-    d_ = fs::temp_directory_path() /
-         ("mimic_hostile_data_" + std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()) + "_" +
-          std::to_string(::getpid()));
-    fs::remove_all(d_);
-    fs::create_directories(d_);
-  }
-  void TearDown() override {
-    std::error_code ec;
-    fs::remove_all(d_, ec);
-  }
-  std::string Write(const std::string& name, const std::string& text) {
-    std::ofstream(d_ / name, std::ios::binary) << text;
-    return (d_ / name).string();
-  }
+  HostileData() : ScratchDirTest("mimic_hostile_data_") {}
   std::string Camera(int size = 64) {
     return Write("cam" + std::to_string(size) + ".yaml",
                  "components:\n  cam: {interface: camera, plugin: pattern_camera, params: {width: " + std::to_string(size) +
                      ", height: " + std::to_string(size) + "}}\n" + kPreviewStage);
   }
-  fs::path d_;
 };
 
 // --- A: a video that cannot be finished ------------------------------------------------------

@@ -47,6 +47,13 @@ const char* kPreviewStage =
     "  - stage: preview\n"
     "    params: {camera: cam, estimator: marker, frames: 2, save_frames: false}\n";
 
+// These tests limit the address space with ulimit -v, where a sanitizer runtime cannot start.
+#if defined(__SANITIZE_ADDRESS__)
+constexpr bool kUnderAddressSanitizer = true;
+#else
+constexpr bool kUnderAddressSanitizer = false;
+#endif
+
 class HostileData : public mimic::test::ScratchDirTest {
  protected:
   HostileData() : ScratchDirTest("mimic_hostile_data_") {}
@@ -293,6 +300,7 @@ const char* kHugeCnn =
 
 // Under a 4 GiB address-space limit (nothing huge is allocated: the check refuses first).
 TEST_F(HostileData, ACnnWhoseTrainingCannotFitIsRefusedByCheckNamingTheGiB) {
+  if (kUnderAddressSanitizer) GTEST_SKIP() << "AddressSanitizer reserves terabytes of shadow memory: it cannot start under ulimit -v";
   const Result r = Mimic("check " + Write("huge.yaml", kHugeCnn), "ulimit -v 4194304; ");
   EXPECT_EQ(r.status, 2) << r.output;
   EXPECT_THAT(r.output, HasSubstr("a network of these sizes has"));
@@ -304,6 +312,7 @@ TEST_F(HostileData, ACnnWhoseTrainingCannotFitIsRefusedByCheckNamingTheGiB) {
 // A network that fits one frame at a time but not train_estimator's batch of 64: refused by name
 // before the first batch allocates (under a 3 GiB limit).
 TEST_F(HostileData, ABatchThatCannotFitIsRefusedBeforeItIsAllocated) {
+  if (kUnderAddressSanitizer) GTEST_SKIP() << "AddressSanitizer reserves terabytes of shadow memory: it cannot start under ulimit -v";
   const std::string p = Write("big.yaml",
                               "components:\n"
                               "  cam: {interface: camera, plugin: pattern_camera, params: {width: 32, height: 32}}\n"

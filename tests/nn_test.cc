@@ -751,8 +751,9 @@ TEST(Inference, OneSampleMatchesTheNetwork) {
   EXPECT_EQ(got, net.Forward(batch).m);
 }
 
-// The chain keeps its own reordered weights until Refresh; then it follows the network again.
-TEST(Inference, RefreshReadsChangedWeights) {
+// The chain keeps its own reordered weights until Refresh; then it follows the network again
+// (to `tolerance` of the largest output, the precision's).
+void CheckRefreshReadsChangedWeights(Precision precision, float tolerance) {
   Network net;
   net.Add<Conv2d>(1, 16, 3, 1, 1);
   net.Add<ReLU>();
@@ -762,8 +763,10 @@ TEST(Inference, RefreshReadsChangedWeights) {
   net.Add<Linear>(24, 8);
   net.Build({1, 16, 16});
   net.Initialize(3);
-  Inference fast(net);
-  if (!fast.planned()) GTEST_SKIP() << "the Eigen path runs Network::Forward: " << KernelsDescription();
+  Inference fast(net, precision);
+  if (precision == Precision::kFp32 && !fast.planned()) {
+    GTEST_SKIP() << "the Eigen path runs Network::Forward: " << KernelsDescription();
+  }
   const Tensor x = RandomInput(1, {1, 16, 16}, 4);
   const Matrix before = fast.Forward(x).m;
   for (Parameter* p : net.Parameters()) p->value *= 2.0f;  // three layers x2: outputs ~x8
@@ -771,9 +774,11 @@ TEST(Inference, RefreshReadsChangedWeights) {
   fast.Refresh();
   const Matrix after = fast.Forward(x).m;
   const Matrix& exact = net.Forward(x).m;
-  EXPECT_LT((after - exact).cwiseAbs().maxCoeff(), 1e-5f * (1.0f + exact.cwiseAbs().maxCoeff()));
+  EXPECT_LT((after - exact).cwiseAbs().maxCoeff(), tolerance * (1.0f + exact.cwiseAbs().maxCoeff()));
   EXPECT_GT((after - before).cwiseAbs().maxCoeff(), 0.5f * before.cwiseAbs().maxCoeff());
 }
+
+TEST(Inference, RefreshReadsChangedWeights) { CheckRefreshReadsChangedWeights(Precision::kFp32, 1e-5f); }
 
 // A layer the chain does not plan (a Tanh on a convolution's maps: oneDNN's own approximation)
 // leaves the whole network to Network::Forward: the same bits.
@@ -840,25 +845,7 @@ TEST(Inference, Bf16OneSampleIsCloseToTheNetwork) {
 
 TEST(Inference, Bf16RefreshReadsChangedWeights) {
   if (!Bf16Available()) GTEST_SKIP() << "this CPU has no AVX512_BF16";
-  Network net;
-  net.Add<Conv2d>(1, 16, 3, 1, 1);
-  net.Add<ReLU>();
-  net.Add<Flatten>();
-  net.Add<Linear>(16 * 16 * 16, 24);  // the sparse product, then a ReLU
-  net.Add<ReLU>();
-  net.Add<Linear>(24, 8);
-  net.Build({1, 16, 16});
-  net.Initialize(3);
-  Inference fast(net, Precision::kBf16);
-  const Tensor x = RandomInput(1, {1, 16, 16}, 4);
-  const Matrix before = fast.Forward(x).m;
-  for (Parameter* p : net.Parameters()) p->value *= 2.0f;  // three layers x2: outputs ~x8
-  EXPECT_EQ(fast.Forward(x).m, before);
-  fast.Refresh();
-  const Matrix after = fast.Forward(x).m;
-  const Matrix& exact = net.Forward(x).m;
-  EXPECT_LT((after - exact).cwiseAbs().maxCoeff(), 0.02f * (1.0f + exact.cwiseAbs().maxCoeff()));
-  EXPECT_GT((after - before).cwiseAbs().maxCoeff(), 0.5f * before.cwiseAbs().maxCoeff());
+  CheckRefreshReadsChangedWeights(Precision::kBf16, 0.02f);
 }
 
 // ---- Run-time dispatch (mimic/nn/kernels.h) ---------------------------------------------------

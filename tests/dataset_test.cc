@@ -1,4 +1,5 @@
 // Datasets: written and read back, every bad row named by file:line and field; augmentation.
+#include <functional>
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
@@ -166,6 +167,36 @@ TEST_F(DatasetTest, AWriterHoldsItsFolderAndAnotherIsRefused) {
   }
   DatasetWriter again(dir_, 5, "test");  // once the first is gone
   EXPECT_EQ(again.frames(), 2u);
+}
+
+TEST_F(DatasetTest, ALabellerAndAWriterNeverHoldOneFolderAtOnce) {
+  Write(2);
+  const auto refused = [&](const std::function<void()>& open) {
+    try {
+      open();
+    } catch (const Error& e) {
+      return std::string(e.what());
+    }
+    return std::string("(allowed)");
+  };
+  {
+    DatasetWriter writer(dir_, 5, "test");  // a recording still running
+    EXPECT_THAT(
+        refused([&] { LabelBook book(dir_); }),
+        HasSubstr(dir_.string() + ": another mimic is writing into this dataset right now"));
+  }
+  {
+    LabelBook book(dir_);  // a labeller at work
+    EXPECT_THAT(
+        refused([&] { DatasetWriter writer(dir_, 5, "test"); }),
+        HasSubstr(dir_.string() + ": another mimic is writing into this dataset right now"));
+    EXPECT_THAT(refused([&] { LabelBook second(dir_); }), HasSubstr("another mimic is writing"));
+    EXPECT_EQ(book.dataset().frames().size(), 2u);
+  }
+  LabelBook after(dir_);  // once the others are gone
+  EXPECT_EQ(after.dataset().frames().size(), 2u);
+  // A folder that is not there still gets Dataset::Load's own message.
+  EXPECT_THAT(refused([&] { LabelBook none(dir_ / "absent"); }), HasSubstr("absent"));
 }
 
 TEST(Augment, NeverMovesAnythingAndRepeatsWithTheSeed) {

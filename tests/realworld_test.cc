@@ -235,10 +235,13 @@ TEST_F(RealWorldTest, AutoLabelWithColorMarkerMatchesTheTruth) {
   EXPECT_GE(agree, static_cast<int>(labelled.size()) - 2);
 
   // A person's label is never overwritten; an automatic one is with overwrite.
-  LabelBook book(o.out);
-  const std::string first = book.dataset().frames()[0].file;
-  book.Set(first, LabelKind::kHand, {0.9, 0.9}, "manual");
-  book.Save();
+  std::string first;
+  {
+    LabelBook book(o.out);  // holds the folder's lock while it lives, as mimic label does
+    first = book.dataset().frames()[0].file;
+    book.Set(first, LabelKind::kHand, {0.9, 0.9}, "manual");
+    book.Save();
+  }
   const AutoLabelResult again = AutoLabel(o.out, Get<PositionEstimator>("marker"), "marker", LabelKind::kHand, 0.5, true);
   EXPECT_EQ(again.kept, 1u);
   EXPECT_EQ(LabelBook(o.out).Find(first, LabelKind::kHand)->source, "manual");
@@ -271,23 +274,27 @@ TEST_F(RealWorldTest, LabelSessionByScriptedClicksAndResume) {
   }
   const Dataset d = Dataset::Load(o.out);
   ASSERT_EQ(d.size(), 3u);
-  LabelBook book(o.out);
-  const auto& frames = book.dataset().frames();
-  ASSERT_NE(book.Find(frames[0].file, LabelKind::kHand), nullptr);
-  EXPECT_NEAR(book.Find(frames[0].file, LabelKind::kHand)->point.u, 0.1, 1e-6);
-  EXPECT_EQ(book.Find(frames[0].file, LabelKind::kHand)->cell, CellOf(0.1, 0.2, 5));
-  EXPECT_EQ(book.Find(frames[1].file, LabelKind::kHand), nullptr);
-  ASSERT_NE(book.Find(frames[2].file, LabelKind::kRobot), nullptr);
-  EXPECT_NEAR(book.Find(frames[2].file, LabelKind::kRobot)->point.v, 0.8, 1e-6);
-  EXPECT_NEAR(book.Find(frames[2].file, LabelKind::kHand)->point.u, 0.5, 1e-6);
-  EXPECT_EQ(book.Find(frames[2].file, LabelKind::kHand)->source, "manual");
+  const auto frames = d.frames();
+  {
+    LabelBook book(o.out);
+    ASSERT_NE(book.Find(frames[0].file, LabelKind::kHand), nullptr);
+    EXPECT_NEAR(book.Find(frames[0].file, LabelKind::kHand)->point.u, 0.1, 1e-6);
+    EXPECT_EQ(book.Find(frames[0].file, LabelKind::kHand)->cell, CellOf(0.1, 0.2, 5));
+    EXPECT_EQ(book.Find(frames[1].file, LabelKind::kHand), nullptr);
+    ASSERT_NE(book.Find(frames[2].file, LabelKind::kRobot), nullptr);
+    EXPECT_NEAR(book.Find(frames[2].file, LabelKind::kRobot)->point.v, 0.8, 1e-6);
+    EXPECT_NEAR(book.Find(frames[2].file, LabelKind::kHand)->point.u, 0.5, 1e-6);
+    EXPECT_EQ(book.Find(frames[2].file, LabelKind::kHand)->source, "manual");
+  }
 
   // A second session resumes at frame 4, where the first stopped; x clears a label.
-  LabelSession again(o.out, {});
-  EXPECT_EQ(again.cursor(), 3u);
-  EXPECT_EQ(again.Skipped(LabelKind::kHand), 1u);
-  ui::ScriptDisplay more(WriteEvents(dir_, "key p\nkey x\nkey n\nclick 0.3 0.3\nkey n\nkey n\n"));
-  again.Run(more);  // the last 'n' steps past frame 6: the session ends
+  {
+    LabelSession again(o.out, {});
+    EXPECT_EQ(again.cursor(), 3u);
+    EXPECT_EQ(again.Skipped(LabelKind::kHand), 1u);
+    ui::ScriptDisplay more(WriteEvents(dir_, "key p\nkey x\nkey n\nclick 0.3 0.3\nkey n\nkey n\n"));
+    again.Run(more);  // the last 'n' steps past frame 6: the session ends
+  }
   LabelBook after(o.out);
   EXPECT_EQ(after.Find(frames[2].file, LabelKind::kHand), nullptr);
   EXPECT_NE(after.Find(frames[2].file, LabelKind::kRobot), nullptr);

@@ -196,6 +196,37 @@ stages:
   EXPECT_THAT(ReadFile(dir_ / "run/log.txt"), HasSubstr("true_error_cells_mean not known (no ground truth)"));
 }
 
+// The overlay video needs ffmpeg: without it (or when the file cannot be finished) evaluate
+// says why in the log, writes its pictures and figures all the same, and leaves no video.
+TEST_F(TaskTest, EvaluateWithoutFfmpegSaysWhyThereIsNoVideoAndKeepsItsPictures) {
+  const std::string yaml = R"(name: t
+seed: 2
+components:
+  cam: {interface: camera, plugin: test_camera, params: {frames: 1000000}}
+  demo_cam: {interface: camera, plugin: test_camera, params: {frames: 12}}
+  est: {interface: estimator, plugin: brightest_cell}
+  robot: {interface: robot, plugin: test_robot}
+  policy: {interface: policy, plugin: zero_policy}
+  imitate: {interface: task, plugin: imitate}
+stages:
+  - stage: demonstrate
+    params: {camera: demo_cam, estimator: est, save_frames: false}
+  - stage: evaluate
+    params: {task: imitate, robot: robot, camera: cam, estimator: est, policy: policy, episodes: 1}
+)";
+  const std::string path = std::getenv("PATH") ? std::getenv("PATH") : "";
+  ::setenv("PATH", (dir_ / "nothing-here").c_str(), 1);
+  const int status = Run(yaml);
+  ::setenv("PATH", path.c_str(), 1);
+  ASSERT_EQ(status, kExitOk);
+  const fs::path out = dir_ / "run/02_evaluate";
+  EXPECT_THAT(ReadFile(dir_ / "run/log.txt"),
+              HasSubstr("evaluate: no overlay video, " + (out / "overlay.mp4").string() + ": no ffmpeg on the PATH"));
+  EXPECT_FALSE(fs::exists(out / "overlay.mp4"));
+  EXPECT_TRUE(fs::exists(out / "trajectory.png"));
+  EXPECT_TRUE(Summary()["stages"][1]["metrics"]["mean_return"].is_number());
+}
+
 TEST(ProgressQuiet, SilencesBarsAndLines) {
   Progress::SetQuiet(true);
   ::testing::internal::CaptureStderr();

@@ -84,7 +84,10 @@ cv::Mat ContactSheet(const std::vector<cv::Mat>& images, int columns) {
 
 VideoPipe::VideoPipe(const std::filesystem::path& path, int width, int height, double fps)
     : path_(path), width_(width), height_(height) {
-  if (std::system("command -v ffmpeg > /dev/null 2>&1") != 0) return;
+  if (std::system("command -v ffmpeg > /dev/null 2>&1") != 0) {
+    error_ = "no ffmpeg on the PATH (scripts/setup installs it: apt-get install ffmpeg)";
+    return;
+  }
   // -xerror: without it ffmpeg 5 exits 0 when the MP4's trailer (its index) cannot be written.
   const std::string cmd = "ffmpeg -y -xerror -loglevel error -f rawvideo -pix_fmt bgr24 -s " + std::to_string(width) + "x" +
                           std::to_string(height) + " -r " + std::to_string(fps) +
@@ -108,7 +111,10 @@ void VideoPipe::Write(const cv::Mat& frame) {
 }
 
 bool VideoPipe::Close() {
-  if (!pipe_) return false;
+  if (!pipe_) {
+    if (error_.empty()) error_ = "ffmpeg could not be started";
+    return false;
+  }
   const int rc = ::pclose(pipe_);
   pipe_ = nullptr;
   if (rc != 0 || write_failed_) {

@@ -326,8 +326,8 @@ DatasetWriter::DatasetWriter(const fs::path& dir, int grid, std::string made_by)
   }
   try {
     if (!lock_.Lock(dir_)) {
-      throw Error(dir_.string() + ": another mimic is writing into this dataset right now (`mimic record`, or a run's "
-                  "record or collect stage); wait for it to end, or record into another folder");
+      throw Error(dir_.string() + ": another mimic is writing into this dataset right now (`mimic record`, `mimic label`, "
+                  "or a run's record, collect or label stage); wait for it to end, or record into another folder");
     }
     Open();
   } catch (...) {
@@ -514,7 +514,20 @@ void DatasetWriter::WriteManifest() {
   WriteManifestFile(dir_, grid_, width_, height_, items_.size(), frames_, made_by_, true);
 }
 
-LabelBook::LabelBook(const fs::path& dir) : dataset_(Dataset::Load(dir)), items_(dataset_.items()) {}
+namespace {
+const fs::path& LockedForLabels(FolderLock& lock, const fs::path& dir) {
+  std::error_code ec;
+  if (!fs::is_directory(dir, ec)) return dir;  // Dataset::Load says what is wrong with it
+  if (!lock.Lock(dir)) {
+    throw Error(dir.string() + ": another mimic is writing into this dataset right now (`mimic record`, `mimic label`, "
+                "or a run's record, collect or label stage); wait for it to end, then label it");
+  }
+  return dir;
+}
+}  // namespace
+
+LabelBook::LabelBook(const fs::path& dir)
+    : dataset_(Dataset::Load(LockedForLabels(lock_, dir))), items_(dataset_.items()) {}
 
 const DatasetItem* LabelBook::Find(const std::string& file, LabelKind kind) const {
   for (const DatasetItem& item : items_) {

@@ -125,8 +125,14 @@ class EvaluateStage : public Stage {
       int64_t counter = 0;
       EpisodeResult r = loop.Run(ctx.seed + uint64_t(e) * 104729, counter, 0, on_step);
       if (video) {
-        const bool ok = video->Close();
-        if (ok) ctx.result.outputs.push_back("overlay.mp4");
+        if (video->Close()) {
+          ctx.result.outputs.push_back("overlay.mp4");
+        } else {  // a video without its index does not play: none is left (as mimic record)
+          std::error_code ec;
+          fs::remove(ctx.out_dir / "overlay.mp4", ec);
+          spdlog::warn("evaluate: no overlay video, {}: {} (the episode's pictures are written all the same)",
+                       (ctx.out_dir / "overlay.mp4").string(), video->error());
+        }
       }
       table << e + 1 << ',' << CsvNumber(r.ret) << ',' << int(r.success) << ',' << (r.success ? std::to_string(r.success_step) : "")
             << ',' << int(r.terminated);

@@ -112,7 +112,11 @@ class DatasetWriter {
 // loses nothing it saved and never leaves a half-written file.
 class LabelBook {
  public:
-  explicit LabelBook(const std::filesystem::path& dir);  // loads the dataset (Dataset::Load)
+  // Locks the folder (the FolderLock a DatasetWriter takes: one writer per dataset at a time,
+  // so a labeller never reads a recording half written nor two labellers overwrite each other's
+  // labels.csv), then loads the dataset (Dataset::Load); throws mimic::Error naming the folder
+  // when another process holds it.
+  explicit LabelBook(const std::filesystem::path& dir);
 
   const Dataset& dataset() const { return dataset_; }
   const DatasetItem* Find(const std::string& file, LabelKind kind) const;
@@ -122,6 +126,7 @@ class LabelBook {
   void Save();
 
  private:
+  FolderLock lock_;  // taken before dataset_ is loaded (members initialise in this order)
   Dataset dataset_;
   std::vector<DatasetItem> items_;
 };

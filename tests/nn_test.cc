@@ -265,6 +265,123 @@ TEST(Gradients, InputGradientsOfEveryLayerKind) {
 
 // The layers' fast paths (im2col by valid ranges, the 2x2 pool) against nested loops that
 // follow the definitions, on odd sizes, strides and paddings.
+// The imitation CNN's pattern at a training batch: convolutions with 16 and 32 channels (the
+// layouts oneDNN blocks by 16), each followed by a ReLU and a 2x2 pool or a ReLU alone.
+void BuildFusable(Network& net, int first_channels = 16) {
+  net.Add<Conv2d>(3, first_channels, 5, 1, 2);
+  net.Add<ReLU>();
+  net.Add<MaxPool2d>(2);
+  net.Add<Conv2d>(first_channels, 32, 3, 1, 1);
+  net.Add<ReLU>();
+  net.Add<MaxPool2d>(2);
+  net.Add<Conv2d>(32, 16, 3, 1, 1);
+  net.Add<ReLU>();
+  net.Add<Flatten>();
+  net.Add<Linear>(16 * 4 * 4, 20);
+  net.Build({3, 16, 16});
+  net.Initialize(11);
+}
+
+// Network fuses a convolution with its ReLU (and pool) on oneDNN; the same layers run one by one
+// (each Layer's own Forward and Backward, the unfused path on the same kernels) give the same
+// output, input gradient and parameter gradients.
+// On AVX-512 and AMX (oneDNN's 16-channel blocks: layouts.h); `fused` layers are then expected
+// to run fused (a CPU with AVX2 only blocks by 8: nothing is).
+bool FusesOnThisPath() { return ActiveKernels() == Kernels::kAvx512 || ActiveKernels() == Kernels::kAmx; }
+
+void CheckFusedMatchesLayerByLayer(Precision precision, int first_channels = 16, int fused = 5) {
+  Network net;
+  BuildFusable(net, first_channels);
+  try {
+    net.SetPrecision(precision);
+  } catch (const Error& e) {
+    GTEST_SKIP() << e.what();
+  }
+  const Tensor x = RandomInput(32, {3, 16, 16}, 12);
+  std::mt19937_64 rng(13);
+  Tensor g;
+  g.Resize(x.n, net.output_shape());
+  Randomize(g.m, rng);
+  net.ZeroGrad();
+  const Matrix fused_out = net.Forward(x).m;
+  if (FusesOnThisPath()) EXPECT_EQ(net.fused_layers(), fused) << "the convolutions with their ReLUs and pools";
+  const Matrix fused_grad_in = net.Backward(g, true)->m;
+  std::vector<Matrix> fused_grads;
+  for (Parameter* p : net.Parameters()) fused_grads.push_back(p->grad);
+
+  std::vector<Tensor> acts(net.layer_count()), grads(net.layer_count());
+  const Tensor* in = &x;
+  for (size_t i = 0; i < net.layer_count(); ++i) {
+    net.layer(i).Forward(*in, acts[i]);
+    in = &acts[i];
+  }
+  for (Parameter* p : net.Parameters()) p->grad.setZero();
+  const Tensor* go = &g;
+  Tensor grad_in;
+  for (size_t i = net.layer_count(); i-- > 0;) {
+    Tensor* gi = i == 0 ? &grad_in : &grads[i - 1];
+    net.layer(i).Backward(i == 0 ? x : acts[i - 1], acts[i], *go, gi);
+    go = gi;
+  }
+  const auto close = [](const Matrix& a, const Matrix& b, const char* what) {
+    ASSERT_EQ(a.rows(), b.rows()) << what;
+    ASSERT_EQ(a.cols(), b.cols()) << what;
+    const float scale = std::max(1e-6f, b.cwiseAbs().maxCoeff());
+    EXPECT_LE((a - b).cwiseAbs().maxCoeff(), 1e-5f * scale) << what;
+  };
+  close(fused_out, acts.back().m, "output");
+  close(fused_grad_in, grad_in.m, "input gradient");
+  const auto params = net.Parameters();
+  for (size_t k = 0; k < params.size(); ++k) close(fused_grads[k], params[k]->grad, "parameter gradient");
+}
+
+TEST(Fusion, ConvolutionReluPoolMatchesTheLayersOneByOne) { CheckFusedMatchesLayerByLayer(Precision::kFp32); }
+
+TEST(Fusion, Bf16ConvolutionReluPoolMatchesTheLayersOneByOne) {
+  if (!Bf16Available()) GTEST_SKIP() << "this CPU has no AVX512_BF16";
+  CheckFusedMatchesLayerByLayer(Precision::kBf16);
+}
+
+// A channel count oneDNN does not block by 16 (8) is not fused, and still right.
+TEST(Fusion, AnUnblockedLayoutRunsTheLayersApart) { CheckFusedMatchesLayerByLayer(Precision::kFp32, 8, 3); }
+
+// ZeroGrad only flags the gradients: the first Backward writes them, a second adds (a gradient
+// reaching a parameter twice, as DDPG's critic between its two uses), and ZeroGrad starts over.
+TEST(Network, ZeroGradThenBackwardWritesAndASecondBackwardAdds) {
+  Network net;
+  BuildFusable(net);
+  net.Add<ReLU>();
+  net.Add<Linear>(20, 6);  // small: Eigen's product
+  net.Build({3, 16, 16});
+  net.Initialize(14);
+  const Tensor x = RandomInput(8, {3, 16, 16}, 15);
+  std::mt19937_64 rng(16);
+  Tensor g;
+  g.Resize(x.n, net.output_shape());
+  Randomize(g.m, rng);
+  for (Parameter* p : net.Parameters()) p->grad.setConstant(1e3f);  // stale values: must not leak in
+  net.ZeroGrad();
+  net.Forward(x);
+  net.Backward(g);
+  std::vector<Matrix> once;
+  for (Parameter* p : net.Parameters()) once.push_back(p->grad);
+  net.Backward(g);
+  auto params = net.Parameters();
+  for (size_t k = 0; k < params.size(); ++k) {
+    const float scale = std::max(1e-6f, once[k].cwiseAbs().maxCoeff());
+    EXPECT_LE((params[k]->grad - 2.0f * once[k]).cwiseAbs().maxCoeff(), 1e-5f * scale) << params[k]->name << " " << k;
+    EXPECT_GT(once[k].cwiseAbs().maxCoeff(), 0.0f);
+    EXPECT_LT(once[k].cwiseAbs().maxCoeff(), 1e2f) << "the stale 1000s were added to";
+  }
+  net.ZeroGrad();
+  net.Backward(g);
+  params = net.Parameters();
+  for (size_t k = 0; k < params.size(); ++k) EXPECT_EQ(params[k]->grad, once[k]) << k;
+  // A step with no Backward (a rank with no frames): the gradients read through Parameters() are zeros.
+  net.ZeroGrad();
+  for (Parameter* p : net.Parameters()) EXPECT_EQ(p->grad.cwiseAbs().maxCoeff(), 0.0f) << p->name;
+}
+
 TEST(Layers, ConvolutionAndPoolingMatchTheirDefinitions) {
   struct Case { int in_c, out_c, k, stride, pad, h, w; };
   const Case cases[] = {{3, 4, 5, 1, 2, 9, 7}, {2, 3, 3, 2, 1, 8, 5}, {1, 2, 5, 2, 0, 11, 11},
@@ -877,6 +994,21 @@ void DispatchProbe(std::string* path, std::vector<float>* fp32, std::vector<floa
   net.ZeroGrad();
   append(net.Backward(g, true)->m);
   for (Parameter* p : net.Parameters()) append(p->grad);
+  // The fused convolutions (ReLU, pool) at a batch oneDNN blocks, and a second Backward adding.
+  {
+    Network fusable;
+    BuildFusable(fusable);
+    const Tensor xf = RandomInput(16, {3, 16, 16}, 9);
+    append(fusable.Forward(xf).m);
+    if (FusesOnThisPath()) EXPECT_EQ(fusable.fused_layers(), 5);
+    Tensor gf;
+    gf.Resize(xf.n, fusable.output_shape());
+    Randomize(gf.m, rng);
+    fusable.ZeroGrad();
+    append(fusable.Backward(gf, true)->m);
+    fusable.Backward(gf);
+    for (Parameter* p : fusable.Parameters()) append(p->grad);
+  }
   if (Bf16Available()) {
     Bf16Inference fast(net);
     const Matrix& y = fast.Forward(x).m;

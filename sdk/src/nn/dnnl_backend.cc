@@ -157,8 +157,11 @@ struct Staged {
     if (same || !layouts::Available() || c % 16 != 0) return;
     const memory::desc want = inner.get_desc();
     for (const Dt dt : {Dt::f32, Dt::bf16}) {
-      for (const int g : {c, 16}) {
-        const memory::desc grouped({n, c, h, w}, dt, g == c ? Tag::acdb : Tag::aBcd16b);
+      // "n h w c", then "n C h w 16c" (for c = 16 the same bytes, but another descriptor: both
+      // are tried, else a 16-channel layer's output went through oneDNN's generic reorder).
+      for (const bool blocked : {false, true}) {
+        const int g = blocked ? 16 : c;
+        const memory::desc grouped({n, c, h, w}, dt, blocked ? Tag::aBcd16b : Tag::acdb);
         if (want == grouped) {
           fast = dt == Dt::f32 ? kFp32 : kBf16;
           geo = {n, c, h * w, g};
@@ -207,6 +210,16 @@ struct Staged {
 struct Convolution::Plan {
   int n = 0, threads = 0;
   bool bf16 = false;
+  Fuse fuse = Fuse::kNone;
+  bool fusable = false;          // Forward can do `fuse` (dst in a layouts.h layout, even sizes)
+  int ow = 0;                    // the convolution's output width
+  layouts::Geometry pooled_geo{};  // the pool's output, in the dst's grouping
+  std::vector<float> pooled, pooled_grad;
+  std::vector<uint8_t> arg;      // per pooled element: the winning tap, or 4 (layouts.h)
+  memory fused_diff_dst;         // the gradient of the convolution's output, in the dst's layout
+  dnnl::reorder to_data_diff_dst, to_weights_diff_dst;  // when backward wants other layouts
+  memory data_diff_dst_mem, weights_diff_dst_mem;
+  dnnl::reorder diff_weights_write;  // diff_weights' reorder to mimic's without the sum
   Shape in;
   dnnl::convolution_forward::primitive_desc fwd_pd;
   dnnl::convolution_forward fwd;
@@ -231,16 +244,19 @@ Convolution::Convolution(int in_c, int out_c, int k, int stride, int pad)
 
 Convolution::~Convolution() = default;
 
-Convolution::Plan& Convolution::PlanFor(int n, const Shape& in, int threads) {
+Convolution::Plan& Convolution::PlanFor(int n, const Shape& in, int threads, Fuse fuse) {
+  // A pool's plan differs from a ReLU's only after the primitive (the same post-op).
+  const bool relu = fuse != Fuse::kNone;
   for (auto& p : plans_) {
-    if (p->n == n && p->in == in && p->threads == threads && p->bf16 == bf16_) return *p;
+    if (p->n == n && p->in == in && p->threads == threads && p->bf16 == bf16_ && p->fuse == fuse) return *p;
   }
-  if (plans_.size() >= 4) plans_.erase(plans_.begin());  // batch sizes come and go (validation)
+  if (plans_.size() >= 6) plans_.erase(plans_.begin());  // batch sizes come and go (validation)
   auto p = std::make_unique<Plan>();
   p->n = n;
   p->in = in;
   p->threads = threads;
   p->bf16 = bf16_;
+  p->fuse = fuse;
   const Dt op = bf16_ ? Dt::bf16 : Dt::f32;  // the operands; sums, outputs and gradients stay f32
   const int oh = (in.h + 2 * pad_ - k_) / stride_ + 1, ow = (in.w + 2 * pad_ - k_) / stride_ + 1;
   p->src_user = ActivationDesc(n, in_c_, in.h, in.w);
@@ -253,7 +269,13 @@ Convolution::Plan& Convolution::PlanFor(int n, const Shape& in, int threads) {
   const dnnl::convolution_forward::desc d(dnnl::prop_kind::forward_training, dnnl::algorithm::convolution_direct,
                                           src_any, weights_any, bias_desc, dst_any, {stride_, stride_},
                                           {pad_, pad_}, {pad_, pad_});
-  p->fwd_pd = dnnl::convolution_forward::primitive_desc(d, Engine());
+  dnnl::primitive_attr attr;
+  if (relu) {
+    dnnl::post_ops ops;
+    ops.append_eltwise(1.0f, dnnl::algorithm::eltwise_relu, 0.0f, 0.0f);
+    attr.set_post_ops(ops);
+  }
+  p->fwd_pd = dnnl::convolution_forward::primitive_desc(d, attr, Engine());
   p->fwd = dnnl::convolution_forward(p->fwd_pd);
   p->src.Make(p->src_user, p->fwd_pd.src_desc(), true, false, {}, threads);
   p->src.Activation(n, in_c_, in.h, in.w);
@@ -261,6 +283,19 @@ Convolution::Plan& Convolution::PlanFor(int n, const Shape& in, int threads) {
   p->dst.Make(p->dst_user, p->fwd_pd.dst_desc(), false, true, {}, threads);
   p->dst.Activation(n, out_c_, oh, ow);
   p->bias = memory(bias_desc, Engine(), DNNL_MEMORY_NONE);
+  p->ow = ow;
+  if (fuse == Fuse::kRelu) {
+    p->fusable = p->dst.fast == Staged::kFp32;
+  } else if (fuse == Fuse::kReluPool) {
+    p->fusable = p->dst.fast == Staged::kFp32 && oh % 2 == 0 && ow % 2 == 0;
+    if (p->fusable) {
+      p->pooled_geo = {n, out_c_, (oh / 2) * (ow / 2), p->dst.geo.g};
+      const size_t pooled = size_t(n) * out_c_ * size_t(p->pooled_geo.hw);
+      p->pooled.resize(pooled);
+      p->pooled_grad.resize(pooled);
+      p->arg.resize(pooled);
+    }
+  }
   plans_.push_back(std::move(p));
   return *plans_.back();
 }
@@ -300,46 +335,108 @@ void Convolution::MakeBackward(Plan& p) {
   dnnl::primitive_attr add;
   add.set_post_ops(sum);
   p.diff_weights.Make(p.weights_user, weights_pd.diff_weights_desc(), false, true, add, p.threads);
+  if (!p.diff_weights.same) p.diff_weights_write = dnnl::reorder(p.diff_weights.inner, p.diff_weights.user);
+  if (p.fusable) {
+    // The ReLU's (and pool's) backward write the output's gradient in the forward dst's layout;
+    // reordered when a backward primitive wants another (bf16 operands).
+    const memory::desc dst = p.fwd_pd.dst_desc();
+    p.fused_diff_dst = memory(dst, Engine());
+    p.data_diff_dst_mem = p.fused_diff_dst;
+    p.weights_diff_dst_mem = p.fused_diff_dst;
+    if (data_pd.diff_dst_desc() != dst) {
+      p.data_diff_dst_mem = memory(data_pd.diff_dst_desc(), Engine());
+      p.to_data_diff_dst = dnnl::reorder(p.fused_diff_dst, p.data_diff_dst_mem);
+    }
+    if (weights_pd.diff_dst_desc() != dst) {
+      p.weights_diff_dst_mem = weights_pd.diff_dst_desc() == data_pd.diff_dst_desc() ? p.data_diff_dst_mem
+                                                                                     : memory(weights_pd.diff_dst_desc(), Engine());
+      if (weights_pd.diff_dst_desc() != data_pd.diff_dst_desc()) {
+        p.to_weights_diff_dst = dnnl::reorder(p.fused_diff_dst, p.weights_diff_dst_mem);
+      }
+    }
+  }
   p.diff_bias_values.assign(size_t(out_c_), 0.0f);
   p.diff_bias = memory(weights_pd.diff_bias_desc(), Engine(), p.diff_bias_values.data());
   p.backward_made = true;
 }
 
-void Convolution::Forward(const Tensor& in, const Matrix& weight, const Matrix& bias, Tensor& out, int threads) {
+bool Convolution::CanFuse(int n, const Shape& in, int threads, Fuse fuse) {
+  if (fuse == Fuse::kNone) return true;
   ScopedThreads t(threads);
-  Plan& p = PlanFor(in.n, in.shape, threads);
+  return PlanFor(n, in, threads, fuse).fusable;
+}
+
+void Convolution::Forward(const Tensor& in, const Matrix& weight, const Matrix& bias, Tensor& out, int threads,
+                          Fuse fuse) {
+  ScopedThreads t(threads);
+  Plan& p = PlanFor(in.n, in.shape, threads, fuse);
+  if (fuse != Fuse::kNone && !p.fusable) throw Error("mimic::nn: Convolution::Forward cannot fuse here (CanFuse)");
   p.bias.set_data_handle(const_cast<float*>(bias.data()));
   p.forward_src = in.m.data();
   p.fwd.execute(Stream(), {{DNNL_ARG_SRC, p.src.In(in.m.data())},
                            {DNNL_ARG_WEIGHTS, p.weights.In(weight.data())},
                            {DNNL_ARG_BIAS, p.bias},
-                           {DNNL_ARG_DST, p.dst.Out(out.m.data())}});
+                           {DNNL_ARG_DST, p.dst.Out(fuse == Fuse::kReluPool ? nullptr : out.m.data())}});
+  if (fuse == Fuse::kReluPool) {
+    Stream().wait();
+    layouts::MaxPool2Grouped(p.dst.geo, p.ow, static_cast<const float*>(p.dst.inner.get_data_handle()), p.pooled.data(),
+                             p.arg.data(), threads);
+    layouts::FromGrouped(p.pooled_geo, p.pooled.data(), out.m.data(), threads);
+    return;
+  }
   p.dst.Done();
   Stream().wait();
 }
 
 void Convolution::Backward(const Tensor& in, const Matrix& weight, const Tensor& grad_out, Matrix& weight_grad,
-                           Matrix& bias_grad, Tensor* grad_in, int threads) {
+                           Matrix& bias_grad, Tensor* grad_in, int threads, bool accumulate, Fuse fuse) {
   ScopedThreads t(threads);
-  Plan& p = PlanFor(in.n, in.shape, threads);
+  Plan& p = PlanFor(in.n, in.shape, threads, fuse);
   if (!p.backward_made) MakeBackward(p);
   const bool data = grad_in != nullptr;
-  memory* diff_dst_for_data = data ? &p.data_diff_dst.In(grad_out.m.data()) : nullptr;
+  memory* diff_dst_for_data = nullptr;
+  memory* diff_dst_for_weights = nullptr;
+  if (fuse != Fuse::kNone) {
+    // The ReLU's (and pool's) backward, into the forward dst's layout.
+    float* dd = static_cast<float*>(p.fused_diff_dst.get_data_handle());
+    if (fuse == Fuse::kReluPool) {
+      layouts::ToGrouped(p.pooled_geo, grad_out.m.data(), p.pooled_grad.data(), threads);
+      layouts::MaxPool2GroupedBackward(p.dst.geo, p.ow, p.pooled_grad.data(), p.arg.data(), dd, threads);
+    } else {
+      layouts::ToGrouped(p.dst.geo, grad_out.m.data(), dd, threads);
+      layouts::MaskNonPositive(int64_t(p.dst.geo.n) * p.dst.geo.c * p.dst.geo.hw,
+                               static_cast<const float*>(p.dst.inner.get_data_handle()), dd, threads);
+    }
+    if (p.to_data_diff_dst) p.to_data_diff_dst.execute(Stream(), p.fused_diff_dst, p.data_diff_dst_mem);
+    if (p.to_weights_diff_dst) p.to_weights_diff_dst.execute(Stream(), p.fused_diff_dst, p.weights_diff_dst_mem);
+    diff_dst_for_data = &p.data_diff_dst_mem;
+    diff_dst_for_weights = &p.weights_diff_dst_mem;
+  } else {
+    if (data) diff_dst_for_data = &p.data_diff_dst.In(grad_out.m.data());
+  }
   if (weight_grad.size() > 0) {
     memory& src = p.reuse_src && p.forward_src == in.m.data() ? p.src.inner : p.weights_src.In(in.m.data());
-    memory& diff_dst = data && p.share_diff_dst ? *diff_dst_for_data : p.weights_diff_dst.In(grad_out.m.data());
+    memory& diff_dst = diff_dst_for_weights != nullptr ? *diff_dst_for_weights
+                       : data && p.share_diff_dst      ? *diff_dst_for_data
+                                                       : p.weights_diff_dst.In(grad_out.m.data());
     memory& diff_weights = p.diff_weights.Out(weight_grad.data());
     // oneDNN writes the gradient and mimic adds it: through the reorder's sum, or a copy.
     std::vector<float> before;
-    if (p.diff_weights.same) before.assign(weight_grad.data(), weight_grad.data() + weight_grad.size());
+    if (p.diff_weights.same && accumulate) before.assign(weight_grad.data(), weight_grad.data() + weight_grad.size());
     p.bwd_weights.execute(Stream(), {{DNNL_ARG_SRC, src},
                                      {DNNL_ARG_DIFF_DST, diff_dst},
                                      {DNNL_ARG_DIFF_WEIGHTS, diff_weights},
                                      {DNNL_ARG_DIFF_BIAS, p.diff_bias}});
-    p.diff_weights.Done();
+    if (accumulate) {
+      p.diff_weights.Done();
+    } else if (!p.diff_weights.same) {
+      p.diff_weights_write.execute(Stream(), p.diff_weights.inner, p.diff_weights.user);
+    }
     Stream().wait();
     for (size_t i = 0; i < before.size(); ++i) weight_grad.data()[i] += before[i];
-    for (int c = 0; c < out_c_; ++c) bias_grad(0, c) += p.diff_bias_values[size_t(c)];
+    for (int c = 0; c < out_c_; ++c) {
+      bias_grad(0, c) = accumulate ? bias_grad(0, c) + p.diff_bias_values[size_t(c)] : p.diff_bias_values[size_t(c)];
+    }
   }
   if (data) {
     p.bwd_data.execute(Stream(), {{DNNL_ARG_DIFF_DST, *diff_dst_for_data},

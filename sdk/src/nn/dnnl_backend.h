@@ -46,15 +46,25 @@ class Convolution {
   ~Convolution();
   // Operands (input, weights, output gradient) rounded to bf16, sums and results in f32.
   void SetBf16(bool bf16) { bf16_ = bf16; }
-  // `out` is already sized for the output shape.
-  void Forward(const Tensor& in, const Matrix& weight, const Matrix& bias, Tensor& out, int threads);
-  // Adds to weight_grad and bias_grad; writes grad_in (sized by the caller) when not null.
+  // What follows the convolution inside it: nothing, a ReLU (oneDNN's post-op), or a ReLU and a
+  // 2x2 max-pool (stride 2) done on the kernels' layout, so that the convolution's output never
+  // goes through mimic's layout (layouts.h).
+  enum class Fuse { kNone, kRelu, kReluPool };
+  // `out` is already sized for the output shape (the pool's with kReluPool).
+  void Forward(const Tensor& in, const Matrix& weight, const Matrix& bias, Tensor& out, int threads,
+               Fuse fuse = Fuse::kNone);
+  // True when Forward can fuse `fuse` for this input (the kernels' output layout is one layouts.h
+  // converts; even sizes for the pool).
+  bool CanFuse(int n, const Shape& in, int threads, Fuse fuse);
+  // Adds to weight_grad and bias_grad (writes them when `accumulate` is false); writes grad_in
+  // (sized by the caller) when not null. `grad_out` is the gradient of what Forward wrote, with
+  // the same `fuse`: the ReLU's (and pool's) backward are done here.
   void Backward(const Tensor& in, const Matrix& weight, const Tensor& grad_out, Matrix& weight_grad,
-                Matrix& bias_grad, Tensor* grad_in, int threads);
+                Matrix& bias_grad, Tensor* grad_in, int threads, bool accumulate = true, Fuse fuse = Fuse::kNone);
 
  private:
   struct Plan;
-  Plan& PlanFor(int n, const Shape& in, int threads);
+  Plan& PlanFor(int n, const Shape& in, int threads, Fuse fuse);
   void MakeBackward(Plan& p);
   int in_c_, out_c_, k_, stride_, pad_;
   bool bf16_ = false;

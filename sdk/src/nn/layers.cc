@@ -189,14 +189,44 @@ void Conv2d::Forward(const Tensor& in, Tensor& out) {
   out.m.rowwise() += bias_.value.row(0);
 }
 
+bool Conv2d::ForwardFused(const Tensor& in, Tensor& out, bool pool) {
+  if (!dnnl_) return false;
+  const Shape os = OutputShape(in.shape);
+  const Eigen::Index positions = static_cast<Eigen::Index>(os.h) * os.w;
+  const int threads = ThreadsFor(in.n, positions);
+  using Fuse = dnnl_backend::Convolution::Fuse;
+  const Fuse fuse = pool ? Fuse::kReluPool : Fuse::kRelu;
+  if (!dnnl_->CanFuse(in.n, in.shape, threads, fuse)) return false;
+  out.Resize(in.n, pool ? Shape{os.c, os.h / 2, os.w / 2} : os);
+  dnnl_->Forward(in, weight_.value, bias_.value, out, threads, fuse);
+  return true;
+}
+
+void Conv2d::BackwardFused(const Tensor& in, const Tensor& grad_out, Tensor* grad_in, bool pool) {
+  const Shape os = OutputShape(in.shape);
+  const int threads = ThreadsFor(in.n, static_cast<Eigen::Index>(os.h) * os.w);
+  if (grad_in) grad_in->Resize(in.n, in.shape);
+  const bool add = weight_.TakeAccumulate();
+  bias_.TakeAccumulate();
+  using Fuse = dnnl_backend::Convolution::Fuse;
+  dnnl_->Backward(in, weight_.value, grad_out, weight_.grad, bias_.grad, grad_in, threads, add,
+                  pool ? Fuse::kReluPool : Fuse::kRelu);
+}
+
 void Conv2d::Backward(const Tensor& in, const Tensor& out, const Tensor& grad_out, Tensor* grad_in) {
   const int ih = in.shape.h, iw = in.shape.w, oh = out.shape.h, ow = out.shape.w;
   const Eigen::Index positions = static_cast<Eigen::Index>(oh) * ow;
   const int threads = ThreadsFor(in.n, positions);
   if (grad_in) grad_in->Resize(in.n, in.shape);
+  const bool add = weight_.TakeAccumulate();
+  bias_.TakeAccumulate();  // the two are flagged together (Network::ZeroGrad)
   if (dnnl_) {
-    dnnl_->Backward(in, weight_.value, grad_out, weight_.grad, bias_.grad, grad_in, threads);
+    dnnl_->Backward(in, weight_.value, grad_out, weight_.grad, bias_.grad, grad_in, threads, add);
     return;
+  }
+  if (!add) {
+    weight_.grad.setZero();
+    bias_.grad.setZero();
   }
   bias_.grad += grad_out.m.colwise().sum();
   if (grad_in) grad_in->m.setZero();
@@ -428,13 +458,21 @@ void Linear::Forward(const Tensor& in, Tensor& out) {
 void Linear::Backward(const Tensor& in, const Tensor& out, const Tensor& grad_out, Tensor* grad_in) {
   const bool dnnl = dnnl_backend::Enabled() && !SmallProduct(in.n, in_, out_);
   const int threads = ThreadsFor(in.n);
+  const bool add = weight_.TakeAccumulate();
+  bias_.TakeAccumulate();
   if (dnnl) {
-    dnnl_backend::Sgemm('N', 'T', out_, in_, in.n, 1.0f, grad_out.m.data(), in.n, in.m.data(), in.n, 1.0f,
+    dnnl_backend::Sgemm('N', 'T', out_, in_, in.n, 1.0f, grad_out.m.data(), in.n, in.m.data(), in.n, add ? 1.0f : 0.0f,
                         weight_.grad.data(), in_, threads);
-  } else {
+  } else if (add) {
     weight_.grad.noalias() += in.m.transpose() * grad_out.m;
+  } else {
+    weight_.grad.noalias() = in.m.transpose() * grad_out.m;
   }
-  bias_.grad += grad_out.m.colwise().sum();
+  if (add) {
+    bias_.grad += grad_out.m.colwise().sum();
+  } else {
+    bias_.grad = grad_out.m.colwise().sum();
+  }
   if (grad_in == nullptr) return;
   grad_in->Resize(in.n, in.shape);
   if (dnnl) {

@@ -147,7 +147,103 @@ MIMIC_AVX512 void FromGroupedImpl(const Geometry& geo, const float* src, float* 
   }
 }
 
+// One sample of MaxPool2Grouped: 16 channels of an output pixel at a time.
+MIMIC_AVX512 void Pool2Impl(const Geometry& geo, int w, const float* src, float* dst, uint8_t* arg, int s) {
+  const int groups = geo.c / geo.g, h = geo.hw / w, ow = w / 2, oh = h / 2, ohw = oh * ow;
+  const __m512 zero = _mm512_setzero_ps();
+  for (int gr = 0; gr < groups; ++gr) {
+    const float* in = src + (size_t(s) * groups + gr) * geo.hw * geo.g;
+    const size_t out_base = (size_t(s) * groups + gr) * size_t(ohw) * geo.g;
+    for (int oy = 0; oy < oh; ++oy) {
+      for (int ox = 0; ox < ow; ++ox) {
+        const float* t0 = in + (size_t(2 * oy) * w + 2 * ox) * geo.g;
+        const float* t2 = t0 + size_t(w) * geo.g;
+        const size_t at = out_base + (size_t(oy) * ow + ox) * geo.g;
+        for (int j = 0; j < geo.g; j += 16) {
+          __m512 best = _mm512_loadu_ps(t0 + j);
+          __m128i which = _mm_setzero_si128();
+          const __m512 b = _mm512_loadu_ps(t0 + geo.g + j), c = _mm512_loadu_ps(t2 + j),
+                       d = _mm512_loadu_ps(t2 + geo.g + j);
+          __mmask16 m = _mm512_cmp_ps_mask(b, best, _CMP_GT_OQ);
+          best = _mm512_mask_blend_ps(m, best, b);
+          which = _mm_mask_blend_epi8(m, which, _mm_set1_epi8(1));
+          m = _mm512_cmp_ps_mask(c, best, _CMP_GT_OQ);
+          best = _mm512_mask_blend_ps(m, best, c);
+          which = _mm_mask_blend_epi8(m, which, _mm_set1_epi8(2));
+          m = _mm512_cmp_ps_mask(d, best, _CMP_GT_OQ);
+          best = _mm512_mask_blend_ps(m, best, d);
+          which = _mm_mask_blend_epi8(m, which, _mm_set1_epi8(3));
+          m = _mm512_cmp_ps_mask(best, zero, _CMP_GT_OQ);
+          which = _mm_mask_blend_epi8(m, _mm_set1_epi8(4), which);
+          _mm512_storeu_ps(dst + at + j, best);
+          _mm_storeu_si128(reinterpret_cast<__m128i*>(arg + at + j), which);
+        }
+      }
+    }
+  }
+}
+
+template <bool kBf16>
+MIMIC_AVX512 void Pool2BackwardImpl(const Geometry& geo, int w, const float* grad, const uint8_t* arg, void* out,
+                                    int s) {
+  const int groups = geo.c / geo.g, h = geo.hw / w, ow = w / 2, oh = h / 2, ohw = oh * ow;
+  const __m512 zero = _mm512_setzero_ps();
+  auto store = [&](size_t at, __m512 v) {
+    if constexpr (kBf16) {
+      const __m256bh b = _mm512_cvtneps_pbh(v);
+      _mm256_storeu_si256(reinterpret_cast<__m256i*>(static_cast<uint16_t*>(out) + at), reinterpret_cast<const __m256i&>(b));
+    } else {
+      _mm512_storeu_ps(static_cast<float*>(out) + at, v);
+    }
+  };
+  for (int gr = 0; gr < groups; ++gr) {
+    const size_t in_base = (size_t(s) * groups + gr) * geo.hw * geo.g;
+    const size_t out_base = (size_t(s) * groups + gr) * size_t(ohw) * geo.g;
+    for (int oy = 0; oy < oh; ++oy) {
+      for (int ox = 0; ox < ow; ++ox) {
+        const size_t t0 = in_base + (size_t(2 * oy) * w + 2 * ox) * geo.g, t2 = t0 + size_t(w) * geo.g;
+        const size_t at = out_base + (size_t(oy) * ow + ox) * geo.g;
+        for (int j = 0; j < geo.g; j += 16) {
+          const __m512 g = _mm512_loadu_ps(grad + at + j);
+          const __m128i which = _mm_loadu_si128(reinterpret_cast<const __m128i*>(arg + at + j));
+          store(t0 + j, _mm512_mask_blend_ps(_mm_cmpeq_epi8_mask(which, _mm_set1_epi8(0)), zero, g));
+          store(t0 + geo.g + j, _mm512_mask_blend_ps(_mm_cmpeq_epi8_mask(which, _mm_set1_epi8(1)), zero, g));
+          store(t2 + j, _mm512_mask_blend_ps(_mm_cmpeq_epi8_mask(which, _mm_set1_epi8(2)), zero, g));
+          store(t2 + geo.g + j, _mm512_mask_blend_ps(_mm_cmpeq_epi8_mask(which, _mm_set1_epi8(3)), zero, g));
+        }
+      }
+    }
+  }
+}
+
+MIMIC_AVX512 void MaskImpl(int64_t b, int64_t e, const float* out, float* grad) {
+  const __m512 zero = _mm512_setzero_ps();
+  int64_t i = b;
+  for (; i + 16 <= e; i += 16) {
+    const __mmask16 m = _mm512_cmp_ps_mask(_mm512_loadu_ps(out + i), zero, _CMP_GT_OQ);
+    _mm512_storeu_ps(grad + i, _mm512_maskz_mov_ps(m, _mm512_loadu_ps(grad + i)));
+  }
+  for (; i < e; ++i) grad[i] = out[i] > 0.0f ? grad[i] : 0.0f;
+}
+
 }  // namespace
+
+void MaxPool2Grouped(const Geometry& geo, int w, const float* src, float* dst, uint8_t* arg, int threads) {
+  const int64_t elements = int64_t(geo.n) * geo.c * geo.hw;
+  parallel::ForEach(threads, geo.n, elements, [&](int s) { Pool2Impl(geo, w, src, dst, arg, s); });
+}
+void MaxPool2GroupedBackward(const Geometry& geo, int w, const float* grad, const uint8_t* arg, float* dst, int threads) {
+  const int64_t elements = int64_t(geo.n) * geo.c * geo.hw;
+  parallel::ForEach(threads, geo.n, elements, [&](int s) { Pool2BackwardImpl<false>(geo, w, grad, arg, dst, s); });
+}
+void MaxPool2GroupedBackwardBf16(const Geometry& geo, int w, const float* grad, const uint8_t* arg, uint16_t* dst,
+                                 int threads) {
+  const int64_t elements = int64_t(geo.n) * geo.c * geo.hw;
+  parallel::ForEach(threads, geo.n, elements, [&](int s) { Pool2BackwardImpl<true>(geo, w, grad, arg, dst, s); });
+}
+void MaskNonPositive(int64_t n, const float* out, float* grad, int threads) {
+  parallel::ForRange(threads, n, [&](int64_t b, int64_t e) { MaskImpl(b, e, out, grad); });
+}
 
 // Samples are converted apart: shared among the threads.
 void ToGrouped(const Geometry& geo, const float* src, float* dst, int threads) {

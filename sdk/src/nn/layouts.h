@@ -26,4 +26,19 @@ void ToGroupedBf16(const Geometry& geo, const float* src, uint16_t* dst, int thr
 // grouped fp32 -> mimic.
 void FromGrouped(const Geometry& geo, const float* src, float* dst, int threads = 1);
 
+// 2x2 max-pooling (stride 2) on the grouped fp32 layout, for a convolution whose ReLU is fused:
+// `geo` is the input's geometry (hw = h * w, h and w even), `dst` the output's in the same
+// grouping (hw / 4 pixels), `arg` per output element the tap that won (0 top left, 1 top right,
+// 2 bottom left, 3 bottom right: the first maximum in that order, as MaxPool2d), or 4 when the
+// maximum is not positive (after the ReLU: no gradient flows back through it).
+void MaxPool2Grouped(const Geometry& geo, int w, const float* src, float* dst, uint8_t* arg, int threads = 1);
+// Its backward: the output gradient `grad` (grouped, hw / 4 pixels) to the input's (grouped, every
+// element written: the winning tap's gradient, zero elsewhere), fp32 or rounded to bf16.
+void MaxPool2GroupedBackward(const Geometry& geo, int w, const float* grad, const uint8_t* arg, float* dst,
+                             int threads = 1);
+void MaxPool2GroupedBackwardBf16(const Geometry& geo, int w, const float* grad, const uint8_t* arg, uint16_t* dst,
+                                 int threads = 1);
+// ReLU's backward on a grouped gradient, in place: zero where the (ReLU'd) output is not positive.
+void MaskNonPositive(int64_t n, const float* out, float* grad, int threads = 1);
+
 }  // namespace mimic::nn::layouts

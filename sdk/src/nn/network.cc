@@ -20,6 +20,15 @@ void Network::Build(const Shape& input) {
   output_shape_ = shapes_.back();
   activations_.assign(layers_.size(), Tensor());
   grads_.assign(layers_.size(), Tensor());
+  // Runs the layers can do as one (Conv2d::ForwardFused): a convolution, its ReLU and a 2x2
+  // max-pool (3), or a convolution and its ReLU (2).
+  fusable_.assign(layers_.size(), 0);
+  fused_.assign(layers_.size(), 0);
+  for (size_t i = 0; i + 1 < layers_.size(); ++i) {
+    if (dynamic_cast<Conv2d*>(layers_[i].get()) == nullptr || dynamic_cast<ReLU*>(layers_[i + 1].get()) == nullptr) continue;
+    const auto* pool = i + 2 < layers_.size() ? dynamic_cast<MaxPool2d*>(layers_[i + 2].get()) : nullptr;
+    fusable_[i] = pool != nullptr && pool->window() == 2 ? 3 : 2;
+  }
   built_ = true;
 }
 
@@ -35,7 +44,18 @@ const Tensor& Network::Forward(const Tensor& input) {
                 input_shape_.ToString());
   }
   const Tensor* x = &input;
+  fused_.assign(layers_.size(), 0);
   for (size_t i = 0; i < layers_.size(); ++i) {
+    if (fusable_[i] > 0) {
+      // Conv2d, ReLU (, MaxPool2d): the last one's output, the others' left empty.
+      const size_t last = i + size_t(fusable_[i]) - 1;
+      if (static_cast<Conv2d&>(*layers_[i]).ForwardFused(*x, activations_[last], fusable_[i] == 3)) {
+        fused_[i] = fusable_[i];
+        x = &activations_[last];
+        i = last;
+        continue;
+      }
+    }
     layers_[i]->Forward(*x, activations_[i]);
     x = &activations_[i];
   }
@@ -47,9 +67,18 @@ const Tensor* Network::Backward(const Tensor& grad_output, bool input_gradient) 
   if (last_input_ == nullptr) throw Error("Network::Backward before Forward");
   const Tensor* g = &grad_output;
   for (size_t i = layers_.size(); i-- > 0;) {
-    const Tensor& in = i == 0 ? *last_input_ : activations_[i - 1];
-    Tensor* grad_in = i == 0 ? (input_gradient ? &input_grad_ : nullptr) : &grads_[i - 1];
-    layers_[i]->Backward(in, activations_[i], *g, grad_in);
+    size_t first = i;  // the first layer of a fused run that ends at i
+    for (size_t k = 1; k < 3 && k <= i; ++k) {
+      if (fused_[i - k] == int(k) + 1) first = i - k;
+    }
+    const Tensor& in = first == 0 ? *last_input_ : activations_[first - 1];
+    Tensor* grad_in = first == 0 ? (input_gradient ? &input_grad_ : nullptr) : &grads_[first - 1];
+    if (first != i) {
+      static_cast<Conv2d&>(*layers_[first]).BackwardFused(in, *g, grad_in, fused_[first] == 3);
+      i = first;
+    } else {
+      layers_[i]->Backward(in, activations_[i], *g, grad_in);
+    }
     g = grad_in;
   }
   return input_gradient ? &input_grad_ : nullptr;
@@ -64,17 +93,30 @@ void Network::SetPrecision(Precision precision) {
   for (auto& l : layers_) l->SetPrecision(precision);
 }
 
+// No pass over the gradients: each is flagged, and the next Backward writes it (Parameter).
 void Network::ZeroGrad() {
-  for (Parameter* p : Parameters()) {
-    float* g = p->grad.data();
-    parallel::ForRange(threads_, p->grad.size(), [&](int64_t b, int64_t e) { std::fill(g + b, g + e, 0.0f); });
+  for (auto& l : layers_) {
+    for (Parameter* p : l->Parameters()) p->grad_is_zero = true;
   }
+}
+
+int Network::fused_layers() const {
+  int n = 0;
+  for (int f : fused_) n += f > 0 ? f - 1 : 0;
+  return n;
 }
 
 std::vector<Parameter*> Network::Parameters() {
   std::vector<Parameter*> out;
   for (auto& l : layers_) {
-    for (Parameter* p : l->Parameters()) out.push_back(p);
+    for (Parameter* p : l->Parameters()) {
+      if (p->grad_is_zero) {  // a ZeroGrad with no Backward since: the zeros, for whoever reads them
+        float* g = p->grad.data();
+        parallel::ForRange(threads_, p->grad.size(), [&](int64_t b, int64_t e) { std::fill(g + b, g + e, 0.0f); });
+        p->grad_is_zero = false;
+      }
+      out.push_back(p);
+    }
   }
   return out;
 }

@@ -21,6 +21,19 @@ struct Parameter {
   std::string name;
   Matrix value;
   Matrix grad;
+  // Set by Network::ZeroGrad instead of writing zeros over `grad` (8.8 MB a step for the CNN):
+  // the next Backward writes the gradient instead of adding to it, and clears the flag. While it
+  // is set, `grad` holds stale values that count as zero: Network::Parameters() writes the zeros
+  // of any parameter still flagged (a step with no Backward), and code that reads `grad` must get
+  // the parameters from it after ZeroGrad, or run Backward first.
+  bool grad_is_zero = false;
+  // For a layer's Backward: true when the gradient must be added to `grad` (false: written);
+  // clears grad_is_zero.
+  bool TakeAccumulate() {
+    const bool add = !grad_is_zero;
+    grad_is_zero = false;
+    return add;
+  }
 };
 
 enum class Init { kHe, kXavier };
@@ -74,6 +87,13 @@ class Conv2d : public Layer {
   // Shares a batch's samples among this many threads (OpenMP), forward and backward.
   void SetThreads(int threads) override;
   void SetPrecision(Precision precision) override;
+  // Forward and Backward with the ReLU that follows (and, with `pool`, the 2x2 max-pool after
+  // it) done inside, on the kernels' layout: what Network runs for such a run of layers, with
+  // the same results as the separate layers. `out` and `grad_out` are the last fused layer's.
+  // ForwardFused returns false, doing nothing, when this input cannot be fused (the Eigen
+  // kernels; a layout the conversions do not cover; odd sizes for the pool).
+  bool ForwardFused(const Tensor& in, Tensor& out, bool pool);
+  void BackwardFused(const Tensor& in, const Tensor& grad_out, Tensor* grad_in, bool pool);
 
  private:
   struct Workspace {

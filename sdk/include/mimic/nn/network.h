@@ -35,6 +35,8 @@ class Network {
   // every parameter's gradient. With `input_gradient`, also returns d loss / d input (valid
   // until the next Backward): what DDPG's actor update needs from the critic.
   const Tensor* Backward(const Tensor& grad_output, bool input_gradient = false);
+  // Gradients count as zero again: flagged, not written (Parameter::grad_is_zero); the next
+  // Backward writes them, a later one adds.
   void ZeroGrad();
   // Lets the layers share a batch among this many threads (and ZeroGrad, SoftUpdateFrom their
   // passes over the weights); 1 by default. The same thread count gives the same results;
@@ -58,6 +60,9 @@ class Network {
   std::string Describe() const;
   // Multiply-adds of one sample's forward pass.
   int64_t ForwardMacs() const;
+  // Layers the last Forward ran fused into a convolution (a ReLU, a ReLU and a 2x2 max-pool:
+  // Conv2d::ForwardFused, on oneDNN's kernels), 0 when none was.
+  int fused_layers() const;
 
   // Weights to `path` (atomically), and back. Load refuses a file from another architecture,
   // or a corrupt or truncated one, with a mimic::Error naming the file.
@@ -75,6 +80,8 @@ class Network {
   Shape input_shape_, output_shape_;
   std::vector<Tensor> activations_;  // activations_[i] = output of layer i
   std::vector<Tensor> grads_;        // gradients w.r.t. activations
+  std::vector<int> fusable_;         // per layer: a run of this many layers Conv2d can fuse, or 0
+  std::vector<int> fused_;           // the same, for the runs the last Forward fused
   Tensor input_grad_;
   const Tensor* last_input_ = nullptr;
   bool built_ = false;

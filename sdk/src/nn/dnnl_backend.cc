@@ -220,6 +220,9 @@ struct Convolution::Plan {
   dnnl::reorder to_data_diff_dst, to_weights_diff_dst;  // when backward wants other layouts
   memory data_diff_dst_mem, weights_diff_dst_mem;
   dnnl::reorder diff_weights_write;  // diff_weights' reorder to mimic's without the sum
+  memory src_handed;             // the input handed over in the kernels' layout (Forward's `src`)
+  bool src_was_handed = false;   // by the last Forward
+  bool grad_in_blocked = false;  // the last Backward left grad_in in diff_src.inner
   Shape in;
   dnnl::convolution_forward::primitive_desc fwd_pd;
   dnnl::convolution_forward fwd;
@@ -283,6 +286,7 @@ Convolution::Plan& Convolution::PlanFor(int n, const Shape& in, int threads, Fus
   p->dst.Make(p->dst_user, p->fwd_pd.dst_desc(), false, true, {}, threads);
   p->dst.Activation(n, out_c_, oh, ow);
   p->bias = memory(bias_desc, Engine(), DNNL_MEMORY_NONE);
+  p->src_handed = memory(p->fwd_pd.src_desc(), Engine(), DNNL_MEMORY_NONE);
   p->ow = ow;
   if (fuse == Fuse::kRelu) {
     p->fusable = p->dst.fast == Staged::kFp32;
@@ -366,14 +370,24 @@ bool Convolution::CanFuse(int n, const Shape& in, int threads, Fuse fuse) {
   return PlanFor(n, in, threads, fuse).fusable;
 }
 
-void Convolution::Forward(const Tensor& in, const Matrix& weight, const Matrix& bias, Tensor& out, int threads,
-                          Fuse fuse) {
+namespace {
+bool SameGeometry(const layouts::Geometry& a, const layouts::Geometry& b) {
+  return a.n == b.n && a.c == b.c && a.hw == b.hw && a.g == b.g;
+}
+}  // namespace
+
+bool Convolution::Forward(const Tensor& in, const Matrix& weight, const Matrix& bias, Tensor& out, int threads,
+                          Fuse fuse, const Blocked* src, bool defer_out) {
   ScopedThreads t(threads);
   Plan& p = PlanFor(in.n, in.shape, threads, fuse);
+  last_ = &p;
   if (fuse != Fuse::kNone && !p.fusable) throw Error("mimic::nn: Convolution::Forward cannot fuse here (CanFuse)");
+  const bool take = src != nullptr;
+  p.src_was_handed = take;
+  if (take) p.src_handed.set_data_handle(const_cast<float*>(src->data));
   p.bias.set_data_handle(const_cast<float*>(bias.data()));
   p.forward_src = in.m.data();
-  p.fwd.execute(Stream(), {{DNNL_ARG_SRC, p.src.In(in.m.data())},
+  p.fwd.execute(Stream(), {{DNNL_ARG_SRC, take ? p.src_handed : p.src.In(in.m.data())},
                            {DNNL_ARG_WEIGHTS, p.weights.In(weight.data())},
                            {DNNL_ARG_BIAS, p.bias},
                            {DNNL_ARG_DST, p.dst.Out(fuse == Fuse::kReluPool ? nullptr : out.m.data())}});
@@ -381,17 +395,44 @@ void Convolution::Forward(const Tensor& in, const Matrix& weight, const Matrix& 
     Stream().wait();
     layouts::MaxPool2Grouped(p.dst.geo, p.ow, static_cast<const float*>(p.dst.inner.get_data_handle()), p.pooled.data(),
                              p.arg.data(), threads);
-    layouts::FromGrouped(p.pooled_geo, p.pooled.data(), out.m.data(), threads);
-    return;
+    if (!defer_out) layouts::FromGrouped(p.pooled_geo, p.pooled.data(), out.m.data(), threads);
+    return take;
   }
   p.dst.Done();
   Stream().wait();
+  return take;
 }
 
-void Convolution::Backward(const Tensor& in, const Matrix& weight, const Tensor& grad_out, Matrix& weight_grad,
-                           Matrix& bias_grad, Tensor* grad_in, int threads, bool accumulate, Fuse fuse) {
+bool Convolution::TakesInput(int n, const Shape& in, int threads, Fuse fuse, const Blocked& src) {
+  ScopedThreads t(threads);
+  Plan& p = PlanFor(n, in, threads, fuse);
+  if (src.data == nullptr || p.src.fast != Staged::kFp32 || !SameGeometry(src.geo, p.src.geo)) return false;
+  if (!p.backward_made) MakeBackward(p);
+  return p.reuse_src;  // backward-weights reads the same layout: `in` is never needed
+}
+
+Convolution::Blocked Convolution::PooledOutput() const {
+  if (last_ == nullptr || last_->fuse != Fuse::kReluPool) return {};
+  return {last_->pooled.data(), last_->pooled_geo};
+}
+
+void Convolution::FinishOutput(Tensor& out) {
+  ScopedThreads t(last_->threads);
+  layouts::FromGrouped(last_->pooled_geo, last_->pooled.data(), out.m.data(), last_->threads);
+}
+
+Convolution::Blocked Convolution::InputGradient() const {
+  if (last_ == nullptr || !last_->grad_in_blocked) return {};
+  return {static_cast<const float*>(last_->diff_src.inner.get_data_handle()), last_->diff_src.geo};
+}
+
+bool Convolution::Backward(const Tensor& in, const Matrix& weight, const Tensor& grad_out, Matrix& weight_grad,
+                           Matrix& bias_grad, Tensor* grad_in, int threads, bool accumulate, Fuse fuse,
+                           const Blocked* grad_out_blocked, const layouts::Geometry* blocked_grad_in) {
   ScopedThreads t(threads);
   Plan& p = PlanFor(in.n, in.shape, threads, fuse);
+  last_ = &p;
+  p.grad_in_blocked = false;
   if (!p.backward_made) MakeBackward(p);
   const bool data = grad_in != nullptr;
   memory* diff_dst_for_data = nullptr;
@@ -400,8 +441,13 @@ void Convolution::Backward(const Tensor& in, const Matrix& weight, const Tensor&
     // The ReLU's (and pool's) backward, into the forward dst's layout.
     float* dd = static_cast<float*>(p.fused_diff_dst.get_data_handle());
     if (fuse == Fuse::kReluPool) {
-      layouts::ToGrouped(p.pooled_geo, grad_out.m.data(), p.pooled_grad.data(), threads);
-      layouts::MaxPool2GroupedBackward(p.dst.geo, p.ow, p.pooled_grad.data(), p.arg.data(), dd, threads);
+      const float* pooled_grad = p.pooled_grad.data();
+      if (grad_out_blocked != nullptr && SameGeometry(grad_out_blocked->geo, p.pooled_geo)) {
+        pooled_grad = grad_out_blocked->data;
+      } else {
+        layouts::ToGrouped(p.pooled_geo, grad_out.m.data(), p.pooled_grad.data(), threads);
+      }
+      layouts::MaxPool2GroupedBackward(p.dst.geo, p.ow, pooled_grad, p.arg.data(), dd, threads);
     } else {
       layouts::ToGrouped(p.dst.geo, grad_out.m.data(), dd, threads);
       layouts::MaskNonPositive(int64_t(p.dst.geo.n) * p.dst.geo.c * p.dst.geo.hw,
@@ -415,7 +461,11 @@ void Convolution::Backward(const Tensor& in, const Matrix& weight, const Tensor&
     if (data) diff_dst_for_data = &p.data_diff_dst.In(grad_out.m.data());
   }
   if (weight_grad.size() > 0) {
-    memory& src = p.reuse_src && p.forward_src == in.m.data() ? p.src.inner : p.weights_src.In(in.m.data());
+    if (p.src_was_handed && p.forward_src != in.m.data()) {
+      throw Error("mimic::nn: Convolution::Backward of another input than its Forward's (handed over)");
+    }
+    memory& src = p.reuse_src && p.forward_src == in.m.data() ? (p.src_was_handed ? p.src_handed : p.src.inner)
+                                                              : p.weights_src.In(in.m.data());
     memory& diff_dst = diff_dst_for_weights != nullptr ? *diff_dst_for_weights
                        : data && p.share_diff_dst      ? *diff_dst_for_data
                                                        : p.weights_diff_dst.In(grad_out.m.data());
@@ -442,9 +492,14 @@ void Convolution::Backward(const Tensor& in, const Matrix& weight, const Tensor&
     p.bwd_data.execute(Stream(), {{DNNL_ARG_DIFF_DST, *diff_dst_for_data},
                                   {DNNL_ARG_WEIGHTS, p.data_weights.In(weight.data())},
                                   {DNNL_ARG_DIFF_SRC, p.diff_src.Out(grad_in->m.data())}});
-    p.diff_src.Done();
+    if (blocked_grad_in != nullptr && p.diff_src.fast == Staged::kFp32 && SameGeometry(*blocked_grad_in, p.diff_src.geo)) {
+      p.grad_in_blocked = true;  // the previous convolution reads diff_src.inner (InputGradient)
+    } else {
+      p.diff_src.Done();
+    }
     Stream().wait();
   }
+  return p.grad_in_blocked;
 }
 
 struct Bf16Layer::Plan {

@@ -12,6 +12,7 @@
 
 #include <oneapi/dnnl/dnnl.hpp>
 
+#include "layouts.h"
 #include "mimic/nn/kernels.h"
 #include "mimic/nn/tensor.h"
 
@@ -50,20 +51,39 @@ class Convolution {
   // 2x2 max-pool (stride 2) done on the kernels' layout, so that the convolution's output never
   // goes through mimic's layout (layouts.h).
   enum class Fuse { kNone, kRelu, kReluPool };
-  // `out` is already sized for the output shape (the pool's with kReluPool).
-  void Forward(const Tensor& in, const Matrix& weight, const Matrix& bias, Tensor& out, int threads,
-               Fuse fuse = Fuse::kNone);
+  // An activation or gradient left in the kernels' layout (layouts.h's grouped fp32), handed from
+  // one fused convolution to the next without going through mimic's layout.
+  struct Blocked {
+    const float* data = nullptr;
+    layouts::Geometry geo{};
+  };
+  // `out` is already sized for the output shape (the pool's with kReluPool). With `src` (checked
+  // by TakesInput), the input is taken from it and `in` is not read; with `defer_out` (kReluPool) the pool's output
+  // is left in the kernels' layout (PooledOutput) until FinishOutput writes `out`.
+  bool Forward(const Tensor& in, const Matrix& weight, const Matrix& bias, Tensor& out, int threads,
+               Fuse fuse = Fuse::kNone, const Blocked* src = nullptr, bool defer_out = false);
+  Blocked PooledOutput() const;
+  // True when Forward can take its input from `src` (its layout is the one this convolution
+  // reads, forward and backward).
+  bool TakesInput(int n, const Shape& in, int threads, Fuse fuse, const Blocked& src);
+  void FinishOutput(Tensor& out);
   // True when Forward can fuse `fuse` for this input (the kernels' output layout is one layouts.h
   // converts; even sizes for the pool).
   bool CanFuse(int n, const Shape& in, int threads, Fuse fuse);
   // Adds to weight_grad and bias_grad (writes them when `accumulate` is false); writes grad_in
   // (sized by the caller) when not null. `grad_out` is the gradient of what Forward wrote, with
   // the same `fuse`: the ReLU's (and pool's) backward are done here.
-  void Backward(const Tensor& in, const Matrix& weight, const Tensor& grad_out, Matrix& weight_grad,
-                Matrix& bias_grad, Tensor* grad_in, int threads, bool accumulate = true, Fuse fuse = Fuse::kNone);
+  // With `grad_out_blocked` (kReluPool), the pool's output gradient is read from it instead of
+  // `grad_out`. With `blocked_grad_in`, grad_in may be left in the kernels' layout (InputGradient):
+  // true is then returned and grad_in is not written.
+  bool Backward(const Tensor& in, const Matrix& weight, const Tensor& grad_out, Matrix& weight_grad,
+                Matrix& bias_grad, Tensor* grad_in, int threads, bool accumulate = true, Fuse fuse = Fuse::kNone,
+                const Blocked* grad_out_blocked = nullptr, const layouts::Geometry* blocked_grad_in = nullptr);
+  Blocked InputGradient() const;
 
  private:
   struct Plan;
+  Plan* last_ = nullptr;  // the plan of the last Forward or Backward
   Plan& PlanFor(int n, const Shape& in, int threads, Fuse fuse);
   void MakeBackward(Plan& p);
   int in_c_, out_c_, k_, stride_, pad_;

@@ -189,28 +189,45 @@ void Conv2d::Forward(const Tensor& in, Tensor& out) {
   out.m.rowwise() += bias_.value.row(0);
 }
 
-bool Conv2d::ForwardFused(const Tensor& in, Tensor& out, bool pool) {
-  if (!dnnl_) return false;
+int Conv2d::ForwardFused(const Tensor& in, Tensor& out, bool pool, Conv2d* from, bool defer_out) {
+  if (!dnnl_) {
+    if (from != nullptr) from->FinishFusedOutput(const_cast<Tensor&>(in));
+    return 0;
+  }
   const Shape os = OutputShape(in.shape);
   const Eigen::Index positions = static_cast<Eigen::Index>(os.h) * os.w;
   const int threads = ThreadsFor(in.n, positions);
   using Fuse = dnnl_backend::Convolution::Fuse;
   const Fuse fuse = pool ? Fuse::kReluPool : Fuse::kRelu;
-  if (!dnnl_->CanFuse(in.n, in.shape, threads, fuse)) return false;
+  dnnl_backend::Convolution::Blocked src;
+  if (from != nullptr) src = from->dnnl_->PooledOutput();
+  const bool fusable = dnnl_->CanFuse(in.n, in.shape, threads, fuse);
+  const bool take = fusable && src.data != nullptr && dnnl_->TakesInput(in.n, in.shape, threads, fuse, src);
+  // `in` is read: the previous run writes it first.
+  if (from != nullptr && !take) from->FinishFusedOutput(const_cast<Tensor&>(in));
+  if (!fusable) return 0;
   out.Resize(in.n, pool ? Shape{os.c, os.h / 2, os.w / 2} : os);
-  dnnl_->Forward(in, weight_.value, bias_.value, out, threads, fuse);
-  return true;
+  dnnl_->Forward(in, weight_.value, bias_.value, out, threads, fuse, take ? &src : nullptr, pool && defer_out);
+  return take ? 2 : 1;
 }
 
-void Conv2d::BackwardFused(const Tensor& in, const Tensor& grad_out, Tensor* grad_in, bool pool) {
+void Conv2d::FinishFusedOutput(Tensor& out) { dnnl_->FinishOutput(out); }
+
+bool Conv2d::BackwardFused(const Tensor& in, const Tensor& grad_out, Tensor* grad_in, bool pool, Conv2d* grad_from,
+                           Conv2d* grad_to) {
   const Shape os = OutputShape(in.shape);
   const int threads = ThreadsFor(in.n, static_cast<Eigen::Index>(os.h) * os.w);
   if (grad_in) grad_in->Resize(in.n, in.shape);
   const bool add = weight_.TakeAccumulate();
   bias_.TakeAccumulate();
-  using Fuse = dnnl_backend::Convolution::Fuse;
-  dnnl_->Backward(in, weight_.value, grad_out, weight_.grad, bias_.grad, grad_in, threads, add,
-                  pool ? Fuse::kReluPool : Fuse::kRelu);
+  using Convolution = dnnl_backend::Convolution;
+  Convolution::Blocked from;
+  if (grad_from != nullptr && grad_from->dnnl_) from = grad_from->dnnl_->InputGradient();
+  Convolution::Blocked to;
+  if (grad_to != nullptr && grad_to->dnnl_) to = grad_to->dnnl_->PooledOutput();
+  return dnnl_->Backward(in, weight_.value, grad_out, weight_.grad, bias_.grad, grad_in, threads, add,
+                         pool ? Convolution::Fuse::kReluPool : Convolution::Fuse::kRelu, from.data ? &from : nullptr,
+                         to.data ? &to.geo : nullptr);
 }
 
 void Conv2d::Backward(const Tensor& in, const Tensor& out, const Tensor& grad_out, Tensor* grad_in) {

@@ -45,20 +45,36 @@ const Tensor& Network::Forward(const Tensor& input) {
   }
   const Tensor* x = &input;
   fused_.assign(layers_.size(), 0);
+  handed_.assign(layers_.size(), 0);
+  Conv2d* deferred = nullptr;  // a fused run's convolution whose pooled output is still in its layout
   for (size_t i = 0; i < layers_.size(); ++i) {
     if (fusable_[i] > 0) {
-      // Conv2d, ReLU (, MaxPool2d): the last one's output, the others' left empty.
+      // Conv2d, ReLU (, MaxPool2d): the last one's output, the others' left empty. A pool's
+      // output feeding another fused run stays in the kernels' layout when that run can take it.
       const size_t last = i + size_t(fusable_[i]) - 1;
-      if (static_cast<Conv2d&>(*layers_[i]).ForwardFused(*x, activations_[last], fusable_[i] == 3)) {
+      const bool pool = fusable_[i] == 3;
+      const bool defer = pool && last + 1 < layers_.size() && fusable_[last + 1] > 0;
+      auto& conv = static_cast<Conv2d&>(*layers_[i]);
+      // The convolution writes `deferred`'s output itself when it does not take it.
+      const int r = conv.ForwardFused(*x, activations_[last], pool, deferred, defer);
+      deferred = nullptr;
+      if (r > 0) {
+        handed_[i] = r == 2;
+        deferred = defer ? &conv : nullptr;
         fused_[i] = fusable_[i];
         x = &activations_[last];
         i = last;
         continue;
       }
     }
+    if (deferred != nullptr) {
+      deferred->FinishFusedOutput(activations_[i - 1]);
+      deferred = nullptr;
+    }
     layers_[i]->Forward(*x, activations_[i]);
     x = &activations_[i];
   }
+  if (deferred != nullptr) deferred->FinishFusedOutput(activations_.back());
   last_input_ = &input;
   return activations_.back();
 }
@@ -66,6 +82,7 @@ const Tensor& Network::Forward(const Tensor& input) {
 const Tensor* Network::Backward(const Tensor& grad_output, bool input_gradient) {
   if (last_input_ == nullptr) throw Error("Network::Backward before Forward");
   const Tensor* g = &grad_output;
+  Conv2d* grad_from = nullptr;  // a fused run that left this one's output gradient in its layout
   for (size_t i = layers_.size(); i-- > 0;) {
     size_t first = i;  // the first layer of a fused run that ends at i
     for (size_t k = 1; k < 3 && k <= i; ++k) {
@@ -74,7 +91,12 @@ const Tensor* Network::Backward(const Tensor& grad_output, bool input_gradient) 
     const Tensor& in = first == 0 ? *last_input_ : activations_[first - 1];
     Tensor* grad_in = first == 0 ? (input_gradient ? &input_grad_ : nullptr) : &grads_[first - 1];
     if (first != i) {
-      static_cast<Conv2d&>(*layers_[first]).BackwardFused(in, *g, grad_in, fused_[first] == 3);
+      // The run before, when this one took its output: handed the input gradient the same way.
+      Conv2d* to = handed_[first] && first >= 3 && fused_[first - 3] == 3 ? static_cast<Conv2d*>(layers_[first - 3].get())
+                                                                          : nullptr;
+      auto& conv = static_cast<Conv2d&>(*layers_[first]);
+      const bool left = conv.BackwardFused(in, *g, grad_in, fused_[first] == 3, grad_from, to);
+      grad_from = left ? &conv : nullptr;
       i = first;
     } else {
       layers_[i]->Backward(in, activations_[i], *g, grad_in);

@@ -92,8 +92,19 @@ class Conv2d : public Layer {
   // the same results as the separate layers. `out` and `grad_out` are the last fused layer's.
   // ForwardFused returns false, doing nothing, when this input cannot be fused (the Eigen
   // kernels; a layout the conversions do not cover; odd sizes for the pool).
-  bool ForwardFused(const Tensor& in, Tensor& out, bool pool);
-  void BackwardFused(const Tensor& in, const Tensor& grad_out, Tensor* grad_in, bool pool);
+  //
+  // Between two such runs (conv, ReLU, pool, then conv) the activation and its gradient can stay
+  // in the kernels' layout: with `defer_out` the pool's output is not written to `out` until
+  // FinishFusedOutput; with `from` (the convolution whose output `in` is, deferred) the input is
+  // taken from it when its layout fits (returns 2: `in` is then never read), else `from` writes
+  // `in` first (1: fused; 0: not fused). In BackwardFused, `grad_from` is the next convolution that left this run's
+  // output gradient in its layout (BackwardFused returned true), and with `grad_to` (the previous
+  // convolution, whose output this one took) grad_in may be left so: true is returned, and
+  // grad_in is not written.
+  int ForwardFused(const Tensor& in, Tensor& out, bool pool, Conv2d* from = nullptr, bool defer_out = false);
+  void FinishFusedOutput(Tensor& out);
+  bool BackwardFused(const Tensor& in, const Tensor& grad_out, Tensor* grad_in, bool pool, Conv2d* grad_from = nullptr,
+                     Conv2d* grad_to = nullptr);
 
  private:
   struct Workspace {

@@ -82,6 +82,7 @@ class Network {
   std::vector<Tensor> grads_;        // gradients w.r.t. activations
   std::vector<int> fusable_;         // per layer: a run of this many layers Conv2d can fuse, or 0
   std::vector<int> fused_;           // the same, for the runs the last Forward fused
+  std::vector<char> handed_;         // per layer: a fused run that took its input in the kernels' layout
   Tensor input_grad_;
   const Tensor* last_input_ = nullptr;
   bool built_ = false;

@@ -183,19 +183,10 @@ MIMIC_AVX512 void Pool2Impl(const Geometry& geo, int w, const float* src, float*
   }
 }
 
-template <bool kBf16>
-MIMIC_AVX512 void Pool2BackwardImpl(const Geometry& geo, int w, const float* grad, const uint8_t* arg, void* out,
-                                    int s) {
+MIMIC_AVX512 void Pool2BackwardImpl(const Geometry& geo, int w, const float* grad, const uint8_t* arg, float* out, int s) {
   const int groups = geo.c / geo.g, h = geo.hw / w, ow = w / 2, oh = h / 2, ohw = oh * ow;
   const __m512 zero = _mm512_setzero_ps();
-  auto store = [&](size_t at, __m512 v) {
-    if constexpr (kBf16) {
-      const __m256bh b = _mm512_cvtneps_pbh(v);
-      _mm256_storeu_si256(reinterpret_cast<__m256i*>(static_cast<uint16_t*>(out) + at), reinterpret_cast<const __m256i&>(b));
-    } else {
-      _mm512_storeu_ps(static_cast<float*>(out) + at, v);
-    }
-  };
+  auto store = [&](size_t at, __m512 v) { _mm512_storeu_ps(out + at, v); };
   for (int gr = 0; gr < groups; ++gr) {
     const size_t in_base = (size_t(s) * groups + gr) * geo.hw * geo.g;
     const size_t out_base = (size_t(s) * groups + gr) * size_t(ohw) * geo.g;
@@ -234,12 +225,7 @@ void MaxPool2Grouped(const Geometry& geo, int w, const float* src, float* dst, u
 }
 void MaxPool2GroupedBackward(const Geometry& geo, int w, const float* grad, const uint8_t* arg, float* dst, int threads) {
   const int64_t elements = int64_t(geo.n) * geo.c * geo.hw;
-  parallel::ForEach(threads, geo.n, elements, [&](int s) { Pool2BackwardImpl<false>(geo, w, grad, arg, dst, s); });
-}
-void MaxPool2GroupedBackwardBf16(const Geometry& geo, int w, const float* grad, const uint8_t* arg, uint16_t* dst,
-                                 int threads) {
-  const int64_t elements = int64_t(geo.n) * geo.c * geo.hw;
-  parallel::ForEach(threads, geo.n, elements, [&](int s) { Pool2BackwardImpl<true>(geo, w, grad, arg, dst, s); });
+  parallel::ForEach(threads, geo.n, elements, [&](int s) { Pool2BackwardImpl(geo, w, grad, arg, dst, s); });
 }
 void MaskNonPositive(int64_t n, const float* out, float* grad, int threads) {
   parallel::ForRange(threads, n, [&](int64_t b, int64_t e) { MaskImpl(b, e, out, grad); });

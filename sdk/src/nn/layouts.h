@@ -33,11 +33,9 @@ void FromGrouped(const Geometry& geo, const float* src, float* dst, int threads 
 // maximum is not positive (after the ReLU: no gradient flows back through it).
 void MaxPool2Grouped(const Geometry& geo, int w, const float* src, float* dst, uint8_t* arg, int threads = 1);
 // Its backward: the output gradient `grad` (grouped, hw / 4 pixels) to the input's (grouped, every
-// element written: the winning tap's gradient, zero elsewhere), fp32 or rounded to bf16.
+// element written: the winning tap's gradient, zero elsewhere).
 void MaxPool2GroupedBackward(const Geometry& geo, int w, const float* grad, const uint8_t* arg, float* dst,
                              int threads = 1);
-void MaxPool2GroupedBackwardBf16(const Geometry& geo, int w, const float* grad, const uint8_t* arg, uint16_t* dst,
-                                 int threads = 1);
 // ReLU's backward on a grouped gradient, in place: zero where the (ReLU'd) output is not positive.
 void MaskNonPositive(int64_t n, const float* out, float* grad, int threads = 1);
 

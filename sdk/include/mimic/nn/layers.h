@@ -21,6 +21,19 @@ struct Parameter {
   std::string name;
   Matrix value;
   Matrix grad;
+  // Set by Network::ZeroGrad instead of writing zeros over `grad` (8.8 MB a step for the CNN):
+  // the next Backward writes the gradient instead of adding to it, and clears the flag. While it
+  // is set, `grad` holds stale values that count as zero: Network::Parameters() writes the zeros
+  // of any parameter still flagged (a step with no Backward), and code that reads `grad` must get
+  // the parameters from it after ZeroGrad, or run Backward first.
+  bool grad_is_zero = false;
+  // For a layer's Backward: true when the gradient must be added to `grad` (false: written);
+  // clears grad_is_zero.
+  bool TakeAccumulate() {
+    const bool add = !grad_is_zero;
+    grad_is_zero = false;
+    return add;
+  }
 };
 
 enum class Init { kHe, kXavier };
@@ -74,6 +87,24 @@ class Conv2d : public Layer {
   // Shares a batch's samples among this many threads (OpenMP), forward and backward.
   void SetThreads(int threads) override;
   void SetPrecision(Precision precision) override;
+  // Forward and Backward with the ReLU that follows (and, with `pool`, the 2x2 max-pool after
+  // it) done inside, on the kernels' layout: what Network runs for such a run of layers, with
+  // the same results as the separate layers. `out` and `grad_out` are the last fused layer's.
+  // ForwardFused returns false, doing nothing, when this input cannot be fused (the Eigen
+  // kernels; a layout the conversions do not cover; odd sizes for the pool).
+  //
+  // Between two such runs (conv, ReLU, pool, then conv) the activation and its gradient can stay
+  // in the kernels' layout: with `defer_out` the pool's output is not written to `out` until
+  // FinishFusedOutput; with `from` (the convolution whose output `in` is, deferred) the input is
+  // taken from it when its layout fits (returns 2: `in` is then never read), else `from` writes
+  // `in` first (1: fused; 0: not fused). In BackwardFused, `grad_from` is the next convolution that left this run's
+  // output gradient in its layout (BackwardFused returned true), and with `grad_to` (the previous
+  // convolution, whose output this one took) grad_in may be left so: true is returned, and
+  // grad_in is not written.
+  int ForwardFused(const Tensor& in, Tensor& out, bool pool, Conv2d* from = nullptr, bool defer_out = false);
+  void FinishFusedOutput(Tensor& out);
+  bool BackwardFused(const Tensor& in, const Tensor& grad_out, Tensor* grad_in, bool pool, Conv2d* grad_from = nullptr,
+                     Conv2d* grad_to = nullptr);
 
  private:
   struct Workspace {

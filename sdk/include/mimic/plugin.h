@@ -36,7 +36,7 @@
 namespace mimic {
 
 // Bumped whenever an interface, a shared type or the descriptor changes layout or meaning.
-inline constexpr uint32_t kAbiVersion = 3;  // 3: ComponentContext::collective(), map and path-list parameters, JointInfo::note
+inline constexpr uint32_t kAbiVersion = 4;  // 3: ComponentContext::collective(), map and path-list parameters, JointInfo::note; 4: nn::Parameter::grad_is_zero, fused layers, Collective::ReduceScatterSum/AllGather, TrainableEstimator::PrepareCheckpoint
 
 using Factory = std::function<std::unique_ptr<Component>(const ComponentContext&)>;
 // Checks of a component's validated parameters that need nothing built (the files they name

@@ -304,7 +304,9 @@ void CheckFusedMatchesLayerByLayer(Precision precision, int first_channels = 16,
   Randomize(g.m, rng);
   net.ZeroGrad();
   const Matrix fused_out = net.Forward(x).m;
-  if (FusesOnThisPath()) EXPECT_EQ(net.fused_layers(), fused) << "the convolutions with their ReLUs and pools";
+  if (FusesOnThisPath()) {
+    EXPECT_EQ(net.fused_layers(), fused) << "the convolutions with their ReLUs and pools";
+  }
   const Matrix fused_grad_in = net.Backward(g, true)->m;
   std::vector<Matrix> fused_grads;
   for (Parameter* p : net.Parameters()) fused_grads.push_back(p->grad);
@@ -1000,7 +1002,9 @@ void DispatchProbe(std::string* path, std::vector<float>* fp32, std::vector<floa
     BuildFusable(fusable);
     const Tensor xf = RandomInput(16, {3, 16, 16}, 9);
     append(fusable.Forward(xf).m);
-    if (FusesOnThisPath()) EXPECT_EQ(fusable.fused_layers(), 5);
+    if (FusesOnThisPath()) {
+      EXPECT_EQ(fusable.fused_layers(), 5);
+    }
     Tensor gf;
     gf.Resize(xf.n, fusable.output_shape());
     Randomize(gf.m, rng);

@@ -72,7 +72,7 @@ class SerialArm : public Robot {
     }
     for (size_t i = 0; i < n; ++i) {
       if (!(lower[i] < upper[i])) throw Error("joint '" + names[i] + "': lower must be below upper");
-      info_.joints.push_back({names[i], JointType::kRevolute, lower[i], upper[i], vmax[i], 0.0});
+      info_.joints.push_back({names[i], JointType::kRevolute, lower[i], upper[i], vmax[i], 0.0, ""});
     }
     info_.control_period_s = p.GetDouble("control_period");
     info_.end_effector = p.GetString("end_effector");

@@ -3,7 +3,8 @@
 // rank 0 owns the run folder, the other writes only its shard log; train_estimator with two
 // ranks learns as one does, and two runs with the same seed and N give the same figures; a rank
 // SIGKILLed mid-run ends the job with a clear error, the last checkpoint intact, and the run
-// resumes with another number of ranks; train_policy with two arms trains and evaluates.
+// resumes with the same number of ranks (the figures of a run not killed) or another; train_policy with
+// two arms trains and evaluates.
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 #include <signal.h>
@@ -207,7 +208,7 @@ stages:
   }
 }
 
-TEST_F(MpiTest, ARankKilledMidRunEndsTheJobWithAClearErrorAndTheRunResumesWithAnotherN) {
+TEST_F(MpiTest, ARankKilledMidRunEndsTheJobWithAClearErrorAndTheRunResumesWithTheSameOrAnotherN) {
   // Epochs of about a second or more here, so that the kill lands mid-run.
   const int epochs = 8;
   const fs::path pipeline = Write("learn.yaml", EstimatorPipeline(epochs, 1000, "grid: 3, input: 32, channels: [8, 16, 16], hidden: 64"));
@@ -256,6 +257,17 @@ TEST_F(MpiTest, ARankKilledMidRunEndsTheJobWithAClearErrorAndTheRunResumesWithAn
   const int kept = nlohmann::json::parse(ReadAll(progress)).at("epoch").get<int>();
   EXPECT_GE(kept, 2);
 
+  // Resumed with two ranks again: the figures of the run that was not killed, epoch by epoch.
+  // The checkpoint holds the whole optimiser state though each rank stepped only its shard of
+  // the large weights (ZeRO stage 1: the shards' moments gathered before rank 0 saves); without
+  // the gather rank 1 would resume from rank 0's stale copy of its shard's moments.
+  fs::copy(run, dir_ / "again", fs::copy_options::recursive);
+  const Result again = Shell(Mpirun(2) + MIMIC_EXE " run --resume " + (dir_ / "again").string() + " 2>&1");
+  ASSERT_EQ(again.status, 0) << again.output;
+  const Result whole = Run(2, pipeline, dir_ / "whole");
+  ASSERT_EQ(whole.status, 0) << whole.output;
+  EXPECT_EQ(Figures(dir_ / "again" / "02_train_estimator" / "metrics.csv"), Figures(dir_ / "whole" / "02_train_estimator" / "metrics.csv"));
+
   // Resumed with one rank (any N): it continues after the kept epoch and finishes.
   const Result resumed = Shell(Mpirun(1) + MIMIC_EXE " run --resume " + run.string() + " 2>&1");
   ASSERT_EQ(resumed.status, 0) << resumed.output;
@@ -263,6 +275,53 @@ TEST_F(MpiTest, ARankKilledMidRunEndsTheJobWithAClearErrorAndTheRunResumesWithAn
   EXPECT_EQ(Summary(run).at("status"), "ok");
   const std::string rows = Figures(run / "02_train_estimator" / "metrics.csv");
   EXPECT_EQ(std::count(rows.begin(), rows.end(), '\n'), epochs + 1) << rows;
+}
+
+// A rank other than 0 dies while rank 0 runs a stage of its own alone (collect): the other
+// ranks are idle then, so mpirun is what hears it; it ends the job at once (SIGTERM to rank 0),
+// and rank 0's stage stops as on Ctrl-C: the frames collected so far kept, a whole dataset, and
+// summary.json says "stopped" (mpirun's message names the rank).
+TEST_F(MpiTest, ARankKilledWhileRankZeroCollectsAloneEndsTheJobAtOnceAndKeepsTheFrames) {
+  const std::string pipeline = EstimatorPipeline(1, 200000);
+  const fs::path run = dir_ / "run";
+  const fs::path output = dir_ / "job.txt";
+  const pid_t job = ::fork();
+  ASSERT_GE(job, 0);
+  if (job == 0) {
+    const std::string cmd = Mpirun(2) + MIMIC_EXE " run " + Write("collect.yaml", pipeline).string() + " --run-dir " +
+                            run.string() + " > " + output.string() + " 2>&1";
+    ::execl("/bin/sh", "sh", "-c", cmd.c_str(), static_cast<char*>(nullptr));
+    ::_exit(127);
+  }
+  // Rank 1's pid from its shard log, once rank 0 has begun collecting.
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::minutes(2);
+  pid_t rank1 = 0;
+  while (std::chrono::steady_clock::now() < deadline && rank1 == 0) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    if (!fs::exists(run / "01_collect" / "dataset" / "images")) continue;
+    const std::string shard = ReadAll(run / "log.rank1.txt");
+    if (const size_t at = shard.find("(pid "); at != std::string::npos) rank1 = pid_t(std::atoi(shard.c_str() + at + 5));
+  }
+  ASSERT_GT(rank1, 1) << ReadAll(output);
+  std::this_thread::sleep_for(std::chrono::milliseconds(500));
+  ASSERT_EQ(::kill(rank1, SIGKILL), 0);
+  const auto killed = std::chrono::steady_clock::now();
+  int raw = 0;
+  ASSERT_EQ(::waitpid(job, &raw, 0), job);
+  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - killed).count();
+  const std::string text = ReadAll(output);
+  EXPECT_TRUE(!WIFEXITED(raw) || WEXITSTATUS(raw) != 0) << text;
+  EXPECT_THAT(text, HasSubstr("rank 1")) << "mpirun names the rank that died";
+  EXPECT_LT(seconds, 30.0) << "the job went on after rank 1 died (200,000 frames take minutes)\n" << text;
+  const nlohmann::json s = Summary(run);
+  const auto& collect = s.at("stages").at(0);
+  EXPECT_EQ(collect.at("status"), "stopped") << s.dump(2);
+  const double frames = collect.at("metrics").at("hand_frames").get<double>();
+  EXPECT_GT(frames, 0);
+  EXPECT_LT(frames, 200000);
+  // The dataset is a whole one: every frame collected is listed and labelled.
+  const std::string labels = ReadAll(run / "01_collect" / "dataset" / "labels.csv");
+  EXPECT_EQ(double(std::count(labels.begin(), labels.end(), '\n')), frames + 1);
 }
 
 TEST_F(MpiTest, TwoArmsTrainOnePolicyAndTheSameSeedGivesTheSameFigures) {

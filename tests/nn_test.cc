@@ -5,6 +5,11 @@
 
 #include <unistd.h>
 
+#include <condition_variable>
+#include <cstring>
+#include <mutex>
+#include <thread>
+
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -412,6 +417,220 @@ TEST(Adam, MinimisesAQuadratic) {
   }
   EXPECT_NEAR(p.value(0), 1.0f, 1e-2f);
   EXPECT_EQ(adam.steps(), 500);
+}
+
+// The fused pass against the textbook formulas in double (Kingma & Ba's algorithm 1, L2 decay
+// added to the gradient), over 37 elements (whole vectors and a tail) and a few steps.
+TEST(Adam, IsTheTextbookUpdateWithWeightDecay) {
+  const int n = 37;
+  Parameter p{"w", Matrix::Zero(1, n), Matrix::Zero(1, n)};
+  std::vector<double> w(n), m(n, 0.0), v(n, 0.0);
+  for (int k = 0; k < n; ++k) w[k] = p.value(0, k) = 0.1f * float(k - 18);
+  AdamOptions o;
+  o.learning_rate = 0.01;
+  o.weight_decay = 0.05;
+  Adam adam({&p}, o);
+  for (int t = 1; t <= 5; ++t) {
+    for (int k = 0; k < n; ++k) p.grad(0, k) = std::sin(float(k * t));
+    adam.Step();
+    for (int k = 0; k < n; ++k) {
+      const double g = double(std::sin(float(k * t))) + o.weight_decay * w[k];
+      m[k] = o.beta1 * m[k] + (1 - o.beta1) * g;
+      v[k] = o.beta2 * v[k] + (1 - o.beta2) * g * g;
+      const double mhat = m[k] / (1 - std::pow(o.beta1, t)), vhat = v[k] / (1 - std::pow(o.beta2, t));
+      w[k] -= o.learning_rate * mhat / (std::sqrt(vhat) + o.epsilon);
+    }
+  }
+  for (int k = 0; k < n; ++k) EXPECT_NEAR(p.value(0, k), w[k], 1e-5) << "element " << k;
+  // The gradient is only read.
+  EXPECT_EQ(p.grad(0, 3), std::sin(float(3 * 5)));
+}
+
+// Stepping a range leaves the rest (weights and moments) as it is; two optimisers stepping the two
+// halves give the bits one gives stepping all.
+TEST(Adam, StepsARangeOfEachParameterAsTheWholeStepDoesThere) {
+  Parameter a{"a", Matrix::Constant(4, 5, 0.5f), Matrix::Zero(4, 5)}, b{"b", Matrix::Constant(1, 3, -1.0f), Matrix::Zero(1, 3)};
+  Parameter a1 = a, b1 = b, a2 = a, b2 = b;
+  AdamOptions o;
+  o.weight_decay = 0.01;
+  Adam whole({&a, &b}, o), first({&a1, &b1}, o), second({&a2, &b2}, o);
+  for (int t = 0; t < 3; ++t) {
+    for (Parameter* p : {&a, &b, &a1, &b1, &a2, &b2}) {
+      for (int k = 0; k < p->grad.size(); ++k) p->grad.data()[k] = float((k * 7 + t) % 5) - 2.0f;
+    }
+    whole.Step();
+    first.Step({{0, 9}, {0, 3}});
+    second.Step({{9, 20}, {3, 3}});
+  }
+  for (int k = 0; k < 20; ++k) EXPECT_EQ(a.value.data()[k], (k < 9 ? a1 : a2).value.data()[k]) << k;
+  for (int k = 0; k < 3; ++k) EXPECT_EQ(b.value(0, k), b1.value(0, k)) << k;
+  EXPECT_EQ(a1.value.data()[12], 0.5f) << "outside the range";
+  EXPECT_EQ(b2.value(0, 1), -1.0f) << "an empty range";
+  EXPECT_EQ(first.steps(), 3);
+  EXPECT_EQ((*second.State()[0].second)(0, 0), 0.0f) << "the moments outside the range stay";
+  EXPECT_THROW(first.Step({{0, 21}, {0, 3}}), Error);
+  EXPECT_THROW(first.Step({{0, 1}}), Error);
+}
+
+// N ranks as N threads of this process: every call waits for all of them, then each rank computes
+// from all the buffers (sums in rank order, the same on every rank). ReduceScatterSum and
+// AllGather are Collective's defaults (the whole sum; broadcasts of each shard).
+class ThreadJob {
+ public:
+  explicit ThreadJob(int n) : n_(n), slots_(size_t(n)) {
+    for (int r = 0; r < n; ++r) ranks_.emplace_back(new Rank(*this, r));
+  }
+  const Collective& rank(int r) const { return *ranks_[size_t(r)]; }
+  // fn(rank) on n threads at once.
+  void Run(const std::function<void(int)>& fn) {
+    std::vector<std::thread> threads;
+    for (int r = 0; r < n_; ++r) threads.emplace_back(fn, r);
+    for (auto& t : threads) t.join();
+  }
+
+ private:
+  struct Rank final : Collective {
+    Rank(ThreadJob& job, int r) : job_(job), r_(r) {}
+    int rank() const override { return r_; }
+    int size() const override { return job_.n_; }
+    int local_size() const override { return job_.n_; }
+    void AllreduceSum(float* data, size_t n) const override { job_.Reduce(r_, data, n, [](float& a, float b) { a += b; }); }
+    void AllreduceSum(double* data, size_t n) const override { job_.Reduce(r_, data, n, [](double& a, double b) { a += b; }); }
+    void AllreduceMax(double* data, size_t n) const override {
+      job_.Reduce(r_, data, n, [](double& a, double b) { a = std::max(a, b); });
+    }
+    void Broadcast(void* data, size_t bytes, int root) const override {
+      job_.slots_[size_t(r_)] = data;
+      job_.Wait();
+      if (r_ != root) std::memcpy(data, job_.slots_[size_t(root)], bytes);
+      job_.Wait();
+    }
+    void Barrier() const override { job_.Wait(); }
+    ThreadJob& job_;
+    int r_;
+  };
+  template <class T, class Op>
+  void Reduce(int r, T* data, size_t n, Op op) {
+    slots_[size_t(r)] = data;
+    Wait();
+    std::vector<T> sum(static_cast<T*>(slots_[0]), static_cast<T*>(slots_[0]) + n);
+    for (int k = 1; k < n_; ++k) {
+      for (size_t i = 0; i < n; ++i) op(sum[i], static_cast<T*>(slots_[size_t(k)])[i]);
+    }
+    Wait();
+    std::copy(sum.begin(), sum.end(), data);
+    Wait();
+  }
+  void Wait() {
+    std::unique_lock<std::mutex> lock(mutex_);
+    const long generation = generation_;
+    if (++arrived_ == n_) {
+      arrived_ = 0;
+      ++generation_;
+      cv_.notify_all();
+    } else {
+      cv_.wait(lock, [&] { return generation_ != generation; });
+    }
+  }
+  int n_;
+  std::vector<void*> slots_;
+  std::vector<std::unique_ptr<Rank>> ranks_;
+  std::mutex mutex_;
+  std::condition_variable cv_;
+  int arrived_ = 0;
+  long generation_ = 0;
+};
+
+// ZeRO stage 1: three ranks each stepping their shard of a large parameter (35 elements: shards
+// of 12, 12 and 11) give, bit for bit, the weights one Adam gives on the summed gradients; after
+// GatherState every rank holds the whole optimiser state, and that state (or a one-rank one)
+// resumed on two ranks goes on as one rank does.
+TEST(ShardedAdam, ThreeRanksStepTheirShardsAsOneAdamAndTheStateResumesOnAnyN) {
+  AdamOptions o;
+  o.learning_rate = 0.01;
+  o.weight_decay = 0.01;
+  const auto fresh = [] {
+    return std::vector<Parameter>{{"large", Matrix::Constant(5, 7, 0.25f), Matrix::Zero(5, 7)},
+                                  {"small", Matrix::Constant(1, 3, -0.5f), Matrix::Zero(1, 3)}};
+  };
+  // Rank r's gradient of element k at step t; the one-rank reference gets their sum, in rank order.
+  const auto grad = [](int r, int t, int k) { return std::cos(float(1 + k + 31 * t + 7 * r)); };
+  const auto fill = [&](std::vector<Parameter>& ps, int t, int rank, int ranks) {
+    for (Parameter& p : ps) {
+      for (int k = 0; k < p.grad.size(); ++k) {
+        float g = grad(rank < 0 ? 0 : rank, t, k);
+        for (int q = 1; rank < 0 && q < ranks; ++q) g += grad(q, t, k);
+        p.grad.data()[k] = g;
+      }
+    }
+  };
+  std::vector<Parameter> one = fresh();
+  Adam reference({&one[0], &one[1]}, o);
+  std::vector<std::vector<Parameter>> three(3, fresh());
+  std::vector<std::vector<std::pair<std::string, Matrix>>> states(3);
+  ThreadJob job3(3);
+  for (int t = 0; t < 4; ++t) {
+    fill(one, t, -1, 3);
+    reference.Step();
+  }
+  job3.Run([&](int r) {
+    Adam adam({&three[r][0], &three[r][1]}, o);
+    ShardedAdam sharded(job3.rank(r), adam, 16);
+    for (int t = 0; t < 4; ++t) {
+      fill(three[r], t, r, 3);
+      float loss = float(r);
+      sharded.SumGradients({&loss});
+      EXPECT_EQ(loss, 3.0f) << "the extras are summed";
+      sharded.Step();
+    }
+    // Each rank stepped its 12, 12 or 11 of the large parameter's elements alone (the others'
+    // moments untouched here), the small one whole.
+    const std::pair<int64_t, int64_t> mine{12 * r, std::min(35, 12 * (r + 1))};
+    EXPECT_EQ(sharded.ranges()[0], mine);
+    EXPECT_EQ(sharded.ranges()[1], (std::pair<int64_t, int64_t>{0, 3}));
+    const Matrix& m0 = *adam.State()[0].second;
+    for (int k = 0; k < 35; ++k) EXPECT_EQ(m0.data()[k] != 0.0f, k >= mine.first && k < mine.second) << "rank " << r << " element " << k;
+    sharded.GatherState();
+    for (const auto& [name, m] : adam.State()) states[r].emplace_back(name, *m);
+  });
+  for (int r = 0; r < 3; ++r) {
+    for (int i = 0; i < 2; ++i) {
+      for (int k = 0; k < one[i].value.size(); ++k) {
+        ASSERT_EQ(three[r][i].value.data()[k], one[i].value.data()[k]) << "rank " << r << " parameter " << i << " element " << k;
+      }
+    }
+    const auto whole = reference.State();
+    ASSERT_EQ(states[r].size(), whole.size());
+    for (size_t s = 0; s < whole.size(); ++s) {
+      for (int k = 0; k < whole[s].second->size(); ++k) {
+        ASSERT_EQ(states[r][s].second.data()[k], whole[s].second->data()[k]) << "rank " << r << " " << whole[s].first << " element " << k;
+      }
+    }
+  }
+  // Resumed on two ranks, from the gathered three-rank state and from the one-rank one.
+  std::vector<std::pair<std::string, Matrix>> single;
+  for (const auto& [name, m] : reference.State()) single.emplace_back(name, *m);
+  for (int t = 4; t < 7; ++t) {
+    fill(one, t, -1, 2);
+    reference.Step();
+  }
+  for (const auto* state : {&states[0], &single}) {
+    std::vector<std::vector<Parameter>> two(2, three[0]);
+    ThreadJob job2(2);
+    job2.Run([&](int r) {
+      Adam adam({&two[r][0], &two[r][1]}, o);
+      adam.SetState(4, *state);
+      ShardedAdam sharded(job2.rank(r), adam, 16);
+      for (int t = 4; t < 7; ++t) {
+        fill(two[r], t, r, 2);
+        sharded.SumGradients();
+        sharded.Step();
+      }
+    });
+    for (int r = 0; r < 2; ++r) {
+      for (int k = 0; k < one[0].value.size(); ++k) ASSERT_EQ(two[r][0].value.data()[k], one[0].value.data()[k]) << "rank " << r << " element " << k;
+    }
+  }
 }
 
 TEST(Training, ASmallCnnLearnsWhereTheBrightSquareIs) {

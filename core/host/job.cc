@@ -41,7 +41,7 @@ namespace {
 
 constexpr int kFailureTag = 7301;
 constexpr int kRingTag = 7302;
-// Float sums of at least this many numbers (the CNN's gradients) go round the ring (Ring below);
+// Float sums of at least this many numbers (the CNN's gradients) go round the ring (RingReduceScatter, RingAllGather below);
 // smaller ones (DDPG's, the stages' figures) through MPI_Iallreduce, whose latency is lower.
 constexpr size_t kRingMin = size_t(1) << 16;
 // How long a wait polls without sleeping (Wait), unless the machine has more ranks than cores.
@@ -77,7 +77,11 @@ class MpiJob final : public Job {
   int local_size() const override { return local_size_; }
 
   void AllreduceSum(float* data, size_t n) const override {
-    if (size_ > 1 && n >= kRingMin && n / size_t(size_) < size_t(INT_MAX) / 2) return Ring(data, n);
+    if (n >= kRingMin && RingTakes(n)) {
+      RingReduceScatter(data, n);
+      RingAllGather(data, n);
+      return;
+    }
     Chunks(n, "a sum of " + std::to_string(n) + " numbers (gradients)", [&](size_t at, int count, MPI_Request* r) {
       return MPI_Iallreduce(MPI_IN_PLACE, data + at, count, MPI_FLOAT, MPI_SUM, MPI_COMM_WORLD, r);
     });
@@ -96,6 +100,14 @@ class MpiJob final : public Job {
     auto* p = static_cast<char*>(data);
     Chunks(bytes, "a broadcast of " + std::to_string(bytes) + " bytes from rank " + std::to_string(root),
            [&](size_t at, int count, MPI_Request* r) { return MPI_Ibcast(p + at, count, MPI_BYTE, root, MPI_COMM_WORLD, r); });
+  }
+  void ReduceScatterSum(float* data, size_t n) const override {
+    if (RingTakes(n)) RingReduceScatter(data, n);
+    else AllreduceSum(data, n);
+  }
+  void AllGather(float* data, size_t n) const override {
+    if (RingTakes(n)) RingAllGather(data, n);
+    else Collective::AllGather(data, n);
   }
   void Barrier() const override {
     MPI_Request r;
@@ -143,37 +155,45 @@ class MpiJob final : public Job {
   // The ring allreduce (Patarasuk and Yuan 2009; what OpenMPI's tuned MPI_Allreduce and NCCL do
   // for large buffers) on non-blocking point-to-point messages, each waited for (Wait): a
   // reduce-scatter (N - 1 steps: each rank passes a 1/N chunk to its right and adds the one from
-  // its left) and an all-gather (N - 1 steps passing the summed chunks on). Each rank sends and
-  // receives 2 (N - 1) / N of the buffer. MPI_Iallreduce (libnbc's schedule) took 2.9 ms for the
-  // CNN's 2.13 M gradients between two ranks here, this 1.2 ms (blocking MPI_Allreduce: 1.3 ms;
-  // docs/RESULTS.md, issue 22); blocking calls cannot be left when a rank dies. The sums are
-  // added in a fixed order (chunk c: rank c's, then c + 1's, ...) and the all-gather copies the
-  // results: the same bits on every rank, and for the same N the same bits every run.
-  void Ring(float* data, size_t n) const {
-    const int right = (rank_ + 1) % size_, left = (rank_ + size_ - 1) % size_;
+  // its left; rank r ends with chunk r, Collective::Shard, summed) and an all-gather (N - 1 steps
+  // passing the summed chunks on). Each rank sends and receives 2 (N - 1) / N of the buffer.
+  // MPI_Iallreduce (libnbc's schedule) took 2.9 ms for the CNN's 2.13 M gradients between two
+  // ranks here, this 1.2 ms (blocking MPI_Allreduce: 1.3 ms; docs/RESULTS.md, issue 22); blocking
+  // calls cannot be left when a rank dies. The sums are added in a fixed order (chunk c: rank
+  // c + 1's, then c + 2's, ...) and the all-gather copies the results: the same bits on every
+  // rank, and for the same N the same bits every run. The halves apart are ZeRO's (collective.h).
+  bool RingTakes(size_t n) const { return size_ > 1 && n / size_t(size_) < size_t(INT_MAX) / 2; }
+  void RingReduceScatter(float* data, size_t n) const {
     const size_t chunk = (n + size_t(size_) - 1) / size_t(size_);
-    const auto lo = [&](int c) { return std::min(n, size_t(c) * chunk); };
-    const auto count = [&](int c) { return int(std::min(n, size_t(c + 1) * chunk) - lo(c)); };
-    const auto at = [&](int c) { return ((c % size_) + size_) % size_; };
     ring_buffer_.resize(chunk);
     const std::string what = "a sum of " + std::to_string(n) + " numbers (gradients)";
     MPI_Request r[2];
-    for (int s = 0; s < size_ - 1; ++s) {  // reduce-scatter: rank r ends with chunk r + 1 summed
-      const int send = at(rank_ - s), take = at(rank_ - s - 1);
-      Check(MPI_Irecv(ring_buffer_.data(), count(take), MPI_FLOAT, left, kRingTag, ring_, &r[0]), "MPI_Irecv");
-      Check(MPI_Isend(data + lo(send), count(send), MPI_FLOAT, right, kRingTag, ring_, &r[1]), "MPI_Isend");
+    for (int s = 0; s < size_ - 1; ++s) {  // rank r ends with chunk r summed
+      const int send = RingChunk(rank_ - s - 1), take = RingChunk(rank_ - s - 2);
+      const auto [send_lo, send_hi] = Shard(n, send, size_);
+      const auto [take_lo, take_hi] = Shard(n, take, size_);
+      Check(MPI_Irecv(ring_buffer_.data(), int(take_hi - take_lo), MPI_FLOAT, RingLeft(), kRingTag, ring_, &r[0]), "MPI_Irecv");
+      Check(MPI_Isend(data + send_lo, int(send_hi - send_lo), MPI_FLOAT, RingRight(), kRingTag, ring_, &r[1]), "MPI_Isend");
       Wait(r, 2, what);
-      float* __restrict d = data + lo(take);
+      float* __restrict d = data + take_lo;
       const float* __restrict t = ring_buffer_.data();
-      for (int i = 0, m = count(take); i < m; ++i) d[i] += t[i];
+      for (size_t i = 0, m = take_hi - take_lo; i < m; ++i) d[i] += t[i];
     }
-    for (int s = 0; s < size_ - 1; ++s) {  // all-gather
-      const int send = at(rank_ + 1 - s), take = at(rank_ - s);
-      Check(MPI_Irecv(data + lo(take), count(take), MPI_FLOAT, left, kRingTag, ring_, &r[0]), "MPI_Irecv");
-      Check(MPI_Isend(data + lo(send), count(send), MPI_FLOAT, right, kRingTag, ring_, &r[1]), "MPI_Isend");
+  }
+  void RingAllGather(float* data, size_t n) const {
+    const std::string what = "an exchange of " + std::to_string(n) + " numbers (weights or gradients)";
+    MPI_Request r[2];
+    for (int s = 0; s < size_ - 1; ++s) {  // rank r starts with chunk r
+      const auto [send_lo, send_hi] = Shard(n, RingChunk(rank_ - s), size_);
+      const auto [take_lo, take_hi] = Shard(n, RingChunk(rank_ - s - 1), size_);
+      Check(MPI_Irecv(data + take_lo, int(take_hi - take_lo), MPI_FLOAT, RingLeft(), kRingTag, ring_, &r[0]), "MPI_Irecv");
+      Check(MPI_Isend(data + send_lo, int(send_hi - send_lo), MPI_FLOAT, RingRight(), kRingTag, ring_, &r[1]), "MPI_Isend");
       Wait(r, 2, what);
     }
   }
+  int RingChunk(int c) const { return ((c % size_) + size_) % size_; }
+  int RingLeft() const { return (rank_ + size_ - 1) % size_; }
+  int RingRight() const { return (rank_ + 1) % size_; }
 
   // A non-blocking operation on large buffers in pieces an int counts, each waited for (Wait).
   template <class F>

@@ -148,6 +148,8 @@ class StageJob final : public Collective {
   void AllreduceMax(double* data, size_t n) const override { if (active_) job_.AllreduceMax(data, n); }
   void Broadcast(void* data, size_t bytes, int root) const override { if (active_) job_.Broadcast(data, bytes, root); }
   void Barrier() const override { if (active_) job_.Barrier(); }
+  void ReduceScatterSum(float* data, size_t n) const override { if (active_) job_.ReduceScatterSum(data, n); }
+  void AllGather(float* data, size_t n) const override { if (active_) job_.AllGather(data, n); }
 
  private:
   const Collective& job_;

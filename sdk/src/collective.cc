@@ -33,6 +33,21 @@ void Collective::AllreduceSumEach(const std::vector<std::pair<float*, size_t>>& 
   }
 }
 
+std::pair<size_t, size_t> Collective::Shard(size_t n, int rank, int size) {
+  const size_t chunk = (n + size_t(size) - 1) / size_t(size);
+  return {std::min(n, size_t(rank) * chunk), std::min(n, size_t(rank + 1) * chunk)};
+}
+
+void Collective::ReduceScatterSum(float* data, size_t n) const { AllreduceSum(data, n); }
+
+void Collective::AllGather(float* data, size_t n) const {
+  if (size() == 1) return;
+  for (int r = 0; r < size(); ++r) {
+    const auto [lo, hi] = Shard(n, r, size());
+    if (hi > lo) Broadcast(data + lo, (hi - lo) * sizeof(float), r);
+  }
+}
+
 void Collective::Broadcast(std::string& text, int root) const {
   if (size() == 1) return;
   uint64_t n = text.size();

@@ -232,6 +232,7 @@ class TrainEstimatorStage : public Stage {
           trainable->SetLearningRate(lr);
         }
       }
+      trainable->PrepareCheckpoint();  // every rank: the optimiser's shards to rank 0
       if (writer) {
         const fs::path next = checkpoint_dir.Begin();
         trainable->SaveCheckpoint(next / "checkpoint.bin");

@@ -272,6 +272,7 @@ void ImitationCnn::BeginTraining(uint64_t seed, double learning_rate) {
   options.weight_decay = weight_decay_;
   options.threads = net_->threads();  // the update's passes over 2 M weights, shared like the batch
   adam_ = std::make_unique<nn::Adam>(net_->Parameters(), options);
+  sharded_ = std::make_unique<nn::ShardedAdam>(*job_, *adam_);
   // Under mpirun every rank starts from rank 0's weights (each rank's own seed drew others).
   nn::BroadcastParameters(*job_, net_->Parameters());
   if (average_ && job_->size() > 1) average_->CopyFrom(*net_);
@@ -296,7 +297,7 @@ double ImitationCnn::TrainBatch(const std::vector<cv::Mat>& images, const std::v
   }
   // Under mpirun: this rank's share of the global batch (its frames over all ranks' frames). Its
   // loss's gradient is scaled by it before the backward pass, so that the sum of the ranks'
-  // gradients (in place, AllreduceSumEach) is the mean over the global batch: no pass over the
+  // gradients (in place, SumAndStep) is the mean over the global batch: no pass over the
   // 2.1 M gradients to weight or average them (nn::GradientSum's two: 2.7 ms a step here).
   float share = 1.0f;
   if (job_->size() > 1) {
@@ -348,12 +349,12 @@ double ImitationCnn::TrainBatch(const std::vector<cv::Mat>& images, const std::v
 }
 
 double ImitationCnn::SumAndStep(double loss) {
-  if (job_->size() > 1) {  // the mean gradient (and loss) over every rank's shard of the global batch
+  if (job_->size() > 1) {
+    // The mean gradient (and loss) over every rank's shard of the global batch: the fully
+    // connected layer's 2.1 M gradients reduce-scattered in place (this rank's shard of them
+    // summed, ZeRO stage 1: nn::ShardedAdam), the other parameters' and the loss in one sum.
     float loss_share = float(loss);
-    std::vector<std::pair<float*, size_t>> pieces;
-    for (nn::Parameter* p : net_->Parameters()) pieces.emplace_back(p->grad.data(), size_t(p->grad.size()));
-    pieces.emplace_back(&loss_share, 1);
-    job_->AllreduceSumEach(pieces);
+    sharded_->SumGradients({&loss_share});
     loss = loss_share;
   }
   return Step(loss);
@@ -361,7 +362,7 @@ double ImitationCnn::SumAndStep(double loss) {
 
 double ImitationCnn::Step(double loss) {
   if (!std::isfinite(loss)) throw Error("imitation_cnn: the training loss is " + std::to_string(loss) + "; stopping (lower the learning rate?)");
-  adam_->Step();
+  sharded_->Step();  // one rank: Adam's step; more: each its shard, then the new weights all-gathered
   // Every 100 steps, as Baselines: the same weights on every rank, or the job stops.
   if (job_->size() > 1 && adam_->steps() % 100 == 0 && !job_->SameOnEveryRank(nn::HashParameters(net_->Parameters()))) {
     throw Error("imitation_cnn: after step " + std::to_string(adam_->steps()) + " the weights differ between the " +
@@ -423,6 +424,10 @@ void ImitationCnn::SaveCheckpoint(const std::filesystem::path& path) const {
   steps(0, 0) = float(adam_->steps());
   blobs.emplace_back("adam.t", &steps);
   nn::SaveBlobFile(path, "checkpoint", net_->Describe(), blobs);
+}
+
+void ImitationCnn::PrepareCheckpoint() {
+  if (sharded_) sharded_->GatherState();
 }
 
 void ImitationCnn::LoadCheckpoint(const std::filesystem::path& path) {

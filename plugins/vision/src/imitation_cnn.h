@@ -52,6 +52,7 @@ class ImitationCnn : public PositionEstimator, public TrainableEstimator, public
   void LoadWeights(const std::filesystem::path& path) override;
   void SaveCheckpoint(const std::filesystem::path& path) const override;
   void LoadCheckpoint(const std::filesystem::path& path) override;
+  void PrepareCheckpoint() override;
   std::string ExportOnnx(const std::filesystem::path& path) const override;
 
 
@@ -83,6 +84,9 @@ class ImitationCnn : public PositionEstimator, public TrainableEstimator, public
   // every step; what validation sees and what is saved.
   std::unique_ptr<nn::Network> average_;
   std::unique_ptr<nn::Adam> adam_;
+  // Adam's step under mpirun: each rank steps its shard of the large weights (ZeRO stage 1); with
+  // one rank Adam itself.
+  std::unique_ptr<nn::ShardedAdam> sharded_;
   const Collective* job_;     // the ranks of an MPI job train one network together
   // What Locate runs: the network planned for one frame (mimic/nn/inference.h) in fp32 or, with
   // `inference: bf16`, bf16; refreshed when the weights have changed.

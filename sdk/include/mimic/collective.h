@@ -1,7 +1,8 @@
 // Collective: what the processes of one job (`mpirun -np N mimic run PIPELINE`) share, for a
 // component or a stage that trains data-parallel: each rank learns on its own shard (of a batch,
 // of the experience), the gradients are summed over the ranks every step (in one flat buffer, or
-// where they are: AllreduceSumEach), and every rank takes the same optimiser step.
+// where they are: AllreduceSumEach), and every rank takes the same optimiser step; or each rank
+// steps its shard of the weights and the shards are shared (ReduceScatterSum, AllGather: ZeRO).
 //
 //   const Collective& c = ctx.collective();   // ComponentContext, or StageContext::collective
 //   grads.push_back(float(n));                // what this rank's gradient is worth
@@ -42,6 +43,19 @@ class Collective {
   // `bytes` bytes from rank `root` to every rank, in place.
   virtual void Broadcast(void* data, size_t bytes, int root = 0) const = 0;
   virtual void Barrier() const = 0;
+
+  // The two halves of an allreduce, for an optimiser sharded over the ranks (ZeRO stage 1,
+  // Rajbhandari et al. 2020): the sum, then each rank steps its shard, then the shards are shared.
+  // The shard of n numbers rank `rank` of `size` owns: [first, second), the size()-th parts in
+  // rank order (the last ones shorter or empty).
+  static std::pair<size_t, size_t> Shard(size_t n, int rank, int size);
+  // Element-wise sum over the ranks of which this rank keeps its own shard (Shard(n, rank(),
+  // size())); the rest of `data` is left undefined. The default sums the whole buffer
+  // (AllreduceSum); the MPI job's is the first half of its ring (half the bytes).
+  virtual void ReduceScatterSum(float* data, size_t n) const;
+  // Each rank's shard of `data` to every rank, in place: every rank ends with the same buffer.
+  // The default broadcasts each shard from its rank; the MPI job's is the second half of its ring.
+  virtual void AllGather(float* data, size_t n) const;
 
   // Helpers on top of the above.
   // The sum over the ranks divided by size().

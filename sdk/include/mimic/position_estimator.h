@@ -50,6 +50,10 @@ class TrainableEstimator {
   virtual void LoadWeights(const std::filesystem::path& path) = 0;
   virtual void SaveCheckpoint(const std::filesystem::path& path) const = 0;
   virtual void LoadCheckpoint(const std::filesystem::path& path) = 0;
+  // Under mpirun, called on every rank of the job before rank 0 alone calls SaveCheckpoint (a
+  // collective call): an estimator whose optimiser state is sharded over the ranks (imitation_cnn:
+  // ZeRO stage 1) gathers it here, so that rank 0's checkpoint holds all of it.
+  virtual void PrepareCheckpoint() {}
 };
 
 // What an estimator whose model other runtimes can run implements (imitation_cnn: ONNX); the

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 #include "mimic/error.h"
 #include "parallel.h"
@@ -103,38 +104,70 @@ Adam::Adam(std::vector<Parameter*> parameters, AdamOptions options)
   }
 }
 
-void Adam::Step() {
+namespace {
+
+struct AdamScalars {
+  float b1, b2, keep1, keep2, step, eps, decay;
+};
+
+// Adam's update of n elements in one pass over the parameter's four arrays: the weight decay, both
+// moments, the bias correction (folded into `step` and `eps`) and the update, each element read
+// once and written once (the gradient only read). For the CNN's 2.2 M weights the pass moves
+// ~60 MB (memory-bound); for DDPG's 0.14 M (in cache) the square roots and divisions bound it,
+// hence whole 512-bit vectors where the CPU has them (GCC prefers 256 on this machine otherwise).
+// The restrict pointers are the function's own: through a lambda's captures GCC sees possible
+// aliasing and keeps the loop scalar.
+#if defined(__AVX512F__)
+__attribute__((target("prefer-vector-width=512")))
+#endif
+void AdamPass(float* __restrict w, const float* __restrict g, float* __restrict m, float* __restrict v, int64_t n,
+              const AdamScalars s) {
+  for (int64_t k = 0; k < n; ++k) {
+    const float gk = g[k] + s.decay * w[k];
+    const float mk = s.b1 * m[k] + s.keep1 * gk;
+    const float vk = s.b2 * v[k] + s.keep2 * (gk * gk);
+    m[k] = mk;
+    v[k] = vk;
+    w[k] -= s.step * mk / (std::sqrt(vk) + s.eps);
+  }
+}
+
+}  // namespace
+
+void Adam::Step() { Step({}); }
+
+void Adam::Step(const std::vector<std::pair<int64_t, int64_t>>& ranges) {
+  if (!ranges.empty() && ranges.size() != params_.size()) {
+    throw Error("mimic::nn::Adam: " + std::to_string(ranges.size()) + " ranges for " + std::to_string(params_.size()) + " parameters");
+  }
   ++t_;
-  const float b1 = float(options_.beta1), b2 = float(options_.beta2);
-  const float correction1 = 1.0f - std::pow(b1, float(t_));
-  const float correction2 = 1.0f - std::pow(b2, float(t_));
-  const float step = float(options_.learning_rate) * std::sqrt(correction2) / correction1;
-  const float eps = float(options_.epsilon) * std::sqrt(correction2);
-  const float decay = float(options_.weight_decay);
-  const float keep1 = 1.0f - b1, keep2 = 1.0f - b2;
-  // One pass over each parameter's four arrays (value, gradient, moments): the optimiser reads and
-  // writes ~35 MB per step for the CNN's 2.2 M weights, so passes cost more than arithmetic.
-  // (The arrays as restrict pointers of the loop's own: through the lambda's captures GCC sees
-  // possible aliasing and keeps it scalar.)
-  const auto update = [=](float* __restrict w, float* __restrict g, float* __restrict m, float* __restrict v,
-                          int64_t n) {
-    if (decay > 0) {
-      for (int64_t k = 0; k < n; ++k) g[k] += decay * w[k];
-    }
-    for (int64_t k = 0; k < n; ++k) {
-      m[k] = b1 * m[k] + keep1 * g[k];
-      v[k] = b2 * v[k] + keep2 * (g[k] * g[k]);
-      w[k] -= step * m[k] / (std::sqrt(v[k]) + eps);
-    }
-  };
+  AdamScalars s;
+  s.b1 = float(options_.beta1);
+  s.b2 = float(options_.beta2);
+  const float correction1 = 1.0f - std::pow(s.b1, float(t_));
+  const float correction2 = 1.0f - std::pow(s.b2, float(t_));
+  s.step = float(options_.learning_rate) * std::sqrt(correction2) / correction1;
+  s.eps = float(options_.epsilon) * std::sqrt(correction2);
+  s.decay = float(options_.weight_decay);
+  s.keep1 = 1.0f - s.b1;
+  s.keep2 = 1.0f - s.b2;
   for (size_t i = 0; i < params_.size(); ++i) {
     Parameter& p = *params_[i];
-    float* w = p.value.data();
-    float* g = p.grad.data();
-    float* m = m_[i].data();
-    float* v = v_[i].data();
-    parallel::ForRange(options_.threads, p.value.size(), [&](int64_t begin, int64_t end) {
-      update(w + begin, g + begin, m + begin, v + begin, end - begin);
+    int64_t first = 0, last = p.value.size();
+    if (!ranges.empty()) {
+      first = ranges[i].first;
+      last = ranges[i].second;
+      if (first < 0 || first > last || last > p.value.size()) {
+        throw Error("mimic::nn::Adam: elements [" + std::to_string(first) + ", " + std::to_string(last) + ") of parameter " +
+                    std::to_string(i) + " ('" + p.name + "'), which has " + std::to_string(p.value.size()));
+      }
+    }
+    float* w = p.value.data() + first;
+    const float* g = p.grad.data() + first;
+    float* m = m_[i].data() + first;
+    float* v = v_[i].data() + first;
+    parallel::ForRange(options_.threads, last - first, [&](int64_t begin, int64_t end) {
+      AdamPass(w + begin, g + begin, m + begin, v + begin, end - begin, s);
     });
   }
 }
@@ -199,6 +232,48 @@ double GradientSum::Sum(const Collective& job, const std::vector<Parameter*>& pa
   }
   for (double* e : extras) *e = double(buffer_[at++]) * inv;
   return total;
+}
+
+ShardedAdam::ShardedAdam(const Collective& job, Adam& adam, size_t min_shard) : job_(job), adam_(adam) {
+  for (const Parameter* p : adam_.params_) {
+    const size_t n = size_t(p->value.size());
+    const bool shard = job_.size() > 1 && n >= min_shard;
+    sharded_.push_back(shard);
+    const auto [lo, hi] = shard ? Collective::Shard(n, job_.rank(), job_.size()) : std::pair<size_t, size_t>{0, n};
+    ranges_.emplace_back(int64_t(lo), int64_t(hi));
+  }
+}
+
+void ShardedAdam::SumGradients(std::vector<float*> extras) {
+  if (job_.size() == 1) return;
+  std::vector<std::pair<float*, size_t>> small;
+  for (size_t i = 0; i < adam_.params_.size(); ++i) {
+    Parameter& p = *adam_.params_[i];
+    if (sharded_[i]) {
+      job_.ReduceScatterSum(p.grad.data(), size_t(p.grad.size()));
+    } else {
+      small.emplace_back(p.grad.data(), size_t(p.grad.size()));
+    }
+  }
+  for (float* e : extras) small.emplace_back(e, 1);
+  job_.AllreduceSumEach(small, std::numeric_limits<size_t>::max());  // all in one packed sum
+}
+
+void ShardedAdam::Step() {
+  adam_.Step(ranges_);
+  if (job_.size() == 1) return;
+  for (size_t i = 0; i < adam_.params_.size(); ++i) {
+    if (sharded_[i]) job_.AllGather(adam_.params_[i]->value.data(), size_t(adam_.params_[i]->value.size()));
+  }
+}
+
+void ShardedAdam::GatherState() {
+  if (job_.size() == 1) return;
+  for (size_t i = 0; i < adam_.params_.size(); ++i) {
+    if (!sharded_[i]) continue;
+    job_.AllGather(adam_.m_[i].data(), size_t(adam_.m_[i].size()));
+    job_.AllGather(adam_.v_[i].data(), size_t(adam_.v_[i].size()));
+  }
 }
 
 void BroadcastParameters(const Collective& job, const std::vector<Parameter*>& params, int root) {

@@ -49,16 +49,25 @@ struct AdamOptions {
 class Adam {
  public:
   Adam(std::vector<Parameter*> parameters, AdamOptions options);
+  // One step of every parameter (one fused pass over each: weight decay, moments, bias
+  // correction and update; the gradients are only read).
   void Step();
+  // One step of elements [first, second) of each parameter (one range per parameter, in order;
+  // empty ranges allowed): the others and their moments are left as they are. The step count
+  // advances once. What a rank of a sharded optimiser steps (ShardedAdam). Throws mimic::Error
+  // on a range outside its parameter.
+  void Step(const std::vector<std::pair<int64_t, int64_t>>& ranges);
   void set_learning_rate(double lr) { options_.learning_rate = lr; }
   const AdamOptions& options() const { return options_; }
   int64_t steps() const { return t_; }
 
-  // The optimiser's state (moments and step count) as named arrays, for checkpoints.
+  // The optimiser's state (moments and step count) as named arrays, for checkpoints. Sharded
+  // over the ranks (ShardedAdam), a rank's moments are whole only after ShardedAdam::GatherState.
   std::vector<std::pair<std::string, const Matrix*>> State() const;
   void SetState(int64_t steps, const std::vector<std::pair<std::string, Matrix>>& state);
 
  private:
+  friend class ShardedAdam;
   std::vector<Parameter*> params_;
   AdamOptions options_;
   std::vector<Matrix> m_, v_;
@@ -83,6 +92,40 @@ class GradientSum {
  private:
   std::vector<float> buffer_;
 };
+// Adam sharded over the ranks of a data-parallel job: ZeRO stage 1 (Rajbhandari et al., "ZeRO:
+// Memory optimizations toward training trillion parameter models", 2020; PyTorch's
+// ZeroRedundancyOptimizer, DeepSpeed's stage 1). Instead of an allreduce of the gradients and the
+// same Adam step on every rank: a reduce-scatter of each large parameter's gradients (each rank
+// ends with its 1/N shard summed, Collective::Shard), Adam on that shard alone, and an all-gather
+// of the new weights. The same bytes on the wire as the allreduce, 1/N of Adam's work on each
+// rank, and the same weights on every rank (the all-gather copies). Parameters smaller than
+// `min_shard` (a network's biases and small kernels) are summed in one packed allreduce and
+// stepped whole by every rank (Adam there is cheaper than a second message). With one rank it
+// is Adam itself. Each rank holds its shards' moments up to date; GatherState before a
+// checkpoint makes every rank's whole, so the checkpoint holds the whole optimiser state and can
+// be resumed with any number of ranks (each takes its shards from it).
+class ShardedAdam {
+ public:
+  ShardedAdam(const Collective& job, Adam& adam, size_t min_shard = size_t(1) << 16);
+  // The gradients summed over the ranks (the callers scale each rank's by its share of the global
+  // batch, so the sum is the mean): a large parameter's on this rank's shard only (the rest of
+  // its gradient is left undefined), the small ones' and `extras` (e.g. the loss) whole.
+  void SumGradients(std::vector<float*> extras = {});
+  // Adam on this rank's shards and on the small parameters; then the shards' new weights to every
+  // rank. After SumGradients, on every rank (collective).
+  void Step();
+  // Every rank's shards of the moments to every rank (collective): Adam::State is then whole.
+  void GatherState();
+  // The elements of each parameter this rank steps.
+  const std::vector<std::pair<int64_t, int64_t>>& ranges() const { return ranges_; }
+
+ private:
+  const Collective& job_;
+  Adam& adam_;
+  std::vector<bool> sharded_;  // per parameter
+  std::vector<std::pair<int64_t, int64_t>> ranges_;
+};
+
 void BroadcastParameters(const Collective& job, const std::vector<Parameter*>& params, int root = 0);
 uint64_t HashParameters(const std::vector<Parameter*>& params);
 

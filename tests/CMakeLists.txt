@@ -188,9 +188,12 @@ target_compile_definitions(mimic_sixdof_tests PRIVATE
   MIMIC_BUILTIN_PLUGIN_DIR="${MIMIC_PLUGIN_OUTPUT_DIR}")
 gtest_discover_tests(mimic_sixdof_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
 
-# MPI jobs (issue 22): `mpirun -np 2 --oversubscribe --allow-run-as-root mimic run`. Not in the
-# sanitizer build: OpenMPI's own start-up allocations outlive MPI_Finalize (LeakSanitizer).
-if(MIMIC_MPI AND MIMIC_MPIEXEC AND NOT MIMIC_SANITIZE)
+# MPI jobs (issue 22): `mpirun -np 2 --oversubscribe --allow-run-as-root mimic run`. In the
+# sanitizer build only with MIMIC_MPI_SANITIZE_TESTS: OpenMPI's own start-up allocations outlive
+# MPI_Finalize, suppressed by tests/lsan.supp (third-party frames only; the ranks unwind whole
+# stacks there, mpi_test.cc's Mpirun).
+option(MIMIC_MPI_SANITIZE_TESTS "Build and run the MPI tests in the sanitizer build (MIMIC_SANITIZE) too" OFF)
+if(MIMIC_MPI AND MIMIC_MPIEXEC AND (NOT MIMIC_SANITIZE OR MIMIC_MPI_SANITIZE_TESTS))
   add_executable(mimic_mpi_tests mpi_test.cc)
   target_link_libraries(mimic_mpi_tests PRIVATE GTest::gtest_main GTest::gmock nlohmann_json::nlohmann_json)
   add_dependencies(mimic_mpi_tests mimic mimic_camera mimic_vision mimic_policy mimic_sim mimic_tasks)

@@ -33,7 +33,14 @@ namespace fs = std::filesystem;
 using ::testing::HasSubstr;
 
 std::string Mpirun(int ranks) {
-  return std::string(MIMIC_MPIEXEC) + " -np " + std::to_string(ranks) + " --oversubscribe --allow-run-as-root ";
+  // Under AddressSanitizer (scripts/test's ASAN_OPTIONS) the ranks unwind whole stacks at each
+  // allocation: OpenMPI has no frame pointers and its components are dlclose()d at MPI_Finalize,
+  // so only the slow unwinder shows LeakSanitizer the OpenMPI libraries tests/lsan.supp names.
+  std::string env;
+  if (const char* asan = std::getenv("ASAN_OPTIONS"); asan != nullptr && *asan != '\0') {
+    env = "ASAN_OPTIONS='" + std::string(asan) + ":fast_unwind_on_malloc=0' ";
+  }
+  return env + MIMIC_MPIEXEC + " -np " + std::to_string(ranks) + " --oversubscribe --allow-run-as-root ";
 }
 
 std::string ReadAll(const fs::path& p) {

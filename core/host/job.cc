@@ -41,8 +41,9 @@ namespace {
 
 constexpr int kFailureTag = 7301;
 constexpr int kRingTag = 7302;
-// Float sums of at least this many numbers (the CNN's gradients) go round the ring (RingReduceScatter, RingAllGather below);
-// smaller ones (DDPG's, the stages' figures) through MPI_Iallreduce, whose latency is lower.
+// Float sums of at least this many numbers (the CNN's gradients) go round the ring
+// (RingReduceScatter, then RingAllGather, below); smaller ones (DDPG's, the stages' figures)
+// through MPI_Iallreduce, whose latency is lower.
 constexpr size_t kRingMin = size_t(1) << 16;
 // How long a wait polls without sleeping (Wait), unless the machine has more ranks than cores.
 constexpr double kSpinSeconds = 0.002;

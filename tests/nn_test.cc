@@ -389,6 +389,42 @@ TEST(Network, ZeroGradThenBackwardWritesAndASecondBackwardAdds) {
   for (Parameter* p : net.Parameters()) EXPECT_EQ(p->grad.cwiseAbs().maxCoeff(), 0.0f) << p->name;
 }
 
+// An optimiser holds the parameters it was given once: a step after ZeroGrad with no Backward
+// (imitation_cnn's rank with no frames in a batch) must see zeros, not the last step's gradients.
+TEST(Adam, AStepAfterZeroGradWithoutBackwardSeesZeroGradients) {
+  const auto make = [](Network& net) {
+    net.Add<Linear>(12, 7);
+    net.Add<ReLU>();
+    net.Add<Linear>(7, 3);
+    net.Build({12});
+    net.Initialize(21);
+  };
+  Network a, b;
+  make(a);
+  make(b);
+  const Tensor x = RandomInput(5, {12}, 22);
+  Tensor g;
+  g.Resize(x.n, a.output_shape());
+  std::mt19937_64 rng(23);
+  Randomize(g.m, rng);
+  Adam adam_a(a.Parameters(), AdamOptions{}), adam_b(b.Parameters(), AdamOptions{});
+  for (Network* net : {&a, &b}) {
+    net->ZeroGrad();
+    net->Forward(x);
+    net->Backward(g);
+  }
+  adam_a.Step();
+  adam_b.Step();
+  a.ZeroGrad();
+  adam_a.Step();  // reads the parameters it holds: their flags
+  b.ZeroGrad();
+  for (Parameter* p : b.Parameters()) p->grad.setZero();  // the zeros written out by hand
+  adam_b.Step();
+  const auto pa = a.Parameters(), pb = b.Parameters();
+  ASSERT_EQ(pa.size(), pb.size());
+  for (size_t k = 0; k < pa.size(); ++k) EXPECT_EQ(pa[k]->value, pb[k]->value) << pa[k]->name;
+}
+
 TEST(Layers, ConvolutionAndPoolingMatchTheirDefinitions) {
   struct Case { int in_c, out_c, k, stride, pad, h, w; };
   const Case cases[] = {{3, 4, 5, 1, 2, 9, 7}, {2, 3, 3, 2, 1, 8, 5}, {1, 2, 5, 2, 0, 11, 11},

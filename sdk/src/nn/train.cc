@@ -153,6 +153,7 @@ void Adam::Step(const std::vector<std::pair<int64_t, int64_t>>& ranges) {
   s.keep2 = 1.0f - s.b2;
   for (size_t i = 0; i < params_.size(); ++i) {
     Parameter& p = *params_[i];
+    p.MaterializeGrad();  // a ZeroGrad with no Backward since (a rank without frames): zero
     int64_t first = 0, last = p.value.size();
     if (!ranges.empty()) {
       first = ranges[i].first;
@@ -203,7 +204,10 @@ double GradientSum::Sum(const Collective& job, const std::vector<Parameter*>& pa
     return weight;
   }
   size_t n = 0;
-  for (const Parameter* p : params) n += size_t(p->grad.size());
+  for (Parameter* p : params) {
+    p->MaterializeGrad();
+    n += size_t(p->grad.size());
+  }
   buffer_.resize(n + extras.size() + 1);
   const float w = float(weight);
   size_t at = 0;
@@ -249,6 +253,7 @@ void ShardedAdam::SumGradients(std::vector<float*> extras) {
   std::vector<std::pair<float*, size_t>> small;
   for (size_t i = 0; i < adam_.params_.size(); ++i) {
     Parameter& p = *adam_.params_[i];
+    p.MaterializeGrad();  // a rank with no frames in this step brings zeros
     if (sharded_[i]) {
       job_.ReduceScatterSum(p.grad.data(), size_t(p.grad.size()));
     } else {

@@ -34,6 +34,11 @@ struct Parameter {
     grad_is_zero = false;
     return add;
   }
+  // For code that reads `grad` (optimisers, gradient sums): writes the zeros a flag stands for.
+  void MaterializeGrad() {
+    if (grad_is_zero) grad.setZero();
+    grad_is_zero = false;
+  }
 };
 
 enum class Init { kHe, kXavier };

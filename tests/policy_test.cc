@@ -240,6 +240,67 @@ TEST(Ddpg, BehaviourCloningFollowsTheReplayAndTheQFilterKeepsOnlyTheBetterAction
   RecordProperty("unfiltered", std::to_string(unfiltered));
 }
 
+// act_average_tau: the actor that acts is a Polyak average of the learned one. A one-step task
+// (gamma 0, the reward -(a + 0.5)^2): the averaged actor still learns the answer, moves less
+// from one update to the next than the learned actor does, is what a checkpoint restores, and
+// at rate 1 is the learned actor itself.
+TEST(Ddpg, TheAveragedActorLearnsMovesLessBetweenUpdatesAndIsPartOfItsCheckpoint) {
+  struct Run {
+    std::unique_ptr<Ddpg> ddpg;
+    double last = 0, travel = 0;  // the action at a fixed state, and its travel over the last 1000 updates
+  };
+  auto train = [](double rate) {
+    const std::map<std::string, ParamValue> set = {
+        {"actor_hidden", std::vector<double>{32}}, {"critic_hidden", std::vector<double>{32}},
+        {"actor_lr", 3e-3}, {"critic_lr", 3e-3}, {"batch", int64_t{64}}, {"warmup", int64_t{64}},
+        {"gamma", 0.0}, {"act_average_tau", rate}};
+    Run r;
+    r.ddpg = std::make_unique<Ddpg>(Context(Defaults(Ddpg::Schema(), set), 3));
+    r.ddpg->Configure({2, 1, 3});
+    std::mt19937_64 rng(11);
+    std::uniform_real_distribution<double> u(-1.0, 1.0);
+    std::vector<double> a;
+    for (int t = 0; t < 3000; ++t) {
+      Transition tr;
+      tr.observation = {u(rng), u(rng)};
+      tr.action = {u(rng)};
+      tr.reward = -(tr.action[0] + 0.5) * (tr.action[0] + 0.5);
+      tr.next_observation = tr.observation;
+      tr.terminal = true;
+      r.ddpg->Observe(tr);
+      r.ddpg->Update();
+      r.ddpg->Act({0.3, -0.3}, a);
+      if (t >= 2000) r.travel += std::abs(a[0] - r.last);
+      r.last = a[0];
+    }
+    return r;
+  };
+  Run learned = train(0.0), averaged = train(0.01), one = train(1.0);
+  EXPECT_NEAR(learned.last, -0.5, 0.1);
+  EXPECT_NEAR(averaged.last, -0.5, 0.1);
+  EXPECT_LT(averaged.travel, 0.5 * learned.travel);
+  EXPECT_EQ(one.last, learned.last);  // rate 1: the average is the actor
+  RecordProperty("travel_learned", std::to_string(learned.travel));
+  RecordProperty("travel_averaged", std::to_string(averaged.travel));
+
+  const fs::path dir = fs::temp_directory_path() / ("mimic_ddpg_average_" + std::to_string(::getpid()));
+  averaged.ddpg->Save(dir);
+  std::map<std::string, ParamValue> nets = {{"actor_hidden", std::vector<double>{32}},
+                                            {"critic_hidden", std::vector<double>{32}}};
+  Ddpg plain(Context(Defaults(Ddpg::Schema(), nets), 9));
+  plain.Configure({2, 1, 9});
+  EXPECT_THROW(plain.Load(dir), Error);  // saved acting with the average: not the same policy
+  nets["act_average_tau"] = 0.01;
+  Ddpg again(Context(Defaults(Ddpg::Schema(), nets), 9));
+  again.Configure({2, 1, 9});
+  again.Load(dir);
+  std::vector<double> a, b;
+  averaged.ddpg->Act({0.3, -0.3}, a);
+  again.Act({0.3, -0.3}, b);
+  EXPECT_EQ(a, b);
+  fs::remove_all(dir);
+}
+
 // A linear "robot": the image point is p = p0 + A q. The heuristic must learn A by Broyden and
 // then drive p to the target.
 TEST(Heuristic, LearnsTheImageJacobianAndSteersToTheTarget) {

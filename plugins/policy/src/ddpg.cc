@@ -40,6 +40,10 @@ ParamSchema Ddpg::Schema() {
                              "cloned into the actor); 0: none (DDPG's loss, unnormalised)").Range(0, 1e6);
   s.Bool("bc_q_filter", true, "clone a replayed action only where the critic rates it above the actor's own, "
                               "Q(s, a) > Q(s, mu(s)) (Nair et al.'s Q-filter, arXiv:1709.10089)");
+  s.Double("act_average_tau", 0.0, "the actor that acts (in training, under the explorer, and in every evaluation) is a "
+                                   "Polyak average of the learned actor's weights, theta_avg <- (1 - rate) theta_avg + "
+                                   "rate theta after every actor update (as the target networks, at its own rate); "
+                                   "0: the learned actor acts (DDPG)").Range(0, 1);
   s.Bool("save_replay", true, "checkpoints include the replay buffer and the minibatch sampler's state, so that a "
                               "resumed run continues exactly as one never stopped; false: smaller checkpoints, "
                               "the buffer starts empty after a resume");
@@ -75,6 +79,7 @@ Ddpg::Ddpg(const ComponentContext& ctx) : name_(ctx.name()), seed_(ctx.seed()), 
   policy_delay_ = p.GetInt("policy_delay");
   bc_weight_ = p.GetDouble("bc_weight");
   bc_q_filter_ = p.GetBool("bc_q_filter");
+  average_tau_ = p.GetDouble("act_average_tau");
 }
 
 void Ddpg::BuildMlp(nn::Network& net, int in, int out, const std::vector<double>& hidden, bool tanh_out) {
@@ -115,6 +120,12 @@ void Ddpg::Configure(const PolicySpec& spec) {
   nn::BroadcastParameters(*job_, critic_->Parameters());
   actor_target_->CopyFrom(*actor_);
   critic_target_->CopyFrom(*critic_);
+  actor_average_.reset();
+  if (average_tau_ > 0) {
+    actor_average_ = std::make_unique<nn::Network>();
+    BuildMlp(*actor_average_, spec.observation_size, spec.action_size, actor_hidden_, true);
+    actor_average_->CopyFrom(*actor_);
+  }
   critic2_.reset();
   critic2_target_.reset();
   critic2_adam_.reset();
@@ -148,7 +159,7 @@ void Ddpg::Scale(const std::vector<double>& observation, nn::Matrix& row) const 
 void Ddpg::Act(const std::vector<double>& observation, std::vector<double>& action) {
   act_in_.Resize(1, actor_->input_shape());
   Scale(observation, act_in_.m);
-  const nn::Tensor& out = actor_->Forward(act_in_);
+  const nn::Tensor& out = (actor_average_ ? actor_average_ : actor_)->Forward(act_in_);
   action.resize(size_t(spec_.action_size));
   for (int i = 0; i < spec_.action_size; ++i) action[i] = out.m(0, i) * action_row_(i);
 }
@@ -257,6 +268,7 @@ UpdateStats Ddpg::Update() {
   actor_adam_->Step();
 
   actor_target_->SoftUpdateFrom(*actor_, float(tau_));
+  if (actor_average_) actor_average_->SoftUpdateFrom(*actor_, float(average_tau_));
   critic_target_->SoftUpdateFrom(*critic_, float(tau_));
   if (twin_critics_) critic2_target_->SoftUpdateFrom(*critic2_, float(tau_));
   if (job_->size() > 1 && updates_ % 100 == 0 &&
@@ -288,6 +300,11 @@ std::string Ddpg::Description() const {
     std::ostringstream a;
     a << " || action_scale";
     for (double v : action_scale_) a << ' ' << v;
+    d += a.str();
+  }
+  if (actor_average_) {
+    std::ostringstream a;
+    a << " || acting: the actor's average, rate " << average_tau_;
     d += a.str();
   }
   return d;
@@ -340,7 +357,10 @@ void Ddpg::Save(const fs::path& dir) const {
   for (auto& b : Blobs(*self.critic_, critic_adam_.get(), "critic", s2)) blobs.push_back(b);
   for (auto& b : Blobs(*self.actor_target_, nullptr, "actor_target", s3)) blobs.push_back(b);
   for (auto& b : Blobs(*self.critic_target_, nullptr, "critic_target", s4)) blobs.push_back(b);
-  nn::Matrix s5, s6;
+  nn::Matrix s5, s6, s7;
+  if (actor_average_) {
+    for (auto& b : Blobs(*self.actor_average_, nullptr, "actor_average", s7)) blobs.push_back(b);
+  }
   if (twin_critics_) {
     for (auto& b : Blobs(*self.critic2_, critic2_adam_.get(), "critic2", s5)) blobs.push_back(b);
     for (auto& b : Blobs(*self.critic2_target_, nullptr, "critic2_target", s6)) blobs.push_back(b);
@@ -365,6 +385,7 @@ void Ddpg::Load(const fs::path& dir) {
   Restore(*critic_, critic_adam_.get(), "critic", f, path);
   Restore(*actor_target_, nullptr, "actor_target", f, path);
   Restore(*critic_target_, nullptr, "critic_target", f, path);
+  if (actor_average_) Restore(*actor_average_, nullptr, "actor_average", f, path);
   if (twin_critics_) {
     Restore(*critic2_, critic2_adam_.get(), "critic2", f, path);
     Restore(*critic2_target_, nullptr, "critic2_target", f, path);

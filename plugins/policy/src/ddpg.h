@@ -40,12 +40,14 @@ class Ddpg : public Policy {
   std::string name_;
   std::vector<double> actor_hidden_, critic_hidden_, obs_scale_, action_scale_;
   Eigen::RowVectorXf action_row_;  // action_scale as a row (1 where none)
-  double actor_lr_, critic_lr_, tau_, gamma_, critic_decay_, target_noise_, target_noise_clip_, bc_weight_;
+  double actor_lr_, critic_lr_, tau_, gamma_, critic_decay_, target_noise_, target_noise_clip_, bc_weight_, average_tau_;
   int64_t batch_, warmup_, capacity_, policy_delay_;
   bool save_replay_, twin_critics_, bc_q_filter_;
   uint64_t seed_;
   PolicySpec spec_;
   std::unique_ptr<nn::Network> actor_, critic_, actor_target_, critic_target_, critic2_, critic2_target_;
+  // With act_average_tau: the Polyak average of the actor's weights, the network that acts.
+  std::unique_ptr<nn::Network> actor_average_;
   std::unique_ptr<nn::Adam> actor_adam_, critic_adam_, critic2_adam_;
   std::unique_ptr<ReplayBuffer> replay_;
   std::mt19937_64 rng_;

@@ -8,6 +8,11 @@
 #   camera does not see;
 # - the task prices that posture (posture_weight): keep the elbow and the wrist where they
 #   started, follow the hand with the shoulder, and the hand's path onto the button presses it.
+# - the actor itself moves the elbow and the wrist at most 5% of their speed (ddpg's
+#   action_scale): what it learns there are small corrections around the start posture, so
+#   the six-joint arm inherits the two-joint task's reliability while all six joints stay
+#   driven by the policy; it also sees the joints' velocities and the button's travel
+#   (observe).
 #   build/bin/mimic run configs/push_button_6dof.yaml
 # Everything up to the demonstration is the same as configs/push_button.yaml's (the same CNN
 # and the same Map_hand for a seed).
@@ -65,10 +70,11 @@ components:
     interface: estimator
     plugin: imitation_cnn
     params: {grid: 5}
-  ddpg:
+  ddpg:                           # the actor moves the elbow and the wrist at most 5% of their speed
     interface: policy
     plugin: ddpg
-    params: {actor_hidden: [128, 128], critic_hidden: [128, 128], batch: 128, warmup: 500, actor_lr: 0.0003}
+    params: {actor_hidden: [128, 128], critic_hidden: [128, 128], batch: 128, warmup: 500, actor_lr: 0.0003,
+             action_scale: [1, 1, 0.05, 0.05, 0.05, 0.05]}
   heuristic:                      # H_t: the shoulder first; the elbow and wrist back to the start
     interface: explorer
     plugin: heuristic
@@ -76,7 +82,10 @@ components:
   imitate:                        # follow Map_hand[t], keep the elbow and the wrist; the button's bonus
     interface: task
     plugin: imitate
-    params: {posture_weight: 5.0, posture_weights: [0, 0, 1, 1, 1, 1]}
+    params:
+      posture_weight: 5.0
+      posture_weights: [0, 0, 1, 1, 1, 1]
+      observe: [joint_positions, joint_velocities, robot_point, demo_target, demo_delta, phase, robot_values]
 stages:
   - stage: collect
     params: {robot: arm_anywhere, robot_camera: camera_anywhere, hand_camera: hands, robot_frames: 1500, hand_frames: 1500}

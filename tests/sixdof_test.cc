@@ -1,8 +1,9 @@
 // The six-joint push-button task (configs/push_button_6dof.yaml) in small: all six joints of
-// the arm driven by DDPG with the heuristic's posture terms, the truth as the estimator (no CNN
-// to train), a short demonstration. A loose check that it learns something: the noise-free
-// policy ends closer to the hand's path than the arm that does not move. The full figure is in
-// docs/RESULTS.md (issue 17).
+// the arm driven by DDPG (the elbow and wrist bounded as the config bounds them) with the
+// heuristic's posture terms, the truth as the estimator (no CNN to train), a short
+// demonstration. A loose check that it learns something: the noise-free policy ends closer to
+// the hand's path than the arm that does not move. The full figure is in docs/RESULTS.md
+// (issue 17).
 #include <gtest/gtest.h>
 
 #include <cstdio>
@@ -32,13 +33,21 @@ const std::string kSixJoints = std::string(R"(
     params: {scene: arm, mode: scripted, width: 32, height: 32, duration: 3.0, hold: 0.5,
              waypoints: [0.16, -0.16, 0.28, 0.20, -0.18, 0.12, 0.20, 0.18, 0.12, 0.25, 0.0, 0.005]}
   oracle: {interface: estimator, plugin: label_oracle}
-  ddpg: {interface: policy, plugin: ddpg, params: {actor_hidden: [64, 64], critic_hidden: [64, 64], batch: 64, warmup: 200, actor_lr: 0.0003}}
+  ddpg:
+    interface: policy
+    plugin: ddpg
+    params: {actor_hidden: [64, 64], critic_hidden: [64, 64], batch: 64, warmup: 200, actor_lr: 0.0003,
+             action_scale: [1, 1, 0.05, 0.05, 0.05, 0.05]}
   zero: {interface: policy, plugin: zero}
   heuristic:
     interface: explorer
     plugin: heuristic
     params: {posture_gain: 2.0, posture_weights: [0, 0, 1, 1, 1, 1], motion_weights: [1, 1, 0.1, 0.1, 0.1, 0.1]}
-  imitate: {interface: task, plugin: imitate, params: {posture_weight: 5.0, posture_weights: [0, 0, 1, 1, 1, 1]}}
+  imitate:
+    interface: task
+    plugin: imitate
+    params: {posture_weight: 5.0, posture_weights: [0, 0, 1, 1, 1, 1],
+             observe: [joint_positions, joint_velocities, robot_point, demo_target, demo_delta, phase, robot_values]}
 )";
 
 double EvaluatedError(const nlohmann::json& summary, size_t stage) {
@@ -69,7 +78,8 @@ stages:
   const nlohmann::json s = test::RunSummary(dir);
   const double still = EvaluatedError(s, 1), learned = EvaluatedError(s, 3);
   // Measured (seed 1, 2026-12-16, the servo of issue 17): the arm that does not move 2.44 cells,
-  // learned 0.71 cells.
+  // learned 0.71 cells; with the config's bounded elbow and wrist (action_scale 0.05, session
+  // 11) 0.42 cells (1.03 with bc_weight: 1 beside it, 0.88 with the bound at 0.2 and bc_weight).
   EXPECT_LT(learned, 0.5 * still) << "the arm that does not move: " << still << " cells";
   EXPECT_LT(learned, 1.0);
   std::printf("six joints: still %.3f cells, learned %.3f cells\n", still, learned);

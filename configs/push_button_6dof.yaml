@@ -85,6 +85,7 @@ components:
     params:
       posture_weight: 5.0
       posture_weights: [0, 0, 1, 1, 1, 1]
+      event_from: 0.5               # a press counts (bonus, success) from the path's last half on, not on the way
       observe: [joint_positions, joint_velocities, robot_point, demo_target, demo_delta, phase, robot_values]
 stages:
   - stage: collect

@@ -46,7 +46,7 @@ const std::string kSixJoints = std::string(R"(
   imitate:
     interface: task
     plugin: imitate
-    params: {posture_weight: 5.0, posture_weights: [0, 0, 1, 1, 1, 1],
+    params: {posture_weight: 5.0, posture_weights: [0, 0, 1, 1, 1, 1], event_from: 0.5,
              observe: [joint_positions, joint_velocities, robot_point, demo_target, demo_delta, phase, robot_values]}
 )";
 
@@ -79,7 +79,8 @@ stages:
   const double still = EvaluatedError(s, 1), learned = EvaluatedError(s, 3);
   // Measured (seed 1, 2026-12-16, the servo of issue 17): the arm that does not move 2.44 cells,
   // learned 0.71 cells; with the config's bounded elbow and wrist (action_scale 0.05, session
-  // 11) 0.42 cells (1.03 with bc_weight: 1 beside it, 0.88 with the bound at 0.2 and bc_weight).
+  // 11) 0.42 cells, event_from: 0.5 or not (1.03 with bc_weight: 1 beside it, 0.88 with the bound
+  // at 0.2 and bc_weight).
   EXPECT_LT(learned, 0.5 * still) << "the arm that does not move: " << still << " cells";
   EXPECT_LT(learned, 1.0);
   std::printf("six joints: still %.3f cells, learned %.3f cells\n", still, learned);

@@ -14,9 +14,14 @@
 # baselines: VARIANTS="gaussian_ddpg:0.1 gaussian_ddpg:0.3 ou_ddpg:0.1 ou_ddpg:0.3" ..., or one
 # explorer parameter: "heuristic_ddpg:fade_power=3".
 #
-# Writes OUT/<variant>-<seed>/ run folders, OUT/table.md (steps until the noise-free evaluation
-# error stays <= 0.5 cell with the button pressed, final errors; medians over seeds) and
-# OUT/curves.png (mean and spread of the evaluation error per variant).
+# Writes OUT/<variant>-<seed>/ run folders (with <variant>-<seed>.log and .time: the run's user,
+# sys and wall seconds), OUT/table.md (steps until the noise-free evaluation error stays <= 0.5
+# cell with the button pressed, final errors, the error over the first 20 training episodes,
+# presses; medians over seeds), OUT/runs.md (the same per run, with its CPU and wall seconds) and
+# OUT/curves.png (mean and spread of the evaluation error per variant). The runs go seed by seed
+# (every variant of seed 1, then of seed 2, ...); a finished run is not run again, so a sweep
+# stopped (Ctrl-C, a deadline) continues where it was when started again with the same
+# arguments, and the tables and the picture are written from the runs that finished.
 #
 #   mpirun -np N bench/compare_explorers.sh RUN_DIR ...   # the runs spread over N ranks, one table
 set -euo pipefail
@@ -64,6 +69,9 @@ rank=${OMPI_COMM_WORLD_RANK:-${PMI_RANK:-}}
 ranks=${OMPI_COMM_WORLD_SIZE:-${PMI_SIZE:-1}}
 listed=0
 jobs=()
+# Seed by seed, every variant of a seed before the next seed: a sweep stopped early (the
+# deadline, Ctrl-C) has the same seeds for every variant, and its table compares like with like.
+for seed in $(seq 1 "$seeds"); do
 for variant in $variants; do
   name=${variant%%:*}
   scale=""; [ "$name" != "$variant" ] && scale=${variant#*:}
@@ -87,7 +95,6 @@ for variant in $variants; do
     ou) ou_extra=$extra ;;
   esac
   tag=${variant/:/_s}; tag=${tag/=/}
-  for seed in $(seq 1 "$seeds"); do
     dir="$out/$tag-$seed"
     [ -f "$dir/summary.json" ] && grep -q '"status": "ok"' "$dir/summary.json" && continue
     listed=$((listed + 1))
@@ -114,7 +121,7 @@ stages:
              evaluate_with_explorer: $with}
 YAML
     jobs+=("$out/$tag-$seed.yaml|$dir")
-  done
+done
 done
 # Under mpirun (`mpirun -np N bench/compare_explorers.sh ...`, issue 22): one job, its runs spread
 # over the ranks (rank r takes runs r, r + N, ..., one at a time), rank 0 gathers the table once
@@ -135,7 +142,8 @@ fi
 export SWEEP_UNSET
 SWEEP_UNSET=$(env | sed -n 's/^\(OMPI_[A-Za-z0-9_]*\|PMIX_[A-Za-z0-9_]*\|PMI_[A-Za-z0-9_]*\|SLURM_NTASKS\)=.*/\1/p' | tr '\n' ' ')
 [ ${#jobs[@]} -eq 0 ] || printf '%s\n' "${jobs[@]}" | xargs -P "${JOBS:-$(nproc)}" -I{} bash -c \
-  'unset $SWEEP_UNSET; yaml=${1%%|*}; dir=${1##*|}; '"$mimic"' -q run "$yaml" --run-dir "$dir" > "$dir.log" 2>&1 || echo "failed: $dir (see $dir.log)"' _ {}
+  'unset $SWEEP_UNSET; yaml=${1%%|*}; dir=${1##*|}; TIMEFORMAT="%U %S %R"
+   { time '"$mimic"' -q run "$yaml" --run-dir "$dir" > "$dir.log" 2>&1 || echo "failed: $dir (see $dir.log)" >&3; } 3>&2 2> "$dir.time"' _ {}
 if [ -n "$rank" ] && [ "$ranks" -gt 1 ]; then
   touch "$out/.$job.rank$rank.done"
   [ "$rank" -eq 0 ] || exit 0
@@ -143,40 +151,92 @@ if [ -n "$rank" ] && [ "$ranks" -gt 1 ]; then
   rm -f "$out"/."$job".rank*.done
 fi
 
-# The table: per run, the environment steps before the first evaluation from which on the
-# evaluation error stays <= 0.5 cell with the button pressed in >= 90% of the evaluations; the
-# final evaluation error; the mean true error over the first 20 training episodes (how the arm
-# behaves while it learns, explorer included).
+# The tables, from the runs that finished (summary.json "status": "ok"; a run stopped or still
+# going is left out and named under the table), so that a sweep cut short still reports the
+# seeds it has. Per run, from its train_policy metrics.csv (columns by name):
+# - steps to the threshold: the training environment steps before the first noise-free
+#   evaluation from which on every evaluation's true error is <= 0.5 cell and the button was
+#   pressed in >= 90% of them ("never" if no such evaluation; the issue counts it as the budget);
+# - the final evaluation's true error and presses, the best evaluation's error;
+# - the mean true error over the first 20 training episodes (how the arm behaves while it
+#   learns, explorer included);
+# - the training episodes in which the button was pressed, and the evaluations' presses.
+# OUT/table.md: medians over the seeds (the lower middle one for an even count); OUT/runs.md:
+# every run, with its CPU and wall seconds.
+stats_of() {
+  awk -F, 'NR == 1 { for (i = 1; i <= NF; i++) col[$i] = i
+                     e = col["eval_true_error_cells_mean"]; b = col["eval_button_success_rate"]
+                     tr = col["true_error_cells_mean"]; tb = col["button_success_rate"]; next }
+           NR <= 21 && $tr != "" { early += $tr; nearly++ }
+           $tb != "" { train_presses += $tb }
+           $e != "" { n++; step[n] = $2; err[n] = $e; press[n] = $b
+                      if (n == 1 || $e + 0 < best) best = $e + 0 }
+           END { reach = "never"; held = 0; presses = 0; good = 1; eval_presses = 0
+                 for (i = n; i >= 1; i--) {
+                   if (!(err[i] <= 0.5)) good = 0
+                   presses += press[i]
+                   if (good && presses >= 0.9 * (n - i + 1)) { reach = step[i]; held = n - i + 1 }
+                 }
+                 for (i = 1; i <= n; i++) eval_presses += press[i]
+                 printf "%s %d %s %s %s %s %g %g %d\n", reach, held, (n ? err[n] : "nan"), (n ? press[n] : "nan"),
+                        (n ? best : "nan"), (nearly ? early / nearly : "nan"), train_presses, eval_presses, n }' "$1"
+}
+median() { sort -g | awk '{ a[NR] = $1 } END { print (NR ? a[int((NR + 1) / 2)] : "nan") }'; }
+unfinished=()
 {
-  echo "| variant | runs | steps to <= 0.5 cell + button (median) | reached | final eval error, cells (median) | first 20 training episodes, cells (median) |"
-  echo "|---|---|---|---|---|---|"
+  echo "| variant | runs | steps to <= 0.5 cell + button (median) | reached | final eval error, cells (median) | first 20 training episodes, cells (median) | training presses (median) | evaluations pressing (median) |"
+  echo "|---|---|---|---|---|---|---|---|"
   for variant in $variants; do
     tag=${variant/:/_s}; tag=${tag/=/}
-    stats=$(for d in "$out/$tag"-*/; do
+    stats=""
+    for d in "$out/$tag"-*/; do
+      d=${d%/}
+      [[ "${d##*-}" =~ ^[0-9]+$ ]] || continue
+      if ! { [ -f "$d/summary.json" ] && grep -q '"status": "ok"' "$d/summary.json"; }; then
+        unfinished+=("${d##*/}"); continue
+      fi
       m="$d/01_train_policy/metrics.csv"
-      [ -f "$m" ] || continue
-      # The earliest evaluation from which on every evaluation error is <= 0.5 cell and the
-      # button was pressed in >= 90% of the evaluations.
-      # Columns by name: the noise-free evaluation's true error and button rate.
-      awk -F, 'NR == 1 { for (i = 1; i <= NF; i++) col[$i] = i; e = col["eval_true_error_cells_mean"]; b = col["eval_button_success_rate"]; tr = col["true_error_cells_mean"]; next }
-               NR <= 21 && $tr != "" { early += $tr; nearly++ }
-               $e != "" { n++; step[n] = $2; err[n] = $e; press[n] = $b }
-               END { reach = "never"; presses = 0; good = 1
-                     for (i = n; i >= 1; i--) {
-                       if (err[i] > 0.5) good = 0
-                       presses += press[i]
-                       if (good && presses >= 0.9 * (n - i + 1)) reach = step[i]
-                     }
-                     printf "%s %s %s\n", reach, (n ? err[n] : "nan"), (nearly ? early / nearly : "nan") }' "$m"
-    done)
-    runs=$(echo "$stats" | grep -c . || true)
-    reached=$(echo "$stats" | awk '$1 != "never"' | grep -c . || true)
-    med_steps=$(echo "$stats" | awk '{ print ($1 == "never" ? 1e18 : $1) }' | sort -g | awk '{ a[NR] = $1 } END { m = a[int((NR + 1) / 2)]; print (m >= 1e18 ? "never" : m) }')
-    med_err=$(echo "$stats" | awk '{ print $2 }' | sort -g | awk '{ a[NR] = $1 } END { print a[int((NR + 1) / 2)] }')
-    med_early=$(echo "$stats" | awk '{ print $3 }' | sort -g | awk '{ a[NR] = $1 } END { print a[int((NR + 1) / 2)] }')
-    echo "| $tag | $runs | $med_steps | $reached/$runs | $med_err | $med_early |"
+      [ -f "$m" ] || { unfinished+=("${d##*/}"); continue; }
+      stats+="$(stats_of "$m")"$'\n'
+    done
+    runs=$(printf '%s' "$stats" | grep -c . || true)
+    reached=$(printf '%s' "$stats" | awk '$1 != "never"' | grep -c . || true)
+    med_steps=$(printf '%s' "$stats" | awk '{ print ($1 == "never" ? 1e18 : $1) }' | median | awk '{ print ($1 >= 1e18 ? "never" : $1) }')
+    col() { printf '%s' "$stats" | awk -v c="$1" '{ print $c }' | median; }
+    echo "| $tag | $runs | $med_steps | $reached/$runs | $(col 3) | $(col 6) | $(col 7) | $(col 8) |"
   done
+  [ ${#unfinished[@]} -eq 0 ] || echo $'\n'"Not finished, left out: ${unfinished[*]}"
 } > "$out/table.md"
+{
+  echo "| run | steps to <= 0.5 cell + button | evaluations from there | final eval error, cells | final eval pressed | best eval error, cells | first 20 training episodes, cells | training presses | evaluations pressing | evaluations | user + sys CPU, s | wall, s |"
+  echo "|---|---|---|---|---|---|---|---|---|---|---|---|"
+  for variant in $variants; do
+    tag=${variant/:/_s}; tag=${tag/=/}
+    for d in "$out/$tag"-*/; do
+      d=${d%/}
+      [[ "${d##*-}" =~ ^[0-9]+$ ]] && [ -f "$d/summary.json" ] && grep -q '"status": "ok"' "$d/summary.json" || continue
+      [ -f "$d/01_train_policy/metrics.csv" ] || continue
+      # The run's time (bash's `time`: user, sys, wall), when this script ran it.
+      t="? ?"
+      [ -f "$d.time" ] && t=$(tail -n 1 "$d.time" | awk 'NF == 3 { printf "%.1f %.1f", $1 + $2, $3 } NF != 3 { printf "? ?" }')
+      stats_of "$d/01_train_policy/metrics.csv" | awk -v run="${d##*/}" -v t="$t" \
+        '{ split(t, c, " "); printf "| %s | %s | %s | %s | %s | %s | %s | %s | %s | %s | %s | %s |\n", run, $1, $2, $3, $4, $5, $6, $7, $8, $9, c[1], c[2] }'
+    done
+  done
+} > "$out/runs.md"
+awk -F' [|] ' 'NR > 2 && $11 ~ /^[0-9.]+$/ { n++; cpu += $11; wall += $12 }
+     END { if (n) printf "\n%d runs timed: %.0f s of user + sys CPU (%.1f min), %.0f s of wall summed over the runs\n", n, cpu, cpu / 60, wall }' "$out/runs.md" >> "$out/runs.md"
 cat "$out/table.md"
-build/bin/bench_plot_curves "$out/curves.png" $(for v in $variants; do t=${v/:/_s}; t=${t/=/}; echo "$t=$out/$t-*/01_train_policy/metrics.csv"; done) || true
-echo "compare_explorers: $out/table.md, $out/curves.png"
+# The picture, from the same finished runs (links in OUT/.curves/<variant>/, one per run).
+rm -rf "$out/.curves"
+for v in $variants; do
+  t=${v/:/_s}; t=${t/=/}
+  mkdir -p "$out/.curves/$t"
+  for d in "$out/$t"-*/; do
+    d=${d%/}
+    [[ "${d##*-}" =~ ^[0-9]+$ ]] && [ -f "$d/summary.json" ] && grep -q '"status": "ok"' "$d/summary.json" || continue
+    [ -f "$d/01_train_policy/metrics.csv" ] && ln -s "$d/01_train_policy/metrics.csv" "$out/.curves/$t/${d##*-}.csv"
+  done
+done
+build/bin/bench_plot_curves "$out/curves.png" $(for v in $variants; do t=${v/:/_s}; t=${t/=/}; echo "$t=$out/.curves/$t/*.csv"; done) || true
+echo "compare_explorers: $out/table.md, $out/runs.md, $out/curves.png"

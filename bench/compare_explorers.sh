@@ -14,6 +14,9 @@
 # baselines: VARIANTS="gaussian_ddpg:0.1 gaussian_ddpg:0.3 ou_ddpg:0.1 ou_ddpg:0.3" ..., or one
 # explorer parameter: "heuristic_ddpg:fade_power=3".
 #
+# TABLE_ONLY=1 (env) writes the tables and the picture from the runs already in OUT (e.g. while
+# a sweep is still running) and starts or removes none.
+#
 # Writes OUT/<variant>-<seed>/ run folders (with <variant>-<seed>.log and .time: the run's user,
 # sys and wall seconds), OUT/table.md (steps until the noise-free evaluation error stays <= 0.5
 # cell with the button pressed, final errors, the error over the first 20 training episodes,
@@ -72,29 +75,30 @@ jobs=()
 # Seed by seed, every variant of a seed before the next seed: a sweep stopped early (the
 # deadline, Ctrl-C) has the same seeds for every variant, and its table compares like with like.
 for seed in $(seq 1 "$seeds"); do
-for variant in $variants; do
-  name=${variant%%:*}
-  scale=""; [ "$name" != "$variant" ] && scale=${variant#*:}
-  case $name in
-    heuristic_ddpg)  policy=ddpg; explorer=heuristic; with=false ;;
-    gaussian_ddpg)   policy=ddpg; explorer=gaussian; with=false ;;
-    ou_ddpg)         policy=ddpg; explorer=ou; with=false ;;
-    heuristic_alone) policy=zero; explorer=heuristic_steady; with=true ;;  # H_t is the controller: no fade
-    *) echo "compare_explorers: unknown variant '$name'" >&2; exit 2 ;;
-  esac
-  gaussian_sigma=0.2; ou_sigma=0.2; extra=""
-  if [[ "$scale" == *=* ]]; then
-    extra=", ${scale%%=*}: ${scale#*=}"  # for this variant's explorer only
-  elif [ -n "$scale" ]; then
-    gaussian_sigma=$scale; ou_sigma=$scale
-  fi
-  heuristic_extra=""; gaussian_extra=""; ou_extra=""
-  case $explorer in
-    heuristic|heuristic_steady) heuristic_extra=$extra ;;
-    gaussian) gaussian_extra=$extra ;;
-    ou) ou_extra=$extra ;;
-  esac
-  tag=${variant/:/_s}; tag=${tag/=/}
+  for variant in $variants; do
+    [ -z "${TABLE_ONLY:-}" ] || continue  # the tables from the runs there: none started, none removed
+    name=${variant%%:*}
+    scale=""; [ "$name" != "$variant" ] && scale=${variant#*:}
+    case $name in
+      heuristic_ddpg)  policy=ddpg; explorer=heuristic; with=false ;;
+      gaussian_ddpg)   policy=ddpg; explorer=gaussian; with=false ;;
+      ou_ddpg)         policy=ddpg; explorer=ou; with=false ;;
+      heuristic_alone) policy=zero; explorer=heuristic_steady; with=true ;;  # H_t is the controller: no fade
+      *) echo "compare_explorers: unknown variant '$name'" >&2; exit 2 ;;
+    esac
+    gaussian_sigma=0.2; ou_sigma=0.2; extra=""
+    if [[ "$scale" == *=* ]]; then
+      extra=", ${scale%%=*}: ${scale#*=}"  # for this variant's explorer only
+    elif [ -n "$scale" ]; then
+      gaussian_sigma=$scale; ou_sigma=$scale
+    fi
+    heuristic_extra=""; gaussian_extra=""; ou_extra=""
+    case $explorer in
+      heuristic|heuristic_steady) heuristic_extra=$extra ;;
+      gaussian) gaussian_extra=$extra ;;
+      ou) ou_extra=$extra ;;
+    esac
+    tag=${variant/:/_s}; tag=${tag/=/}
     dir="$out/$tag-$seed"
     [ -f "$dir/summary.json" ] && grep -q '"status": "ok"' "$dir/summary.json" && continue
     listed=$((listed + 1))
@@ -121,7 +125,7 @@ stages:
              evaluate_with_explorer: $with}
 YAML
     jobs+=("$out/$tag-$seed.yaml|$dir")
-done
+  done
 done
 # Under mpirun (`mpirun -np N bench/compare_explorers.sh ...`, issue 22): one job, its runs spread
 # over the ranks (rank r takes runs r, r + N, ..., one at a time), rank 0 gathers the table once
@@ -203,6 +207,7 @@ unfinished=()
     reached=$(printf '%s' "$stats" | awk '$1 != "never"' | grep -c . || true)
     med_steps=$(printf '%s' "$stats" | awk '{ print ($1 == "never" ? 1e18 : $1) }' | median | awk '{ print ($1 >= 1e18 ? "never" : $1) }')
     col() { printf '%s' "$stats" | awk -v c="$1" '{ print $c }' | median; }
+    if [ "$runs" -eq 0 ]; then echo "| $tag | 0 | - | - | - | - | - | - |"; continue; fi
     echo "| $tag | $runs | $med_steps | $reached/$runs | $(col 3) | $(col 6) | $(col 7) | $(col 8) |"
   done
   [ ${#unfinished[@]} -eq 0 ] || echo $'\n'"Not finished, left out: ${unfinished[*]}"

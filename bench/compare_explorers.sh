@@ -164,7 +164,9 @@ fi
 # - the final evaluation's true error and presses, the best evaluation's error;
 # - the mean true error over the first 20 training episodes (how the arm behaves while it
 #   learns, explorer included);
-# - the training episodes in which the button was pressed, and the evaluations' presses.
+# - the training episodes in which the button was pressed, and the evaluations' presses;
+# - the tracking alone: the steps before the first evaluation from which on every one is within
+#   0.5 cell, pressed or not (which half of the threshold a variant misses).
 # OUT/table.md: medians over the seeds (the lower middle one for an even count); OUT/runs.md:
 # every run, with its CPU and wall seconds.
 stats_of() {
@@ -175,21 +177,22 @@ stats_of() {
            $tb != "" { train_presses += $tb }
            $e != "" { n++; step[n] = $2; err[n] = $e; press[n] = $b
                       if (n == 1 || $e + 0 < best) best = $e + 0 }
-           END { reach = "never"; held = 0; presses = 0; good = 1; eval_presses = 0
+           END { reach = "never"; held = 0; presses = 0; good = 1; eval_presses = 0; track = "never"
                  for (i = n; i >= 1; i--) {
                    if (!(err[i] <= 0.5)) good = 0
                    presses += press[i]
                    if (good && presses >= 0.9 * (n - i + 1)) { reach = step[i]; held = n - i + 1 }
+                   if (good) track = step[i]
                  }
                  for (i = 1; i <= n; i++) eval_presses += press[i]
-                 printf "%s %d %s %s %s %s %g %g %d\n", reach, held, (n ? err[n] : "nan"), (n ? press[n] : "nan"),
-                        (n ? best : "nan"), (nearly ? early / nearly : "nan"), train_presses, eval_presses, n }' "$1"
+                 printf "%s %d %s %s %s %s %g %g %d %s\n", reach, held, (n ? err[n] : "nan"), (n ? press[n] : "nan"),
+                        (n ? best : "nan"), (nearly ? early / nearly : "nan"), train_presses, eval_presses, n, track }' "$1"
 }
 median() { sort -g | awk '{ a[NR] = $1 } END { print (NR ? a[int((NR + 1) / 2)] : "nan") }'; }
 unfinished=()
 {
-  echo "| variant | runs | steps to <= 0.5 cell + button (median) | reached | final eval error, cells (median) | first 20 training episodes, cells (median) | training presses (median) | evaluations pressing (median) |"
-  echo "|---|---|---|---|---|---|---|---|"
+  echo "| variant | runs | steps to <= 0.5 cell + button (median) | reached | final eval error, cells (median) | first 20 training episodes, cells (median) | training presses (median) | evaluations pressing (median) | tracking only: steps to <= 0.5 cell (median) | reached |"
+  echo "|---|---|---|---|---|---|---|---|---|---|"
   for variant in $variants; do
     tag=${variant/:/_s}; tag=${tag/=/}
     stats=""
@@ -207,14 +210,16 @@ unfinished=()
     reached=$(printf '%s' "$stats" | awk '$1 != "never"' | grep -c . || true)
     med_steps=$(printf '%s' "$stats" | awk '{ print ($1 == "never" ? 1e18 : $1) }' | median | awk '{ print ($1 >= 1e18 ? "never" : $1) }')
     col() { printf '%s' "$stats" | awk -v c="$1" '{ print $c }' | median; }
-    if [ "$runs" -eq 0 ]; then echo "| $tag | 0 | - | - | - | - | - | - |"; continue; fi
-    echo "| $tag | $runs | $med_steps | $reached/$runs | $(col 3) | $(col 6) | $(col 7) | $(col 8) |"
+    if [ "$runs" -eq 0 ]; then echo "| $tag | 0 | - | - | - | - | - | - | - | - |"; continue; fi
+    tracked=$(printf '%s' "$stats" | awk '$10 != "never"' | grep -c . || true)
+    med_track=$(printf '%s' "$stats" | awk '{ print ($10 == "never" ? 1e18 : $10) }' | median | awk '{ print ($1 >= 1e18 ? "never" : $1) }')
+    echo "| $tag | $runs | $med_steps | $reached/$runs | $(col 3) | $(col 6) | $(col 7) | $(col 8) | $med_track | $tracked/$runs |"
   done
   [ ${#unfinished[@]} -eq 0 ] || echo $'\n'"Not finished, left out: ${unfinished[*]}"
 } > "$out/table.md"
 {
-  echo "| run | steps to <= 0.5 cell + button | evaluations from there | final eval error, cells | final eval pressed | best eval error, cells | first 20 training episodes, cells | training presses | evaluations pressing | evaluations | user + sys CPU, s | wall, s |"
-  echo "|---|---|---|---|---|---|---|---|---|---|---|---|"
+  echo "| run | steps to <= 0.5 cell + button | evaluations from there | final eval error, cells | final eval pressed | best eval error, cells | first 20 training episodes, cells | training presses | evaluations pressing | evaluations | tracking only: steps to <= 0.5 cell | user + sys CPU, s | wall, s |"
+  echo "|---|---|---|---|---|---|---|---|---|---|---|---|---|"
   for variant in $variants; do
     tag=${variant/:/_s}; tag=${tag/=/}
     for d in "$out/$tag"-*/; do
@@ -225,11 +230,11 @@ unfinished=()
       t="? ?"
       [ -f "$d.time" ] && t=$(tail -n 1 "$d.time" | awk 'NF == 3 { printf "%.1f %.1f", $1 + $2, $3 } NF != 3 { printf "? ?" }')
       stats_of "$d/01_train_policy/metrics.csv" | awk -v run="${d##*/}" -v t="$t" \
-        '{ split(t, c, " "); printf "| %s | %s | %s | %s | %s | %s | %s | %s | %s | %s | %s | %s |\n", run, $1, $2, $3, $4, $5, $6, $7, $8, $9, c[1], c[2] }'
+        '{ split(t, c, " "); printf "| %s | %s | %s | %s | %s | %s | %s | %s | %s | %s | %s | %s | %s |\n", run, $1, $2, $3, $4, $5, $6, $7, $8, $9, $10, c[1], c[2] }'
     done
   done
 } > "$out/runs.md"
-awk -F' [|] ' 'NR > 2 && $11 ~ /^[0-9.]+$/ { n++; cpu += $11; wall += $12 }
+awk -F' [|] ' 'NR > 2 && $12 ~ /^[0-9.]+$/ { n++; cpu += $12; wall += $13 }
      END { if (n) printf "\n%d runs timed: %.0f s of user + sys CPU (%.1f min), %.0f s of wall summed over the runs\n", n, cpu, cpu / 60, wall }' "$out/runs.md" >> "$out/runs.md"
 cat "$out/table.md"
 # The picture, from the same finished runs (links in OUT/.curves/<variant>/, one per run).

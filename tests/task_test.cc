@@ -171,8 +171,9 @@ stages:
   EXPECT_EQ(Summary()["stages"][0]["status"], "pending");  // nothing ran
 }
 
-TEST_F(TaskTest, EvaluateWithoutGroundTruthSaysSoAndReportsTheReturn) {
-  const std::string yaml = R"(name: t
+// A demonstration and an evaluation of the zero policy, seen by the test camera (no ground truth).
+static std::string EvaluateWithTestCamera(int episodes) {
+  return R"(name: t
 seed: 2
 components:
   cam: {interface: camera, plugin: test_camera, params: {frames: 1000000}}
@@ -185,8 +186,12 @@ stages:
   - stage: demonstrate
     params: {camera: demo_cam, estimator: est, save_frames: false}
   - stage: evaluate
-    params: {task: imitate, robot: robot, camera: cam, estimator: est, policy: policy, episodes: 2}
-)";
+    params: {task: imitate, robot: robot, camera: cam, estimator: est, policy: policy, episodes: )" +
+         std::to_string(episodes) + "}\n";
+}
+
+TEST_F(TaskTest, EvaluateWithoutGroundTruthSaysSoAndReportsTheReturn) {
+  const std::string yaml = EvaluateWithTestCamera(2);
   ASSERT_EQ(Run(yaml), kExitOk);
   const auto m = Summary()["stages"][1]["metrics"];
   EXPECT_TRUE(m["true_error_cells_mean"].is_null());  // the test camera has no ground truth
@@ -199,21 +204,7 @@ stages:
 // The overlay video needs ffmpeg: without it (or when the file cannot be finished) evaluate
 // says why in the log, writes its pictures and figures all the same, and leaves no video.
 TEST_F(TaskTest, EvaluateWithoutFfmpegSaysWhyThereIsNoVideoAndKeepsItsPictures) {
-  const std::string yaml = R"(name: t
-seed: 2
-components:
-  cam: {interface: camera, plugin: test_camera, params: {frames: 1000000}}
-  demo_cam: {interface: camera, plugin: test_camera, params: {frames: 12}}
-  est: {interface: estimator, plugin: brightest_cell}
-  robot: {interface: robot, plugin: test_robot}
-  policy: {interface: policy, plugin: zero_policy}
-  imitate: {interface: task, plugin: imitate}
-stages:
-  - stage: demonstrate
-    params: {camera: demo_cam, estimator: est, save_frames: false}
-  - stage: evaluate
-    params: {task: imitate, robot: robot, camera: cam, estimator: est, policy: policy, episodes: 1}
-)";
+  const std::string yaml = EvaluateWithTestCamera(1);
   const std::string path = std::getenv("PATH") ? std::getenv("PATH") : "";
   ::setenv("PATH", (dir_ / "nothing-here").c_str(), 1);
   const int status = Run(yaml);

@@ -4,11 +4,18 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
 #include <filesystem>
+#include <thread>
 
 #include <mimic/files.h>
 #include <nlohmann/json.hpp>
 
+#include "host/watchdog.h"
 #include "run_yaml.h"
 
 namespace mimic {
@@ -60,6 +67,37 @@ const std::string kGlitchCamera = "task: task, robot: robot, camera: g, estimato
 const std::string kGlitchEstimator = "task: task, robot: robot, camera: cam, estimator: g, policy: policy";
 const std::string kGlitchRobot = "task: task, robot: g, camera: cam, estimator: est, policy: policy";
 const std::string kGlitchPolicy = "task: task, robot: robot, camera: cam, estimator: est, policy: g";
+
+// The stall watchdog in a child process: a call of `running_ms` of its own running time, with
+// the process stopped (SIGSTOP, as Ctrl-Z) for `stopped_ms` in the middle when that is not 0.
+// Returns the child's exit status (1: the watchdog's FatalExit).
+int WatchedCallInAChild(double timeout_s, int running_ms, int stopped_ms) {
+  const pid_t pid = ::fork();
+  if (pid == 0) {
+    Watchdog w(timeout_s, nullptr);
+    static const std::string what = "a test call";
+    w.Enter(&what);
+    for (int i = 0; i < running_ms / 10; ++i) std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    w.Leave();
+    ::_exit(0);
+  }
+  if (stopped_ms > 0) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(running_ms / 3));
+    ::kill(pid, SIGSTOP);
+    std::this_thread::sleep_for(std::chrono::milliseconds(stopped_ms));
+    ::kill(pid, SIGCONT);
+  }
+  int raw = 0;
+  ::waitpid(pid, &raw, 0);
+  return WIFEXITED(raw) ? WEXITSTATUS(raw) : 128 + WTERMSIG(raw);
+}
+
+TEST(Watchdog, TimeTheProcessSpentStoppedIsNotAStall) {
+  EXPECT_EQ(WatchedCallInAChild(1.0, 600, 0), 0);
+  EXPECT_EQ(WatchedCallInAChild(0.3, 1500, 0), 1) << "a call longer than stall_timeout is a stall";
+  // 0.6 s of running with 2.5 s stopped in the middle (Ctrl-Z, then fg): not a stall.
+  EXPECT_EQ(WatchedCallInAChild(1.0, 600, 2500), 0);
+}
 
 TEST_F(FaultTest, TheLoopRunsCleanWithoutGlitches) {
   ASSERT_EQ(Run("{interface: camera, plugin: glitch_camera, params: {camera: cam, count: 0}}", kGlitchCamera), kExitOk);

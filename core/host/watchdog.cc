@@ -42,12 +42,23 @@ void Watchdog::Leave() { since_ns_.store(0, std::memory_order_release); }
 
 void Watchdog::Loop() {
   const auto tick = std::chrono::milliseconds(std::clamp<int64_t>(static_cast<int64_t>(timeout_s_ * 250), 5, 100));
+  const int64_t tick_ns = std::chrono::duration_cast<std::chrono::nanoseconds>(tick).count();
   std::unique_lock<std::mutex> lock(mutex_);
+  int64_t last_ns = NowNs();
   while (!quit_) {
     wake_.wait_for(lock, tick, [this] { return quit_.load(); });
-    const int64_t since = since_ns_.load(std::memory_order_acquire);
+    // A tick a second or more late: this thread did not run, so neither did the process (Ctrl-Z
+    // then fg, SIGSTOP then SIGCONT, a debugger's pause): that time is not the plugin's, and the
+    // call's start moves forward by it. A stalled plugin never delays this thread's ticks.
+    const int64_t now_ns = NowNs();
+    const int64_t late_ns = now_ns - last_ns - tick_ns;
+    last_ns = now_ns;
+    int64_t since = since_ns_.load(std::memory_order_acquire);
     if (since == 0) continue;
-    const double seconds = (NowNs() - since) * 1e-9;
+    if (late_ns >= 1000000000 && since_ns_.compare_exchange_strong(since, std::min(since + late_ns, now_ns))) {
+      since = std::min(since + late_ns, now_ns);
+    }
+    const double seconds = (now_ns - since) * 1e-9;
     if (seconds < timeout_s_) continue;
     const std::string* what = what_.load(std::memory_order_relaxed);
     const std::string name = what ? *what : std::string("a plugin call");

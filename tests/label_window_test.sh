@@ -46,14 +46,14 @@ for i in $(seq 100); do
   sleep 0.1
 done
 [ -n "$(window)" ] || { echo "no window appeared"; kill $pid; exit 1; }
-sleep 0.5
+sleep 1.5   # under load HighGUI may map the window before it shows the first frame
 # The view is 320x240 (80x60 enlarged 4x): click at (80, 180) = (0.25, 0.75) of frame 1.
 act click 80 180
-sleep 0.3
+sleep 0.5
 act key s      # frame 2: not in the frame
-sleep 0.3
+sleep 0.5
 act click 240 60   # frame 3 at (0.75, 0.25)
-sleep 0.3
+sleep 0.5
 act key q
 wait $pid
 EOF2

@@ -268,8 +268,6 @@ TEST(Gradients, InputGradientsOfEveryLayerKind) {
   }
 }
 
-// The layers' fast paths (im2col by valid ranges, the 2x2 pool) against nested loops that
-// follow the definitions, on odd sizes, strides and paddings.
 // The imitation CNN's pattern at a training batch: convolutions with 16 and 32 channels (the
 // layouts oneDNN blocks by 16), each followed by a ReLU and a 2x2 pool or a ReLU alone.
 void BuildFusable(Network& net, int first_channels = 16) {
@@ -425,6 +423,8 @@ TEST(Adam, AStepAfterZeroGradWithoutBackwardSeesZeroGradients) {
   for (size_t k = 0; k < pa.size(); ++k) EXPECT_EQ(pa[k]->value, pb[k]->value) << pa[k]->name;
 }
 
+// The layers' fast paths (im2col by valid ranges, the 2x2 pool) against nested loops that
+// follow the definitions, on odd sizes, strides and paddings.
 TEST(Layers, ConvolutionAndPoolingMatchTheirDefinitions) {
   struct Case { int in_c, out_c, k, stride, pad, h, w; };
   const Case cases[] = {{3, 4, 5, 1, 2, 9, 7}, {2, 3, 3, 2, 1, 8, 5}, {1, 2, 5, 2, 0, 11, 11},

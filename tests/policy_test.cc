@@ -5,6 +5,8 @@
 
 #include <cmath>
 #include <filesystem>
+#include <functional>
+#include <map>
 
 #include "ddpg.h"
 #include "explorers.h"
@@ -203,26 +205,37 @@ TEST(Ddpg, ActionScaleBoundsTheActorAndIsPartOfItsCheckpoint) {
 // bc_weight clones the replayed actions into the actor; the Q-filter clones only those the critic
 // rates above the actor's own. A one-step task (gamma 0): the reward -(a + 0.5)^2 whatever the
 // state, replayed actions uniform in [-1, 1].
+// A small DDPG on a one-step task (gamma 0): 3000 transitions whose reward is -(a + 0.5)^2
+// whatever the state, the replayed actions uniform in [-1, 1], an update after each;
+// `after_update(t)` runs after update t. `extra` adds or overrides the DDPG's parameters.
+std::unique_ptr<Ddpg> TrainOnOneStepTask(std::map<std::string, ParamValue> extra,
+                                         const std::function<void(Ddpg&, int)>& after_update = {}) {
+  std::map<std::string, ParamValue> set = {
+      {"actor_hidden", std::vector<double>{32}}, {"critic_hidden", std::vector<double>{32}},
+      {"actor_lr", 3e-3}, {"critic_lr", 3e-3}, {"batch", int64_t{64}}, {"warmup", int64_t{64}},
+      {"gamma", 0.0}};
+  for (auto& [k, v] : extra) set[k] = v;
+  auto d = std::make_unique<Ddpg>(Context(Defaults(Ddpg::Schema(), set), 3));
+  d->Configure({2, 1, 3});
+  std::mt19937_64 rng(11);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  for (int t = 0; t < 3000; ++t) {
+    Transition tr;
+    tr.observation = {u(rng), u(rng)};
+    tr.action = {u(rng)};
+    tr.reward = -(tr.action[0] + 0.5) * (tr.action[0] + 0.5);
+    tr.next_observation = tr.observation;
+    tr.terminal = true;
+    d->Observe(tr);
+    d->Update();
+    if (after_update) after_update(*d, t);
+  }
+  return d;
+}
+
 TEST(Ddpg, BehaviourCloningFollowsTheReplayAndTheQFilterKeepsOnlyTheBetterActions) {
   auto train = [](double bc, bool filter) {
-    std::map<std::string, ParamValue> set = {
-        {"actor_hidden", std::vector<double>{32}}, {"critic_hidden", std::vector<double>{32}},
-        {"actor_lr", 3e-3}, {"critic_lr", 3e-3}, {"batch", int64_t{64}}, {"warmup", int64_t{64}},
-        {"gamma", 0.0}, {"bc_weight", bc}, {"bc_q_filter", filter}};
-    auto d = std::make_unique<Ddpg>(Context(Defaults(Ddpg::Schema(), set), 3));
-    d->Configure({2, 1, 3});
-    std::mt19937_64 rng(11);
-    std::uniform_real_distribution<double> u(-1.0, 1.0);
-    for (int t = 0; t < 3000; ++t) {
-      Transition tr;
-      tr.observation = {u(rng), u(rng)};
-      tr.action = {u(rng)};
-      tr.reward = -(tr.action[0] + 0.5) * (tr.action[0] + 0.5);
-      tr.next_observation = tr.observation;
-      tr.terminal = true;
-      d->Observe(tr);
-      d->Update();
-    }
+    auto d = TrainOnOneStepTask({{"bc_weight", bc}, {"bc_q_filter", filter}});
     double sum = 0;
     std::vector<double> a;
     for (double x : {-0.8, -0.3, 0.2, 0.7}) {
@@ -250,29 +263,13 @@ TEST(Ddpg, TheAveragedActorLearnsMovesLessBetweenUpdatesAndIsPartOfItsCheckpoint
     double last = 0, travel = 0;  // the action at a fixed state, and its travel over the last 1000 updates
   };
   auto train = [](double rate) {
-    const std::map<std::string, ParamValue> set = {
-        {"actor_hidden", std::vector<double>{32}}, {"critic_hidden", std::vector<double>{32}},
-        {"actor_lr", 3e-3}, {"critic_lr", 3e-3}, {"batch", int64_t{64}}, {"warmup", int64_t{64}},
-        {"gamma", 0.0}, {"act_average_tau", rate}};
     Run r;
-    r.ddpg = std::make_unique<Ddpg>(Context(Defaults(Ddpg::Schema(), set), 3));
-    r.ddpg->Configure({2, 1, 3});
-    std::mt19937_64 rng(11);
-    std::uniform_real_distribution<double> u(-1.0, 1.0);
     std::vector<double> a;
-    for (int t = 0; t < 3000; ++t) {
-      Transition tr;
-      tr.observation = {u(rng), u(rng)};
-      tr.action = {u(rng)};
-      tr.reward = -(tr.action[0] + 0.5) * (tr.action[0] + 0.5);
-      tr.next_observation = tr.observation;
-      tr.terminal = true;
-      r.ddpg->Observe(tr);
-      r.ddpg->Update();
-      r.ddpg->Act({0.3, -0.3}, a);
+    r.ddpg = TrainOnOneStepTask({{"act_average_tau", rate}}, [&](Ddpg& d, int t) {
+      d.Act({0.3, -0.3}, a);
       if (t >= 2000) r.travel += std::abs(a[0] - r.last);
       r.last = a[0];
-    }
+    });
     return r;
   };
   Run learned = train(0.0), averaged = train(0.01), one = train(1.0);

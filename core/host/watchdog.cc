@@ -55,8 +55,9 @@ void Watchdog::Loop() {
     last_ns = now_ns;
     int64_t since = since_ns_.load(std::memory_order_acquire);
     if (since == 0) continue;
-    if (late_ns >= 1000000000 && since_ns_.compare_exchange_strong(since, std::min(since + late_ns, now_ns))) {
-      since = std::min(since + late_ns, now_ns);
+    if (late_ns >= 1000000000) {
+      const int64_t moved = std::min(since + late_ns, now_ns);
+      if (since_ns_.compare_exchange_strong(since, moved)) since = moved;  // else: a new call, `since` reloaded
     }
     const double seconds = (now_ns - since) * 1e-9;
     if (seconds < timeout_s_) continue;

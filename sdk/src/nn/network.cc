@@ -132,11 +132,7 @@ std::vector<Parameter*> Network::Parameters() {
   std::vector<Parameter*> out;
   for (auto& l : layers_) {
     for (Parameter* p : l->Parameters()) {
-      if (p->grad_is_zero) {  // a ZeroGrad with no Backward since: the zeros, for whoever reads them
-        float* g = p->grad.data();
-        parallel::ForRange(threads_, p->grad.size(), [&](int64_t b, int64_t e) { std::fill(g + b, g + e, 0.0f); });
-        p->grad_is_zero = false;
-      }
+      p->MaterializeGrad();  // a ZeroGrad with no Backward since: the zeros, for whoever reads them
       out.push_back(p);
     }
   }

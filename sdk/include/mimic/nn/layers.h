@@ -23,9 +23,8 @@ struct Parameter {
   Matrix grad;
   // Set by Network::ZeroGrad instead of writing zeros over `grad` (8.8 MB a step for the CNN):
   // the next Backward writes the gradient instead of adding to it, and clears the flag. While it
-  // is set, `grad` holds stale values that count as zero: Network::Parameters() writes the zeros
-  // of any parameter still flagged (a step with no Backward), and code that reads `grad` must get
-  // the parameters from it after ZeroGrad, or run Backward first.
+  // is set, `grad` holds stale values that count as zero: code that reads `grad` calls
+  // MaterializeGrad first (Network::Parameters(), Adam, ShardedAdam and GradientSum do).
   bool grad_is_zero = false;
   // For a layer's Backward: true when the gradient must be added to `grad` (false: written);
   // clears grad_is_zero.

@@ -294,7 +294,13 @@ void FakeServoBus::Serve() {
     busy_ = !buffer.empty();
     pollfd pfd{master_, POLLIN, 0};
     const int rc = ::poll(&pfd, 1, 5);
-    if (rc <= 0) continue;
+    if (rc <= 0) {
+      // A servo moves whether or not a packet comes: one left short of its goal by the time
+      // the last packet arrived gets there on its own, as a real one does.
+      std::lock_guard<std::mutex> lock(mutex_);
+      Advance();
+      continue;
+    }
     busy_ = true;
     uint8_t buf[512];
     const ssize_t n = ::read(master_, buf, sizeof buf);

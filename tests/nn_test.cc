@@ -387,6 +387,54 @@ TEST(Network, ZeroGradThenBackwardWritesAndASecondBackwardAdds) {
   for (Parameter* p : net.Parameters()) EXPECT_EQ(p->grad.cwiseAbs().maxCoeff(), 0.0f) << p->name;
 }
 
+// BackwardInput: the input gradient of Backward(g, true), bit for bit, and no parameter's
+// gradient or zero flag changed, whatever state each was in (stale values flagged as zero, a
+// gradient held): fused convolutions (their gradients computed, then put back), a Linear large
+// enough for oneDNN's sgemm and a small one on Eigen (their products skipped), Tanh.
+TEST(Network, BackwardInputGivesTheInputGradientAndLeavesTheParametersAlone) {
+  Network net;
+  BuildFusable(net);
+  net.Add<ReLU>();
+  net.Add<Linear>(20, 300);  // 16 x 20 x 300 multiply-adds: oneDNN's sgemm
+  net.Add<Tanh>();
+  net.Add<Linear>(300, 6);   // 16 x 300 x 6: Eigen
+  net.Add<ReLU>();
+  net.Add<Linear>(6, 3);
+  net.Build({3, 16, 16});
+  net.Initialize(21);
+  const Tensor x = RandomInput(16, {3, 16, 16}, 22);
+  std::mt19937_64 rng(23);
+  Tensor g;
+  g.Resize(x.n, net.output_shape());
+  Randomize(g.m, rng);
+  net.Forward(x);
+  net.ZeroGrad();
+  const Matrix full = net.Backward(g, true)->m;  // writes every gradient
+  std::vector<Matrix> grads;
+  auto params = net.Parameters();
+  for (size_t k = 0; k < params.size(); ++k) {
+    // Every other layer's weight and bias (flagged together): stale values flagged as zero stay so.
+    if (k / 2 % 2 == 1) params[k]->grad_is_zero = true;
+    grads.push_back(params[k]->grad);
+  }
+  net.Forward(x);
+  const Matrix input = net.BackwardInput(g).m;
+  EXPECT_EQ(input, full);
+  EXPECT_GT(input.cwiseAbs().maxCoeff(), 0.0f);
+  for (size_t k = 0; k < params.size(); ++k) {
+    EXPECT_EQ(params[k]->grad_is_zero, k / 2 % 2 == 1) << params[k]->name << " " << k;
+    EXPECT_EQ(params[k]->grad, grads[k]) << params[k]->name << " " << k;
+  }
+  // After it, a Backward still writes where flagged and adds elsewhere.
+  net.Backward(g);
+  for (size_t k = 0; k < params.size(); ++k) {
+    const Matrix expected = k / 2 % 2 == 1 ? grads[k] : Matrix(2.0f * grads[k]);
+    const float scale = std::max(1e-6f, grads[k].cwiseAbs().maxCoeff());
+    EXPECT_LE((params[k]->grad - expected).cwiseAbs().maxCoeff(), 1e-5f * scale) << params[k]->name << " " << k;
+  }
+  EXPECT_THROW(Network().BackwardInput(g), Error);
+}
+
 // An optimiser holds the parameters it was given once: a step after ZeroGrad with no Backward
 // (imitation_cnn's rank with no frames in a batch) must see zeros, not the last step's gradients.
 TEST(Adam, AStepAfterZeroGradWithoutBackwardSeesZeroGradients) {
@@ -1250,6 +1298,10 @@ void DispatchProbe(std::string* path, std::vector<float>* fp32, std::vector<floa
   Randomize(g.m, rng);
   net.ZeroGrad();
   append(net.Backward(g, true)->m);
+  for (Parameter* p : net.Parameters()) append(p->grad);
+  // The input gradient alone (Network::BackwardInput), the parameters' gradients left as they are.
+  net.Forward(x);
+  append(net.BackwardInput(g).m);
   for (Parameter* p : net.Parameters()) append(p->grad);
   // The fused convolutions (ReLU, pool) at a batch oneDNN blocks, and a second Backward adding.
   {

@@ -250,9 +250,11 @@ UpdateStats Ddpg::Update() {
     q_scale = float(1.0 / std::max(1e-6, double(q_mu_.array().abs().mean())));
   }
   grad_t_.m.setConstant(-q_scale / float(n));
-  const nn::Tensor* dq_dinput = critic_->Backward(grad_t_, true);
+  // Only d Q / d action: the critic's own gradients (FitCritic's, already stepped) are neither
+  // needed nor touched.
+  const nn::Tensor& dq_dinput = critic_->BackwardInput(grad_t_);
   grad_t_.Resize(n, actor_->output_shape());
-  grad_t_.m = dq_dinput->m.rightCols(as);
+  grad_t_.m = dq_dinput.m.rightCols(as);
   if (clone) {
     // d/dmu of bc_weight / n * sum_k |scale * mu_k - a_k|^2, on the rows the filter passes.
     const float g = float(2.0 * bc_weight_ / n);

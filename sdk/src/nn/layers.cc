@@ -490,11 +490,14 @@ void Linear::Backward(const Tensor& in, const Tensor& out, const Tensor& grad_ou
   } else {
     bias_.grad = grad_out.m.colwise().sum();
   }
-  if (grad_in == nullptr) return;
+  if (grad_in != nullptr) BackwardInput(in, grad_out, grad_in);
+}
+
+void Linear::BackwardInput(const Tensor& in, const Tensor& grad_out, Tensor* grad_in) {
   grad_in->Resize(in.n, in.shape);
-  if (dnnl) {
+  if (dnnl_backend::Enabled() && !SmallProduct(in.n, in_, out_)) {
     dnnl_backend::Sgemm('T', 'N', in_, in.n, out_, 1.0f, weight_.value.data(), in_, grad_out.m.data(), in.n, 0.0f,
-                        grad_in->m.data(), in.n, threads);
+                        grad_in->m.data(), in.n, ThreadsFor(in.n));
   } else {
     grad_in->m.noalias() = grad_out.m * weight_.value.transpose();
   }

@@ -1,5 +1,8 @@
 #include "mimic/nn/network.h"
 
+#include <optional>
+#include <utility>
+
 #include "mimic/error.h"
 #include "mimic/nn/blob_file.h"
 #include "parallel.h"
@@ -80,6 +83,34 @@ const Tensor& Network::Forward(const Tensor& input) {
 }
 
 const Tensor* Network::Backward(const Tensor& grad_output, bool input_gradient) {
+  return BackwardPass(grad_output, input_gradient, true);
+}
+
+const Tensor& Network::BackwardInput(const Tensor& grad_output) { return *BackwardPass(grad_output, true, false); }
+
+namespace {
+// A layer's parameters' gradients (and zero flags) kept over a Backward that must not change them.
+class KeepGradients {
+ public:
+  explicit KeepGradients(std::vector<Parameter*> params) : params_(std::move(params)) {
+    for (Parameter* p : params_) kept_.emplace_back(p->grad, p->grad_is_zero);
+  }
+  ~KeepGradients() {
+    for (size_t k = 0; k < params_.size(); ++k) {
+      params_[k]->grad.swap(kept_[k].first);
+      params_[k]->grad_is_zero = kept_[k].second;
+    }
+  }
+  KeepGradients(const KeepGradients&) = delete;
+  KeepGradients& operator=(const KeepGradients&) = delete;
+
+ private:
+  std::vector<Parameter*> params_;
+  std::vector<std::pair<Matrix, bool>> kept_;
+};
+}  // namespace
+
+const Tensor* Network::BackwardPass(const Tensor& grad_output, bool input_gradient, bool parameter_gradients) {
   if (last_input_ == nullptr) throw Error("Network::Backward before Forward");
   const Tensor* g = &grad_output;
   Conv2d* grad_from = nullptr;  // a fused run that left this one's output gradient in its layout
@@ -95,10 +126,18 @@ const Tensor* Network::Backward(const Tensor& grad_output, bool input_gradient) 
       Conv2d* to = handed_[first] && first >= 3 && fused_[first - 3] == 3 ? static_cast<Conv2d*>(layers_[first - 3].get())
                                                                           : nullptr;
       auto& conv = static_cast<Conv2d&>(*layers_[first]);
+      std::optional<KeepGradients> keep;
+      if (!parameter_gradients) keep.emplace(conv.Parameters());
       const bool left = conv.BackwardFused(in, *g, grad_in, fused_[first] == 3, grad_from, to);
       grad_from = left ? &conv : nullptr;
       i = first;
+    } else if (parameter_gradients) {
+      layers_[i]->Backward(in, activations_[i], *g, grad_in);
+    } else if (auto* linear = dynamic_cast<Linear*>(layers_[i].get())) {
+      if (grad_in == nullptr) break;  // nothing below needs a gradient
+      linear->BackwardInput(in, *g, grad_in);
     } else {
+      KeepGradients keep(layers_[i]->Parameters());
       layers_[i]->Backward(in, activations_[i], *g, grad_in);
     }
     g = grad_in;

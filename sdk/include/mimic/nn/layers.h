@@ -154,6 +154,9 @@ class Linear : public Layer {
   void Backward(const Tensor& in, const Tensor& out, const Tensor& grad_out, Tensor* grad_in) override;
   std::vector<Parameter*> Parameters() override { return {&weight_, &bias_}; }
   void Initialize(std::mt19937_64& rng) override;
+  // Backward's input gradient alone (grad_in = grad_out * W^T): no parameter's gradient is
+  // computed or touched (Network::BackwardInput).
+  void BackwardInput(const Tensor& in, const Tensor& grad_out, Tensor* grad_in);
   // Scales the initial weights (e.g. 1e-3 for DDPG's last layers, as Lillicrap et al.).
   void ScaleInit(float scale) { init_scale_ = scale; }
   int in_features() const { return in_; }

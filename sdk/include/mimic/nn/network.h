@@ -35,6 +35,15 @@ class Network {
   // every parameter's gradient. With `input_gradient`, also returns d loss / d input (valid
   // until the next Backward): what DDPG's actor update needs from the critic.
   const Tensor* Backward(const Tensor& grad_output, bool input_gradient = false);
+  // Back-propagates d loss / d output to d loss / d input (returned; valid until the next
+  // Backward) without any parameter's gradient: every Parameter's `grad` and `grad_is_zero` stay
+  // as they were. For a network whose input gradient is wanted and whose weights are not being
+  // trained by this loss (DDPG's actor update through the critic; an adversarial input; a
+  // saliency map): Linear skips its weight and bias products (a third of its backward's work),
+  // and a layer with no such path (Conv2d, a plugin's own layer) computes them into its
+  // parameters' gradients, which are then put back as they were (the same input gradient, no
+  // time saved). The input gradient is bit for bit Backward(grad_output, true)'s.
+  const Tensor& BackwardInput(const Tensor& grad_output);
   // Gradients count as zero again: flagged, not written (Parameter::grad_is_zero); the next
   // Backward writes them, a later one adds.
   void ZeroGrad();
@@ -78,6 +87,7 @@ class Network {
   std::vector<std::unique_ptr<Layer>> layers_;
   std::vector<Shape> shapes_;  // input shape of each layer, then the output shape
   Shape input_shape_, output_shape_;
+  const Tensor* BackwardPass(const Tensor& grad_output, bool input_gradient, bool parameter_gradients);
   std::vector<Tensor> activations_;  // activations_[i] = output of layer i
   std::vector<Tensor> grads_;        // gradients w.r.t. activations
   std::vector<int> fusable_;         // per layer: a run of this many layers Conv2d can fuse, or 0

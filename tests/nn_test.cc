@@ -342,6 +342,58 @@ void CheckFusedMatchesLayerByLayer(Precision precision, int first_channels = 16,
 
 TEST(Fusion, ConvolutionReluPoolMatchesTheLayersOneByOne) { CheckFusedMatchesLayerByLayer(Precision::kFp32); }
 
+// A Linear and its ReLU run as one (Linear::ForwardRelu: the bias and the ReLU in one pass, the
+// backward masking by the output): bit for bit the layers one by one, on oneDNN's sgemm (batch
+// 64) and on Eigen's small products (batch 2), with a ReLU between two fused pairs' products and
+// one as the last layer.
+TEST(Fusion, LinearReluIsBitForBitTheLayersOneByOne) {
+  for (const int n : {64, 2}) {
+    Network net;
+    net.Add<Linear>(40, 300);
+    net.Add<ReLU>();
+    net.Add<Linear>(300, 200);
+    net.Add<ReLU>();
+    net.Add<Linear>(200, 5);
+    net.Add<ReLU>();
+    net.Build({40, 1, 1});
+    net.Initialize(31);
+    std::mt19937_64 rng(33);
+    for (Parameter* p : net.Parameters()) {
+      if (p->name == "bias") Randomize(p->value, rng, 0.5f);  // He initialises them to zero
+    }
+    const Tensor x = RandomInput(n, {40, 1, 1}, 32);
+    Tensor g;
+    g.Resize(x.n, net.output_shape());
+    Randomize(g.m, rng);
+    net.ZeroGrad();
+    const Matrix out = net.Forward(x).m;
+    const Matrix grad_in = net.Backward(g, true)->m;
+    std::vector<Matrix> grads;
+    for (Parameter* p : net.Parameters()) grads.push_back(p->grad);
+
+    std::vector<Tensor> acts(net.layer_count()), layer_grads(net.layer_count());
+    const Tensor* in = &x;
+    for (size_t i = 0; i < net.layer_count(); ++i) {
+      net.layer(i).Forward(*in, acts[i]);
+      in = &acts[i];
+    }
+    for (Parameter* p : net.Parameters()) p->grad.setZero();
+    const Tensor* go = &g;
+    Tensor one_by_one_grad_in;
+    for (size_t i = net.layer_count(); i-- > 0;) {
+      Tensor* gi = i == 0 ? &one_by_one_grad_in : &layer_grads[i - 1];
+      net.layer(i).Backward(i == 0 ? x : acts[i - 1], acts[i], *go, gi);
+      go = gi;
+    }
+    EXPECT_EQ(out, acts.back().m) << n;
+    EXPECT_GT(out.cwiseAbs().maxCoeff(), 0.0f);
+    EXPECT_EQ(out.minCoeff(), 0.0f) << "the last ReLU cut";
+    EXPECT_EQ(grad_in, one_by_one_grad_in.m) << n;
+    const auto params = net.Parameters();
+    for (size_t k = 0; k < params.size(); ++k) EXPECT_EQ(grads[k], params[k]->grad) << params[k]->name << " " << k << " " << n;
+  }
+}
+
 TEST(Fusion, Bf16ConvolutionReluPoolMatchesTheLayersOneByOne) {
   if (!Bf16Available()) GTEST_SKIP() << "this CPU has no AVX512_BF16";
   CheckFusedMatchesLayerByLayer(Precision::kBf16);

@@ -472,6 +472,25 @@ void Linear::Forward(const Tensor& in, Tensor& out) {
   out.m.rowwise() += bias_.value.row(0);
 }
 
+void Linear::ForwardRelu(const Tensor& in, Tensor& out, int relu_threads) {
+  out.Resize(in.n, OutputShape(in.shape));
+  if (dnnl_backend::Enabled() && !SmallProduct(in.n, in_, out_)) {
+    dnnl_backend::Sgemm('N', 'N', out_, in.n, in_, 1.0f, weight_.value.data(), in_, in.m.data(), in.n, 0.0f,
+                        out.m.data(), in.n, ThreadsFor(in.n));
+  } else {
+    out.m.noalias() = in.m * weight_.value;
+  }
+  // Column by column: (x + b) then max(., 0), the same two roundings as the bias add and ReLU::Forward.
+  const Eigen::Index rows = out.m.rows();
+  parallel::ForRange(relu_threads, out.m.size(), [&](int64_t b, int64_t e) {
+    for (int64_t c = b / rows; c * rows < e; ++c) {
+      const int64_t lo = std::max<int64_t>(b, c * rows), hi = std::min<int64_t>(e, (c + 1) * rows);
+      auto col = Eigen::Map<Eigen::ArrayXf>(out.m.data() + lo, hi - lo);
+      col = (col + bias_.value(0, Eigen::Index(c))).max(0.0f);
+    }
+  });
+}
+
 void Linear::Backward(const Tensor& in, const Tensor& out, const Tensor& grad_out, Tensor* grad_in) {
   const bool dnnl = dnnl_backend::Enabled() && !SmallProduct(in.n, in_, out_);
   const int threads = ThreadsFor(in.n);

@@ -32,6 +32,12 @@ void Network::Build(const Shape& input) {
     const auto* pool = i + 2 < layers_.size() ? dynamic_cast<MaxPool2d*>(layers_[i + 2].get()) : nullptr;
     fusable_[i] = pool != nullptr && pool->window() == 2 ? 3 : 2;
   }
+  // A Linear and its ReLU (Linear::ForwardRelu): marked kLinearRelu, run whenever it is met.
+  for (size_t i = 0; i + 1 < layers_.size(); ++i) {
+    if (dynamic_cast<Linear*>(layers_[i].get()) != nullptr && dynamic_cast<ReLU*>(layers_[i + 1].get()) != nullptr) {
+      fusable_[i] = kLinearRelu;
+    }
+  }
   built_ = true;
 }
 
@@ -73,6 +79,13 @@ const Tensor& Network::Forward(const Tensor& input) {
     if (deferred != nullptr) {
       deferred->FinishFusedOutput(activations_[i - 1]);
       deferred = nullptr;
+    }
+    if (fusable_[i] == kLinearRelu) {
+      // The ReLU's output only: activations_[i] (the product) stays empty.
+      static_cast<Linear&>(*layers_[i]).ForwardRelu(*x, activations_[i + 1], threads_);
+      fused_[i] = kLinearRelu;
+      x = &activations_[++i];
+      continue;
     }
     layers_[i]->Forward(*x, activations_[i]);
     x = &activations_[i];
@@ -119,7 +132,8 @@ const Tensor* Network::BackwardPass(const Tensor& grad_output, bool input_gradie
     for (size_t k = 1; k < 3 && k <= i; ++k) {
       if (fused_[i - k] == int(k) + 1) first = i - k;
     }
-    const Tensor& in = first == 0 ? *last_input_ : activations_[first - 1];
+    // The ReLU of a fused Linear, ReLU pair masks by its output (> 0 exactly where its input is).
+    const Tensor& in = first == 0 ? *last_input_ : fused_[first - 1] == kLinearRelu ? activations_[first] : activations_[first - 1];
     Tensor* grad_in = first == 0 ? (input_gradient ? &input_grad_ : nullptr) : &grads_[first - 1];
     if (first != i) {
       // The run before, when this one took its output: handed the input gradient the same way.

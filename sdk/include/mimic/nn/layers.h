@@ -154,6 +154,10 @@ class Linear : public Layer {
   void Backward(const Tensor& in, const Tensor& out, const Tensor& grad_out, Tensor* grad_in) override;
   std::vector<Parameter*> Parameters() override { return {&weight_, &bias_}; }
   void Initialize(std::mt19937_64& rng) override;
+  // Forward followed by the ReLU after it, the bias and the ReLU in one pass over the product
+  // (out = max(in * W + b, 0), the same values as the two layers): what Network runs for a
+  // Linear, ReLU pair. The pre-activation is not kept: the ReLU's backward masks by `out`.
+  void ForwardRelu(const Tensor& in, Tensor& out, int relu_threads);
   // Backward's input gradient alone (grad_in = grad_out * W^T): no parameter's gradient is
   // computed or touched (Network::BackwardInput).
   void BackwardInput(const Tensor& in, const Tensor& grad_out, Tensor* grad_in);

@@ -90,7 +90,8 @@ class Network {
   const Tensor* BackwardPass(const Tensor& grad_output, bool input_gradient, bool parameter_gradients);
   std::vector<Tensor> activations_;  // activations_[i] = output of layer i
   std::vector<Tensor> grads_;        // gradients w.r.t. activations
-  std::vector<int> fusable_;         // per layer: a run of this many layers Conv2d can fuse, or 0
+  static constexpr int kLinearRelu = -2;  // in fusable_ and fused_: a Linear and the ReLU after it
+  std::vector<int> fusable_;         // per layer: a run of this many layers Conv2d can fuse, kLinearRelu, or 0
   std::vector<int> fused_;           // the same, for the runs the last Forward fused
   std::vector<char> handed_;         // per layer: a fused run that took its input in the kernels' layout
   Tensor input_grad_;

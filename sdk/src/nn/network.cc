@@ -145,6 +145,11 @@ const Tensor* Network::BackwardPass(const Tensor& grad_output, bool input_gradie
       const bool left = conv.BackwardFused(in, *g, grad_in, fused_[first] == 3, grad_from, to);
       grad_from = left ? &conv : nullptr;
       i = first;
+    } else if (i > 0 && fused_[i - 1] == kLinearRelu && g == &grads_[i]) {
+      // A fused pair's ReLU masks the gradient the layer after it wrote, in place (elementwise:
+      // the same values), and the Linear reads it there.
+      layers_[i]->Backward(in, activations_[i], grads_[i], &grads_[i]);
+      continue;
     } else if (parameter_gradients) {
       layers_[i]->Backward(in, activations_[i], *g, grad_in);
     } else if (auto* linear = dynamic_cast<Linear*>(layers_[i].get())) {

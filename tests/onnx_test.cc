@@ -4,11 +4,13 @@
 #include <gtest/gtest.h>
 #include <mimic/files.h>
 #include <mimic/nn/bf16.h>
+#include <mimic/nn/kernels.h>
 #include <mimic/nn/network.h>
 #include <mimic/nn/onnx.h>
 
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <opencv2/imgproc.hpp>
 #include <random>
 
@@ -107,6 +109,25 @@ TEST_F(OnnxTest, ImitationCnnInBf16GivesTheCellsOfFp32) {
   }
   EXPECT_LT(worst, 0.02);
   EXPECT_GT(spread, 0.2) << "the outputs compared are nearly uniform: the comparison would prove little";
+}
+
+// `training: auto` trains in bf16 where the kernels run on AMX tiles and in fp32 elsewhere: the
+// same weights, bit for bit, as the one it stands for (and bf16's differ from fp32's).
+TEST_F(OnnxTest, ImitationCnnTrainingAutoIsBf16OnAmxAndFp32Elsewhere) {
+  const bool amx = nn::ActiveKernels() == nn::Kernels::kAmx;
+  std::map<std::string, std::string> weights;
+  for (const std::string training : {"fp32", "auto", "bf16"}) {
+    if (!amx && training == "bf16") continue;  // no AMX: bf16 may not even run here
+    // One name for all three: the same component seed, so the same initial weights.
+    Build("  cnn: {interface: estimator, plugin: imitation_cnn, params: {input: 32, threads: 1, training: " + training + "}}\n");
+    auto& t = dynamic_cast<TrainableEstimator&>(Estimator("cnn"));
+    std::mt19937_64 rng(5);
+    TrainOnSquares(t, rng, 6);
+    t.SaveWeights(dir_ / (training + ".bin"));
+    weights[training] = ReadFile(dir_ / (training + ".bin"));
+  }
+  EXPECT_TRUE(weights["auto"] == weights[amx ? "bf16" : "fp32"]) << "auto trained as " << (amx ? "bf16" : "fp32") << " would";
+  if (amx) EXPECT_FALSE(weights["bf16"] == weights["fp32"]) << "bf16 should round";
 }
 
 // A heat-map model (one 1x1 convolution that scores red) through the heatmap adapter: the

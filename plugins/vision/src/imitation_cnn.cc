@@ -12,6 +12,7 @@
 #include <thread>
 
 #include <mimic/nn/blob_file.h>
+#include <mimic/nn/kernels.h>
 #include <mimic/nn/onnx.h>
 #include <opencv2/imgproc.hpp>
 
@@ -52,8 +53,9 @@ ParamSchema ImitationCnn::Schema() {
       .Choices({"fp32", "bf16"});
   s.String("training", "fp32",
            "arithmetic of the convolutions in training: fp32, or bf16 (operands rounded to bf16, sums and "
-           "gradients in fp32: on AMX tiles ~1.5x faster a step; needs AVX512_BF16 or AMX)")
-      .Choices({"fp32", "bf16"});
+           "gradients in fp32: on AMX tiles ~1.7x faster a step; needs AVX512_BF16 or AMX), or auto (bf16 where "
+           "the kernels run on AMX tiles, fp32 elsewhere: without AMX bf16 is slower than fp32)")
+      .Choices({"fp32", "bf16", "auto"});
   s.Path("weights", "weights to load at start (from train_estimator); empty: untrained").Optional();
   return s;
 }
@@ -197,7 +199,8 @@ ImitationCnn::ImitationCnn(const ComponentContext& ctx) : job_(&ctx.collective()
   net_->SetThreads(threads > 0 ? threads : DefaultThreads(*job_));
   if (average_) average_->SetThreads(net_->threads());
   memory_ = EstimateTrainingMemory(p, 1, net_->threads());
-  if (p.GetString("training") == "bf16") {
+  const std::string training = p.GetString("training");
+  if (training == "bf16" || (training == "auto" && nn::ActiveKernels() == nn::Kernels::kAmx)) {
     try {
       net_->SetPrecision(nn::Precision::kBf16);
     } catch (const Error& e) {

@@ -53,7 +53,7 @@ ParamSchema ImitationCnn::Schema() {
       .Choices({"fp32", "bf16"});
   s.String("training", "fp32",
            "arithmetic of the convolutions in training: fp32, or bf16 (operands rounded to bf16, sums and "
-           "gradients in fp32: on AMX tiles ~1.7x faster a step; needs AVX512_BF16 or AMX), or auto (bf16 where "
+           "gradients in fp32: on AMX tiles 1.4-1.75x faster a step; needs AVX512_BF16 or AMX), or auto (bf16 where "
            "the kernels run on AMX tiles, fp32 elsewhere: without AMX bf16 is slower than fp32)")
       .Choices({"fp32", "bf16", "auto"});
   s.Path("weights", "weights to load at start (from train_estimator); empty: untrained").Optional();

@@ -133,8 +133,9 @@ void BM_CnnTrainStepAveraged(benchmark::State& state) { CnnTrainSteps(state, tru
 void BM_CnnTrainStepBf16(benchmark::State& state) { CnnTrainSteps(state, false, Precision::kBf16); }
 // Steady state: the first steps of a new network touch ~100 MB of fresh activations (page
 // faults, ~30% of a 0.5 s measurement here), which training pays once.
-// Args: batch, threads (every layer shares the batch, and Adam its pass over the weights).
-BENCHMARK(BM_CnnTrainStep)->Args({32, 1})->Args({32, 2})->ArgNames({"batch", "threads"})->Unit(benchmark::kMillisecond);
+// Args: batch, threads (every layer shares the batch, and Adam its pass over the weights). Batch
+// 16 on one thread is a rank's share of the global batch of 32 under mpirun -np 2 (issue 22).
+BENCHMARK(BM_CnnTrainStep)->Args({32, 1})->Args({16, 1})->Args({32, 2})->ArgNames({"batch", "threads"})->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_CnnTrainStepBf16)->Args({32, 1})->Args({32, 2})->ArgNames({"batch", "threads"})->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_CnnTrainStepAveraged)->Args({32, 1})->ArgNames({"batch", "threads"})->MinWarmUpTime(1)->MinTime(3)->Unit(benchmark::kMillisecond)->Repetitions(3)->ReportAggregatesOnly(true);
 

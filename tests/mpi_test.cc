@@ -31,6 +31,7 @@ namespace {
 
 namespace fs = std::filesystem;
 using ::testing::HasSubstr;
+using ::testing::Not;
 
 std::string Mpirun(int ranks) {
   // Under AddressSanitizer (scripts/test's ASAN_OPTIONS) the ranks unwind whole stacks at each
@@ -150,17 +151,25 @@ TEST_F(MpiTest, TwoRanksTrainTheEstimatorAsOneAndTheSameSeedGivesTheSameFigures)
   EXPECT_THAT(ReadAll(dir_ / "two" / "log.rank1.txt"), HasSubstr("rank 1 of 2"));
 }
 
-// The CNN's fully connected weights (65,536 here, as many as the host's ring allreduce takes on:
-// core/host/job.cc) summed round the ring of three ranks: chunks of 21,846 and 21,844 numbers,
-// each rank's shard of a batch of 8 two or three frames. Past step 100 the ranks compare their
-// weights (the job fails if they differ), and the sums are the one rank's: the same training loss
-// epoch by epoch up to the order of the additions.
-TEST_F(MpiTest, ThreeRanksSumALargeLayerRoundTheRingAsOneRankDoes) {
+// The CNN's fully connected weights (65,536 here, as many as the host's large-sum path takes on:
+// core/host/job.cc) summed over three ranks: shards of 21,846 and 21,844 numbers, each rank's
+// shard of a batch of 8 two or three frames. The ranks of one machine sum through MPI shared
+// memory; with MIMIC_MPI_SHARED_MEMORY=0 round the ring (what ranks on several machines do).
+// Past step 100 the ranks compare their weights (the job fails if they differ), the sums are the
+// one rank's (the same training loss epoch by epoch up to the order of the additions), and the
+// two paths add in the same order: the same figures, bit for bit.
+TEST_F(MpiTest, ThreeRanksSumALargeLayerThroughSharedMemoryAndRoundTheRingAsOneRankDoes) {
   const fs::path pipeline = Write("ring.yaml", EstimatorPipeline(4, 300, "grid: 3, input: 32, channels: [4, 8, 16], hidden: 64", 8));
   const Result one = Run(1, pipeline, dir_ / "one");
   ASSERT_EQ(one.status, 0) << one.output;
   const Result three = Run(3, pipeline, dir_ / "three");
   ASSERT_EQ(three.status, 0) << three.output;
+  const Result ring = Shell("MIMIC_MPI_SHARED_MEMORY=0 " + Mpirun(3) + MIMIC_EXE " run " + pipeline.string() + " --run-dir " +
+                            (dir_ / "ring").string() + " 2>&1");
+  ASSERT_EQ(ring.status, 0) << ring.output;
+  const std::string shared = "large sums go through shared memory";
+  EXPECT_THAT(ReadAll(dir_ / "three/log.txt"), HasSubstr(shared));
+  EXPECT_THAT(ReadAll(dir_ / "ring/log.txt"), Not(HasSubstr(shared)));
   const auto losses = [](const fs::path& csv) {
     std::vector<double> out;
     std::stringstream in(ReadAll(csv));
@@ -169,12 +178,14 @@ TEST_F(MpiTest, ThreeRanksSumALargeLayerRoundTheRingAsOneRankDoes) {
     while (std::getline(in, line)) out.push_back(std::stod(line.substr(line.find(',') + 1)));
     return out;
   };
-  const std::vector<double> l1 = losses(dir_ / "one/02_train_estimator/metrics.csv");
-  const std::vector<double> l3 = losses(dir_ / "three/02_train_estimator/metrics.csv");
+  const fs::path csv = "02_train_estimator/metrics.csv";
+  const std::vector<double> l1 = losses(dir_ / "one" / csv);
+  const std::vector<double> l3 = losses(dir_ / "three" / csv);
   ASSERT_EQ(l1.size(), 4u);
   ASSERT_EQ(l3.size(), 4u);
   EXPECT_GT(l1[0], l1[3]) << "one rank did not learn";
   for (size_t e = 0; e < 2; ++e) EXPECT_NEAR(l3[e], l1[e], 0.01 * l1[e]) << "epoch " << e + 1;
+  EXPECT_EQ(Figures(dir_ / "three" / csv), Figures(dir_ / "ring" / csv));
   EXPECT_EQ(Summary(dir_ / "three").at("ranks"), 3);
 }
 

@@ -2,12 +2,15 @@
 
 #include <algorithm>
 #include <climits>
+#include <cstdint>
 #include <cstdlib>
+#include <cstring>
 #include <ctime>
+#include <string>
 #include <thread>
+#include <vector>
 
 #include <sched.h>
-#include <vector>
 
 #include <mimic/error.h>
 #include <mimic/stop.h>
@@ -48,6 +51,12 @@ constexpr size_t kRingMin = size_t(1) << 16;
 // How long a wait polls without sleeping (Wait), unless the machine has more ranks than cores.
 constexpr double kSpinSeconds = 0.002;
 
+// MIMIC_MPI_SHARED_MEMORY=0: the ring's messages even when every rank is on this machine.
+bool SharedMemoryAllowed() {
+  const char* v = std::getenv("MIMIC_MPI_SHARED_MEMORY");
+  return !v || std::string(v) != "0";
+}
+
 class MpiJob final : public Job {
  public:
   MpiJob() {
@@ -61,7 +70,14 @@ class MpiJob final : public Job {
     MPI_Comm local;
     MPI_Comm_split_type(MPI_COMM_WORLD, MPI_COMM_TYPE_SHARED, rank_, MPI_INFO_NULL, &local);
     MPI_Comm_size(local, &local_size_);
-    MPI_Comm_free(&local);
+    // Every rank on this machine: the large sums' two halves through MPI-3 shared memory (Shm*,
+    // below) instead of the ring's messages; across machines the ring.
+    if (size_ > 1 && local_size_ == size_ && SharedMemoryAllowed()) {
+      node_ = local;
+      MPI_Comm_set_errhandler(node_, MPI_ERRORS_RETURN);
+    } else {
+      MPI_Comm_free(&local);
+    }
     // More ranks than cores here (mpirun --oversubscribe): a spinning rank would hold the core
     // of one that has work to do.
     if (local_size_ > int(std::max(1u, std::thread::hardware_concurrency()))) spin_seconds_ = 0;
@@ -78,6 +94,11 @@ class MpiJob final : public Job {
   int local_size() const override { return local_size_; }
 
   void AllreduceSum(float* data, size_t n) const override {
+    if (n >= kRingMin && ShmTakes(n)) {
+      ShmReduceScatter(data, n);
+      ShmAllGather(data, n);
+      return;
+    }
     if (n >= kRingMin && RingTakes(n)) {
       RingReduceScatter(data, n);
       RingAllGather(data, n);
@@ -103,11 +124,13 @@ class MpiJob final : public Job {
            [&](size_t at, int count, MPI_Request* r) { return MPI_Ibcast(p + at, count, MPI_BYTE, root, MPI_COMM_WORLD, r); });
   }
   void ReduceScatterSum(float* data, size_t n) const override {
-    if (RingTakes(n)) RingReduceScatter(data, n);
+    if (ShmTakes(n)) ShmReduceScatter(data, n);
+    else if (RingTakes(n)) RingReduceScatter(data, n);
     else AllreduceSum(data, n);
   }
   void AllGather(float* data, size_t n) const override {
-    if (RingTakes(n)) RingAllGather(data, n);
+    if (ShmTakes(n)) ShmAllGather(data, n);
+    else if (RingTakes(n)) RingAllGather(data, n);
     else Collective::AllGather(data, n);
   }
   void Barrier() const override {
@@ -124,6 +147,8 @@ class MpiJob final : public Job {
         MPI_Cancel(&failure_request_);
         MPI_Request_free(&failure_request_);
       }
+      FreeWindow();
+      if (node_ != MPI_COMM_NULL) MPI_Comm_free(&node_);
       MPI_Comm_free(&ring_);
       MPI_Finalize();
       return;
@@ -192,6 +217,105 @@ class MpiJob final : public Job {
       Wait(r, 2, what);
     }
   }
+
+  // The two halves of a large sum through MPI-3 shared memory, when every rank of the job is on
+  // this machine (OpenMPI's vader/sm moves a large message with a kernel single copy,
+  // process_vm_readv, which pins the pages of the other process on every call: the ring's two
+  // copies of the CNN's gradients and weights cost a rank 2.6 ms of a ~33 ms step in perf, a
+  // third of it pinning; docs/RESULTS.md, issue 22, session 12). One window (MPI_Win_allocate_
+  // shared) holds a slot of the buffer's size for every rank, twice (consecutive calls alternate:
+  // a rank writes a slot only after every rank has passed the barrier that followed the last
+  // reads of it). Reduce-scatter: each rank writes the others' shards of its data into its slot,
+  // a barrier, then each adds the other ranks' copies of its shard straight from their slots.
+  // All-gather: each rank writes its shard into its slot, a barrier, then copies the others'.
+  // The additions are the ring's, in the ring's order (chunk c: rank c + 1's, then c + 2's, ...,
+  // then rank c's own), and the all-gather copies: the same bits as the ring, on every rank.
+  bool ShmTakes(size_t n) const { return node_ != MPI_COMM_NULL && n > 0; }
+  // The slot of `rank` in the half of the window this call uses.
+  float* ShmSlot(int rank) const { return shm_base_[size_t(rank)] + (shm_calls_ % 2) * shm_capacity_; }
+  void ShmReserve(size_t n) const {
+    if (n <= shm_capacity_) return;
+    // Collective: every rank makes the same calls with the same sizes (collective.h), so every
+    // rank grows the window at the same call. Blocking, once per size (the first step).
+    FreeWindow();
+    void* base = nullptr;
+    const MPI_Aint bytes = MPI_Aint(2 * n * sizeof(float));
+    Check(MPI_Win_allocate_shared(bytes, int(sizeof(float)), MPI_INFO_NULL, node_, &base, &window_), "MPI_Win_allocate_shared");
+    shm_base_.assign(size_t(size_), nullptr);
+    for (int r = 0; r < size_; ++r) {
+      MPI_Aint size = 0;
+      int unit = 0;
+      void* p = nullptr;
+      Check(MPI_Win_shared_query(window_, r, &size, &unit, &p), "MPI_Win_shared_query");
+      shm_base_[size_t(r)] = static_cast<float*>(p);
+    }
+    Check(MPI_Win_lock_all(MPI_MODE_NOCHECK, window_), "MPI_Win_lock_all");
+    if (!shm_logged_ && rank_ == 0) {
+      spdlog::info("MPI: the {} ranks are on this machine: large sums go through shared memory (MIMIC_MPI_SHARED_MEMORY=0: "
+                   "round the ring)", size_);
+    }
+    shm_capacity_ = n;
+    shm_logged_ = true;
+  }
+  // Every rank's writes to its slot seen by every rank (the unified memory model's
+  // sync - barrier - sync).
+  void ShmBarrier(const std::string& what) const {
+    MPI_Win_sync(window_);
+    MPI_Request r;
+    Check(MPI_Ibarrier(node_, &r), "MPI_Ibarrier");
+    Wait(&r, 1, what);
+    MPI_Win_sync(window_);
+  }
+  void ShmReduceScatter(float* data, size_t n) const {
+    ShmReserve(n);
+    float* mine = ShmSlot(rank_);
+    for (int p = 0; p < size_; ++p) {
+      if (p == rank_) continue;
+      const auto [lo, hi] = Shard(n, p, size_);
+      std::memcpy(mine + lo, data + lo, (hi - lo) * sizeof(float));
+    }
+    ShmBarrier("a sum of " + std::to_string(n) + " numbers (gradients)");
+    const auto [lo, hi] = Shard(n, rank_, size_);
+    if (size_ == 2) {
+      float* __restrict d = data + lo;
+      const float* __restrict t = ShmSlot(1 - rank_) + lo;
+      for (size_t i = 0, m = hi - lo; i < m; ++i) d[i] += t[i];
+    } else {
+      constexpr size_t kBlock = 2048;  // the partial sums of a block stay in L1
+      float acc[kBlock];
+      for (size_t b = lo; b < hi; b += kBlock) {
+        const size_t m = std::min(kBlock, hi - b);
+        const float* first = ShmSlot((rank_ + 1) % size_) + b;
+        std::copy(first, first + m, acc);
+        for (int k = 2; k < size_; ++k) {
+          const float* __restrict t = ShmSlot((rank_ + k) % size_) + b;
+          for (size_t i = 0; i < m; ++i) acc[i] += t[i];
+        }
+        float* __restrict d = data + b;
+        for (size_t i = 0; i < m; ++i) d[i] += acc[i];
+      }
+    }
+    ++shm_calls_;
+  }
+  void ShmAllGather(float* data, size_t n) const {
+    ShmReserve(n);
+    const auto [lo, hi] = Shard(n, rank_, size_);
+    std::memcpy(ShmSlot(rank_) + lo, data + lo, (hi - lo) * sizeof(float));
+    ShmBarrier("an exchange of " + std::to_string(n) + " numbers (weights or gradients)");
+    for (int p = 0; p < size_; ++p) {
+      if (p == rank_) continue;
+      const auto [plo, phi] = Shard(n, p, size_);
+      std::memcpy(data + plo, ShmSlot(p) + plo, (phi - plo) * sizeof(float));
+    }
+    ++shm_calls_;
+  }
+  void FreeWindow() const {
+    if (window_ == MPI_WIN_NULL) return;
+    MPI_Win_unlock_all(window_);
+    MPI_Win_free(&window_);
+    shm_capacity_ = 0;
+  }
+
   int RingChunk(int c) const { return ((c % size_) + size_) % size_; }
   int RingLeft() const { return (rank_ + size_ - 1) % size_; }
   int RingRight() const { return (rank_ + 1) % size_; }
@@ -269,6 +393,12 @@ class MpiJob final : public Job {
   mutable char failure_[2048] = {};
   mutable MPI_Request failure_request_ = MPI_REQUEST_NULL;
   MPI_Comm ring_ = MPI_COMM_NULL;
+  MPI_Comm node_ = MPI_COMM_NULL;  // every rank, when all are on this machine (else none)
+  mutable MPI_Win window_ = MPI_WIN_NULL;
+  mutable std::vector<float*> shm_base_;  // each rank's slots in the window
+  mutable size_t shm_capacity_ = 0;       // floats a slot holds
+  mutable uint64_t shm_calls_ = 0;
+  mutable bool shm_logged_ = false;
   double spin_seconds_ = kSpinSeconds;
   mutable std::vector<float> ring_buffer_;  // the chunk coming from the left
 };

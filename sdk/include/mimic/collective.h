@@ -50,11 +50,11 @@ class Collective {
   // rank order (the last ones shorter or empty).
   static std::pair<size_t, size_t> Shard(size_t n, int rank, int size);
   // Element-wise sum over the ranks of which this rank keeps its own shard (Shard(n, rank(),
-  // size())); the rest of `data` is left undefined. The default sums the whole buffer
-  // (AllreduceSum); the MPI job's is the first half of its ring (half the bytes).
+  // size())); the rest of `data` is left undefined. The default sums the whole buffer (AllreduceSum);
+  // the MPI job's: the first half of its ring (half the bytes), or the same through shared memory.
   virtual void ReduceScatterSum(float* data, size_t n) const;
   // Each rank's shard of `data` to every rank, in place: every rank ends with the same buffer.
-  // The default broadcasts each shard from its rank; the MPI job's is the second half of its ring.
+  // The default broadcasts each shard from its rank; the MPI job's: the ring's second half (or shm).
   virtual void AllGather(float* data, size_t n) const;
 
   // Helpers on top of the above.

@@ -154,7 +154,8 @@ TEST_F(MpiTest, TwoRanksTrainTheEstimatorAsOneAndTheSameSeedGivesTheSameFigures)
 // The CNN's fully connected weights (65,536 here, as many as the host's large-sum path takes on:
 // core/host/job.cc) summed over three ranks: shards of 21,846 and 21,844 numbers, each rank's
 // shard of a batch of 8 two or three frames. The ranks of one machine sum through MPI shared
-// memory; with MIMIC_MPI_SHARED_MEMORY=0 round the ring (what ranks on several machines do).
+// memory (here from 65,536 numbers: MIMIC_MPI_SHARED_MEMORY); with MIMIC_MPI_SHARED_MEMORY=0
+// round the ring (what ranks on several machines do).
 // Past step 100 the ranks compare their weights (the job fails if they differ), the sums are the
 // one rank's (the same training loss epoch by epoch up to the order of the additions), and the
 // two paths add in the same order: the same figures, bit for bit.
@@ -162,12 +163,13 @@ TEST_F(MpiTest, ThreeRanksSumALargeLayerThroughSharedMemoryAndRoundTheRingAsOneR
   const fs::path pipeline = Write("ring.yaml", EstimatorPipeline(4, 300, "grid: 3, input: 32, channels: [4, 8, 16], hidden: 64", 8));
   const Result one = Run(1, pipeline, dir_ / "one");
   ASSERT_EQ(one.status, 0) << one.output;
-  const Result three = Run(3, pipeline, dir_ / "three");
+  const Result three = Shell("MIMIC_MPI_SHARED_MEMORY=65536 " + Mpirun(3) + MIMIC_EXE " run " + pipeline.string() + " --run-dir " +
+                             (dir_ / "three").string() + " 2>&1");
   ASSERT_EQ(three.status, 0) << three.output;
   const Result ring = Shell("MIMIC_MPI_SHARED_MEMORY=0 " + Mpirun(3) + MIMIC_EXE " run " + pipeline.string() + " --run-dir " +
                             (dir_ / "ring").string() + " 2>&1");
   ASSERT_EQ(ring.status, 0) << ring.output;
-  const std::string shared = "large sums go through shared memory";
+  const std::string shared = "sums of 65536 numbers or more go through shared memory";
   EXPECT_THAT(ReadAll(dir_ / "three/log.txt"), HasSubstr(shared));
   EXPECT_THAT(ReadAll(dir_ / "ring/log.txt"), Not(HasSubstr(shared)));
   const auto losses = [](const fs::path& csv) {

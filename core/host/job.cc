@@ -51,10 +51,21 @@ constexpr size_t kRingMin = size_t(1) << 16;
 // How long a wait polls without sleeping (Wait), unless the machine has more ranks than cores.
 constexpr double kSpinSeconds = 0.002;
 
-// MIMIC_MPI_SHARED_MEMORY=0: the ring's messages even when every rank is on this machine.
-bool SharedMemoryAllowed() {
+// Float sums of at least this many numbers go through shared memory when every rank is on this
+// machine (Shm*, below): the CNN's 2.1 M gradients. Smaller ones stay on the ring: each shared-
+// memory call waits for MPI_Ibarrier, and DDPG's 20,000 sums of 70,000 numbers were 1-3% slower
+// that way (docs/RESULTS.md, issue 22, session 12). MIMIC_MPI_SHARED_MEMORY=N sets it (0: never).
+constexpr size_t kShmMin = size_t(1) << 20;
+size_t SharedMemoryMin() {
   const char* v = std::getenv("MIMIC_MPI_SHARED_MEMORY");
-  return !v || std::string(v) != "0";
+  if (v == nullptr || *v == '\0') return kShmMin;
+  char* end = nullptr;
+  const unsigned long long n = std::strtoull(v, &end, 10);
+  if (*end != '\0') {
+    throw Error("MIMIC_MPI_SHARED_MEMORY is '" + std::string(v) + "': the smallest sum (numbers) to send through shared "
+                "memory, or 0 for never");
+  }
+  return n == 0 ? 0 : size_t(n);
 }
 
 class MpiJob final : public Job {
@@ -72,7 +83,8 @@ class MpiJob final : public Job {
     MPI_Comm_size(local, &local_size_);
     // Every rank on this machine: the large sums' two halves through MPI-3 shared memory (Shm*,
     // below) instead of the ring's messages; across machines the ring.
-    if (size_ > 1 && local_size_ == size_ && SharedMemoryAllowed()) {
+    shm_min_ = SharedMemoryMin();
+    if (size_ > 1 && local_size_ == size_ && shm_min_ > 0) {
       node_ = local;
       MPI_Comm_set_errhandler(node_, MPI_ERRORS_RETURN);
     } else {
@@ -94,7 +106,7 @@ class MpiJob final : public Job {
   int local_size() const override { return local_size_; }
 
   void AllreduceSum(float* data, size_t n) const override {
-    if (n >= kRingMin && ShmTakes(n)) {
+    if (n >= kRingMin && ShmTakes(n)) {  // (and at least shm_min_)
       ShmReduceScatter(data, n);
       ShmAllGather(data, n);
       return;
@@ -221,7 +233,7 @@ class MpiJob final : public Job {
   // The two halves of a large sum through MPI-3 shared memory, when every rank of the job is on
   // this machine (OpenMPI's vader/sm moves a large message with a kernel single copy,
   // process_vm_readv, which pins the pages of the other process on every call: the ring's two
-  // copies of the CNN's gradients and weights cost a rank 2.6 ms of a ~33 ms step in perf, a
+  // copies of the CNN's gradients and weights cost a rank 2.7 ms of a ~33 ms step in perf, a
   // third of it pinning; docs/RESULTS.md, issue 22, session 12). One window (MPI_Win_allocate_
   // shared) holds a slot of the buffer's size for every rank, twice (consecutive calls alternate:
   // a rank writes a slot only after every rank has passed the barrier that followed the last
@@ -230,7 +242,7 @@ class MpiJob final : public Job {
   // All-gather: each rank writes its shard into its slot, a barrier, then copies the others'.
   // The additions are the ring's, in the ring's order (chunk c: rank c + 1's, then c + 2's, ...,
   // then rank c's own), and the all-gather copies: the same bits as the ring, on every rank.
-  bool ShmTakes(size_t n) const { return node_ != MPI_COMM_NULL && n > 0; }
+  bool ShmTakes(size_t n) const { return node_ != MPI_COMM_NULL && n > 0 && n >= shm_min_; }
   // The slot of `rank` in the half of the window this call uses.
   float* ShmSlot(int rank) const { return shm_base_[size_t(rank)] + (shm_calls_ % 2) * shm_capacity_; }
   void ShmReserve(size_t n) const {
@@ -251,8 +263,8 @@ class MpiJob final : public Job {
     }
     Check(MPI_Win_lock_all(MPI_MODE_NOCHECK, window_), "MPI_Win_lock_all");
     if (!shm_logged_ && rank_ == 0) {
-      spdlog::info("MPI: the {} ranks are on this machine: large sums go through shared memory (MIMIC_MPI_SHARED_MEMORY=0: "
-                   "round the ring)", size_);
+      spdlog::info("MPI: the {} ranks are on this machine: sums of {} numbers or more go through shared memory "
+                   "(MIMIC_MPI_SHARED_MEMORY=N sets the size, 0: round the ring)", size_, shm_min_);
     }
     shm_capacity_ = n;
     shm_logged_ = true;
@@ -394,6 +406,7 @@ class MpiJob final : public Job {
   mutable MPI_Request failure_request_ = MPI_REQUEST_NULL;
   MPI_Comm ring_ = MPI_COMM_NULL;
   MPI_Comm node_ = MPI_COMM_NULL;  // every rank, when all are on this machine (else none)
+  size_t shm_min_ = kShmMin;
   mutable MPI_Win window_ = MPI_WIN_NULL;
   mutable std::vector<float*> shm_base_;  // each rank's slots in the window
   mutable size_t shm_capacity_ = 0;       // floats a slot holds

@@ -127,7 +127,9 @@ TEST_F(OnnxTest, ImitationCnnTrainingAutoIsBf16OnAmxAndFp32Elsewhere) {
     weights[training] = ReadFile(dir_ / (training + ".bin"));
   }
   EXPECT_TRUE(weights["auto"] == weights[amx ? "bf16" : "fp32"]) << "auto trained as " << (amx ? "bf16" : "fp32") << " would";
-  if (amx) EXPECT_FALSE(weights["bf16"] == weights["fp32"]) << "bf16 should round";
+  if (amx) {
+    EXPECT_FALSE(weights["bf16"] == weights["fp32"]) << "bf16 should round";
+  }
 }
 
 // A heat-map model (one 1x1 convolution that scores red) through the heatmap adapter: the

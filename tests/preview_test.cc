@@ -20,7 +20,8 @@ class RunnerTest : public ::testing::Test {
  protected:
   void SetUp() override {
     dir_ = fs::temp_directory_path() /
-           ("mimic_runner_" + std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()));
+           ("mimic_runner_" + std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()) + "_" +
+            std::to_string(::getpid()));
     fs::remove_all(dir_);
     fs::create_directories(dir_);
     registry_.Scan({{MIMIC_TEST_GOOD_DIR, "test"}});

@@ -2,6 +2,7 @@
 #pragma once
 
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <filesystem>
 #include <fstream>
@@ -24,7 +25,8 @@ namespace mimic::test {
 inline std::filesystem::path FreshTestDir(const std::string& prefix) {
   const std::filesystem::path dir =
       std::filesystem::temp_directory_path() /
-      (prefix + "_" + ::testing::UnitTest::GetInstance()->current_test_info()->name());
+      (prefix + "_" + ::testing::UnitTest::GetInstance()->current_test_info()->name() + "_" +
+       std::to_string(::getpid()));  // two suites at once (Release and ASan) never share one
   std::filesystem::remove_all(dir);
   std::filesystem::create_directories(dir);
   return dir;

@@ -51,7 +51,7 @@ class ServoArmTest : public test::ComponentsTest,
     FakeServoBus::Options o;
     o.speed = 6000;
     std::string name = std::string("mimic_servo_link_") + GetParam() + "_" +
-                       ::testing::UnitTest::GetInstance()->current_test_info()->name();
+                       ::testing::UnitTest::GetInstance()->current_test_info()->name() + "_" + std::to_string(::getpid());
     std::replace(name.begin(), name.end(), '/', '_');  // parameterised test names hold one
     o.link = (std::filesystem::temp_directory_path() / name).string();
     return o;
@@ -462,7 +462,7 @@ TEST_P(ServoArmTest, TheBringUpConfigRunsWithOnlyThePortChanged) {
 TEST(ServoTools, TheFakeServosBinaryAnswersTheScanTool) {
   for (const std::string family : {"feetech", "dynamixel"}) {
     const std::string link =
-        (std::filesystem::temp_directory_path() / ("mimic_servo_tools_" + family)).string();
+        (std::filesystem::temp_directory_path() / ("mimic_servo_tools_" + family + "_" + std::to_string(::getpid()))).string();
     std::filesystem::remove(link);
     const std::string fake = std::string(MIMIC_FAKE_SERVOS) + " --family " + family + " --link " +
                              link + " > " + link + ".out 2>&1 & echo $!";

@@ -164,6 +164,13 @@ stages:
   EXPECT_THAT(r.output, HasSubstr(file + "'best_return' is \"abc\", not a number"));
   r = resume_with("best_episode", 99);
   EXPECT_THAT(r.output, HasSubstr(file + "'best_episode' is 99, not -1 (no evaluation yet) or from 1 to 'episode' (6)"));
+  // The best so far judged by another criterion than the stage's (keep_best_by: return).
+  ASSERT_EQ(original.value("keep_best_by", ""), "return") << good;
+  r = resume_with("keep_best_by", "success_then_return");
+  EXPECT_EQ(r.status, 1) << r.output;
+  EXPECT_THAT(r.output, HasSubstr(file + "'keep_best_by' is \"success_then_return\", but the stage's keep_best_by is "
+                                         "\"return\": the best evaluation so far was judged by the checkpoint's; resume "
+                                         "with keep_best_by: success_then_return"));
   std::ofstream(progress) << "[1, 2]";
   interrupt();
   r = Mimic(kGood + " run --resume " + run.string());

@@ -11,6 +11,7 @@
 #include <nlohmann/json.hpp>
 
 #include "run_yaml.h"
+#include "workflow/loop_stage.h"
 
 namespace mimic {
 namespace {
@@ -93,6 +94,90 @@ stages:
   EXPECT_TRUE(s["stages"][2]["metrics"].contains("button_success_rate"));
   EXPECT_TRUE(s["stages"][2]["metrics"]["mean_return"].is_number());
   EXPECT_TRUE(s["stages"][2]["metrics"]["std_return"].is_number());
+}
+
+// The two criteria on evaluations where they disagree: all episodes pressed at a low return
+// against most of them at a high one.
+TEST(KeepBestBy, ReturnAloneOrSuccessFirst) {
+  EpisodeSummary pressed_all, tracks_well;
+  pressed_all.success_rate = 1.0;
+  pressed_all.mean_return = -114.6;
+  tracks_well.success_rate = 0.8;
+  tracks_well.mean_return = -44.7;
+  EXPECT_TRUE(BetterEvaluation("return", tracks_well, pressed_all.success_rate, pressed_all.mean_return));
+  EXPECT_FALSE(BetterEvaluation("return", pressed_all, tracks_well.success_rate, tracks_well.mean_return));
+  EXPECT_FALSE(BetterEvaluation("success_then_return", tracks_well, pressed_all.success_rate, pressed_all.mean_return));
+  EXPECT_TRUE(BetterEvaluation("success_then_return", pressed_all, tracks_well.success_rate, tracks_well.mean_return));
+  // Equal success: the return decides; equal is not better (the first of equals stays).
+  EpisodeSummary same = pressed_all;
+  EXPECT_FALSE(BetterEvaluation("success_then_return", same, pressed_all.success_rate, pressed_all.mean_return));
+  EXPECT_FALSE(BetterEvaluation("return", same, pressed_all.success_rate, pressed_all.mean_return));
+  same.mean_return += 1;
+  EXPECT_TRUE(BetterEvaluation("success_then_return", same, pressed_all.success_rate, pressed_all.mean_return));
+  // The first evaluation beats the empty record, by either.
+  EXPECT_TRUE(BetterEvaluation("return", tracks_well, -1, -INFINITY));
+  EXPECT_TRUE(BetterEvaluation("success_then_return", tracks_well, -1, -INFINITY));
+  EXPECT_THROW(BetterEvaluation("success", tracks_well, -1, -INFINITY), Error);
+}
+
+// keep_best_by: the published policy is the evaluation that the criterion ranks first (the first
+// of equals), read back from metrics.csv; the criterion changes which policy is kept, nothing of
+// the training (the same metrics.csv either way).
+TEST_F(LoopTest, KeepBestByPicksTheEvaluationItsCriterionRanksFirst) {
+  const auto yaml = [](const std::string& by) {
+    // The arm starts a little elsewhere each episode (evaluations that go up and down).
+    std::string world = kWorld;
+    const std::string initial = "initial: [0.0, 0.5, 1.2, 0.0, 0.9, 0.0]";
+    world.replace(world.find(initial), initial.size(), initial + ", init_noise: 0.3");
+    return "name: keep_best\nseed: 3\ncomponents:" + world + R"(
+  oracle: {interface: estimator, plugin: label_oracle}
+  ddpg: {interface: policy, plugin: ddpg, params: {actor_hidden: [16], critic_hidden: [16], batch: 8, warmup: 10}}
+  heuristic: {interface: explorer, plugin: heuristic}
+stages:
+  - stage: demonstrate
+    params: {camera: demo, estimator: oracle, smooth: 1}
+  - stage: train_policy
+    params: {task: imitate, robot: arm, camera: camera, estimator: oracle, policy: ddpg, explorer: heuristic, episodes: 8,
+             eval_every: 1, eval_episodes: 2, keep_best_by: )" + by + "}\n";
+  };
+  struct Eval {
+    int64_t episode;
+    double ret, success;
+  };
+  std::vector<std::vector<std::string>> first_rows;
+  for (const std::string by : {"return", "success_then_return"}) {
+    fs::remove_all(dir_ / "run");
+    ASSERT_EQ(Run(yaml(by)), kExitOk) << by;
+    const fs::path csv = dir_ / "run/02_train_policy/metrics.csv";
+    const size_t ret = Column(csv, "eval_return"), success = Column(csv, "eval_success_rate");
+    std::vector<std::vector<std::string>> rows = ReadCsvRows(csv);
+    ASSERT_EQ(rows.size(), 8u);
+    std::vector<Eval> evals;
+    for (const auto& r : rows) evals.push_back({std::stoll(r[0]), std::stod(r[ret]), std::stod(r[success])});
+    const Eval* best = &evals[0];
+    for (const Eval& e : evals) {
+      const bool better = by == "return" ? e.ret > best->ret
+                                         : e.success > best->success || (e.success == best->success && e.ret > best->ret);
+      if (better) best = &e;
+    }
+    std::string table;
+    for (const Eval& e : evals) table += " " + std::to_string(e.episode) + ":" + std::to_string(e.ret) + "/" + std::to_string(e.success);
+    const auto s = Summary();
+    EXPECT_EQ(s["stages"][1]["metrics"]["best_episode"].get<double>(), double(best->episode)) << by << table;
+    const nlohmann::json progress = nlohmann::json::parse(ReadFile(dir_ / "run/02_train_policy/policy/progress.json", 1 << 20));
+    EXPECT_EQ(progress["keep_best_by"], by);
+    EXPECT_EQ(progress["best_episode"], best->episode) << by;
+    // A ranking that means something: the best is neither the first evaluation nor the last.
+    EXPECT_NE(best->episode, evals.front().episode) << by << table;
+    EXPECT_NE(best->episode, evals.back().episode) << by << table;
+    const size_t seconds = Column(csv, "seconds");
+    for (auto& r : rows) r[seconds].clear();
+    if (first_rows.empty()) {
+      first_rows = rows;
+    } else {
+      EXPECT_EQ(rows, first_rows) << "the criterion changed the training";
+    }
+  }
 }
 
 TEST_F(LoopTest, TheHeuristicAloneTracksTheHand) {

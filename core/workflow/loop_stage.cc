@@ -115,6 +115,14 @@ std::string CsvNumber(double v) {
   return buf;
 }
 
+bool BetterEvaluation(const std::string& keep_best_by, const EpisodeSummary& e, double best_success, double best_return) {
+  if (keep_best_by == "return") return e.mean_return > best_return;
+  if (keep_best_by == "success_then_return") {
+    return e.success_rate > best_success || (e.success_rate == best_success && e.mean_return > best_return);
+  }
+  throw Error("keep_best_by is \"" + keep_best_by + "\", not return or success_then_return");
+}
+
 EpisodeSummary Summarise(const std::vector<EpisodeResult>& results, size_t metrics) {
   EpisodeSummary s;
   s.episodes = static_cast<int64_t>(results.size());

@@ -37,6 +37,12 @@ struct EpisodeSummary {
 };
 EpisodeSummary Summarise(const std::vector<EpisodeResult>& results, size_t metrics);
 
+// train_policy's keep_best: whether the evaluation `e` beats the best so far (its success rate and
+// mean return; -1 and -inf before the first) by `keep_best_by`: "return" (the higher mean return)
+// or "success_then_return" (the higher success rate, then the higher mean return). Equal is not
+// better: the first of equals stays.
+bool BetterEvaluation(const std::string& keep_best_by, const EpisodeSummary& e, double best_success, double best_return);
+
 // A number as metrics.csv and evaluation.csv write it (8 significant digits); empty when it is
 // not finite (not known).
 std::string CsvNumber(double value);

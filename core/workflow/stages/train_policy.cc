@@ -101,9 +101,17 @@ void Curves(const fs::path& metrics_path, const fs::path& out) {
 // episode from 1 to `episodes`, total_steps at most episode_steps per episode and what
 // metrics.csv's row for that episode says, the best evaluation's episode, success rate and return.
 void ReadProgress(const fs::path& file, int64_t episodes, int64_t episode_steps, const fs::path& metrics_path,
-                  int64_t& episode, int64_t& total_steps, int64_t& best_episode, double& best_success,
-                  double& best_return) {
+                  const std::string& keep_best_by, int64_t& episode, int64_t& total_steps, int64_t& best_episode,
+                  double& best_success, double& best_return) {
   const ProgressRecord st(file, "the stage's policy/ folder");
+  // The best so far was judged by the checkpoint's criterion (a checkpoint without the field is
+  // older than the choice: success_then_return); another one would compare unlike figures.
+  const std::string was = st.Has("keep_best_by") ? st.Value("keep_best_by") : "\"success_then_return\"";
+  if (was != "\"" + keep_best_by + "\"") {
+    throw Error(file.string() + ": 'keep_best_by' is " + was + ", but the stage's keep_best_by is \"" + keep_best_by +
+                "\": the best evaluation so far was judged by the checkpoint's; resume with keep_best_by: " +
+                was.substr(1, was.size() - 2) + ", or delete the stage's policy/ folder to train it from the start");
+  }
   episode = st.Int("episode", 1, episodes, "from 1 to the stage's " + std::to_string(episodes) + " episodes");
   const int64_t most = episode * episode_steps;
   total_steps = st.Int("total_steps", 0, most,
@@ -205,9 +213,13 @@ class TrainPolicyStage : public Stage {
     FolderCommit policy_commit(ctx.out_dir / "policy"), best_commit(ctx.out_dir / "best_policy");
     const fs::path policy_dir = policy_commit.dir(), state = policy_dir / "progress.json";
     const fs::path best_dir = best_commit.dir();
-    // The best policy so far: the highest success rate, then the highest mean return, over
-    // eval_episodes noise-free episodes. DDPG's evaluations swing from one to the next; the last
-    // policy is often not the best.
+    // The best policy so far over eval_episodes noise-free episodes (keep_best_by): the highest
+    // mean return (`return`: the task's reward already weighs what it wants, as Stable-Baselines3's
+    // EvalCallback keeps the best mean reward), or the highest success rate, then the mean return
+    // (`success_then_return`). Only what a real arm knows: the reward and the success signal, never
+    // the simulator's truth. DDPG's evaluations swing from one to the next; the last policy is
+    // often not the best.
+    const std::string keep_best_by = p.GetString("keep_best_by");
     double best_success = -1, best_return = -INFINITY;
     int64_t best_episode = -1;
     const fs::path metrics_path = ctx.out_dir / "metrics.csv";
@@ -219,8 +231,8 @@ class TrainPolicyStage : public Stage {
     if (have_checkpoint) {
       policy.Load(policy_dir);
       if (explorer) explorer->LoadState(policy_dir / "explorer");
-      ReadProgress(state, episodes, layout.episode_steps, metrics_path, episode, total_steps, best_episode, best_success,
-                   best_return);
+      ReadProgress(state, episodes, layout.episode_steps, metrics_path, keep_best_by, episode, total_steps, best_episode,
+                   best_success, best_return);
       if (writer) TruncateCsvRows(metrics_path, episode);  // episodes after the checkpoint are run again
       spdlog::info("train_policy: resuming after episode {} ({} steps)", episode, total_steps);
     } else if (writer) {
@@ -242,7 +254,7 @@ class TrainPolicyStage : public Stage {
       policy.Save(next);
       if (explorer) explorer->SaveState(next / "explorer");
       nlohmann::json st = {{"episode", episode}, {"total_steps", total_steps}, {"best_episode", best_episode},
-                           {"best_success", best_success}};
+                           {"best_success", best_success}, {"keep_best_by", keep_best_by}};
       if (std::isfinite(best_return)) st["best_return"] = best_return;
       WriteFileAtomic(next / "progress.json", st.dump(2));
       policy_commit.Commit();
@@ -297,8 +309,7 @@ class TrainPolicyStage : public Stage {
         last_eval = Summarise(evals, layout.metrics.size());
         row.insert(row.end(), {CsvNumber(last_eval.mean_return), CsvNumber(last_eval.std_return), CsvNumber(last_eval.success_rate)});
         for (double m : last_eval.metrics) row.push_back(CsvNumber(m));
-        const bool better = last_eval.success_rate > best_success ||
-                            (last_eval.success_rate == best_success && last_eval.mean_return > best_return);
+        const bool better = BetterEvaluation(keep_best_by, last_eval, best_success, best_return);
         if (better && !StopRequested()) {
           best_success = last_eval.success_rate;
           best_return = last_eval.mean_return;
@@ -358,8 +369,11 @@ StageInfo TrainPolicyStageInfo() {
   s.Int("episodes", 40, "episodes, each the task's length (imitate: the demonstration's)").Range(1, 10000000);
   s.Int("updates_per_step", 1, "policy updates after each environment step").Range(0, 1000);
   s.Int("checkpoint_every", 5, "episodes between checkpoints").Range(1, 1000000);
-  s.Bool("keep_best", true, "publish the policy of the best noise-free evaluation (success rate, then mean return) "
-                            "for evaluate, not the last");
+  s.Bool("keep_best", true, "publish the policy of the best noise-free evaluation (keep_best_by) for evaluate, not the last");
+  s.String("keep_best_by", "return", "what makes an evaluation the best: return (the highest mean return, the task's "
+                                     "reward weighing tracking and event), success_then_return (the highest success "
+                                     "rate, then the mean return)")
+      .Choices({"return", "success_then_return"});
   s.Bool("evaluate_with_explorer", false, "keep the explorer in the evaluations (for the heuristic alone)");
   s.Int("eval_every", 5, "episodes between noise-free evaluations in metrics.csv; 0 = none").Range(0, 1000000);
   s.Int("eval_episodes", 5, "noise-free episodes per evaluation (keep_best judges their mean)").Range(1, 100000);

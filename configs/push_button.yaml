@@ -1,7 +1,7 @@
 # The paper end to end, in simulation: the imitation CNN learns to find the hand and the gripper,
 # the synthetic human demonstrates (down, left to right, onto the button and pressing it), and
 # the arm learns with Heuristic DDPG (a_t = mu(s_t) + H_t) to move as the hand did.
-#   build/bin/mimic run configs/push_button.yaml        (what scripts/demo runs)
+#   build/bin/mimic run configs/push_button.yaml        (PIPELINE=configs/push_button.yaml scripts/demo)
 #
 # One camera sees two coordinates, so the arm is given two joints to imitate with: the base yaw
 # and the shoulder pitch (the elbow and wrist are held). Every image point then names one arm

@@ -13,7 +13,7 @@
 #   the six-joint arm inherits the two-joint task's reliability while all six joints stay
 #   driven by the policy; it also sees the joints' velocities and the button's travel
 #   (observe).
-#   build/bin/mimic run configs/push_button_6dof.yaml
+#   build/bin/mimic run configs/push_button_6dof.yaml      (what scripts/demo runs)
 # Everything up to the demonstration is the same as configs/push_button.yaml's (the same CNN
 # and the same Map_hand for a seed).
 name: push_button_6dof
@@ -94,6 +94,8 @@ stages:
     params: {estimator: cnn, epochs: 20}
   - stage: demonstrate
     params: {camera: demo, estimator: cnn}
+  # evaluate gets the policy of the noise-free evaluation with the highest mean return (keep_best_by's
+  # default, return): the tracking weighs as the task's reward weighs it, beside the press's bonus
   - stage: train_policy
     params: {task: imitate, robot: arm, camera: camera, estimator: cnn, policy: ddpg, explorer: heuristic, episodes: 120}
   - stage: evaluate

@@ -171,6 +171,9 @@ stages:
   EXPECT_THAT(r.output, HasSubstr(file + "'keep_best_by' is \"success_then_return\", but the stage's keep_best_by is "
                                          "\"return\": the best evaluation so far was judged by the checkpoint's; resume "
                                          "with keep_best_by: success_then_return"));
+  r = resume_with("keep_best_by", 7);
+  EXPECT_EQ(r.status, 1) << r.output;
+  EXPECT_THAT(r.output, HasSubstr(file + "'keep_best_by' is 7, not \"return\" or \"success_then_return\""));
   std::ofstream(progress) << "[1, 2]";
   interrupt();
   r = Mimic(kGood + " run --resume " + run.string());

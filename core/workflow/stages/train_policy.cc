@@ -107,6 +107,7 @@ void ReadProgress(const fs::path& file, int64_t episodes, int64_t episode_steps,
   // The best so far was judged by the checkpoint's criterion (a checkpoint without the field is
   // older than the choice: success_then_return); another one would compare unlike figures.
   const std::string was = st.Has("keep_best_by") ? st.Value("keep_best_by") : "\"success_then_return\"";
+  if (was != "\"return\"" && was != "\"success_then_return\"") st.Fail("'keep_best_by' is " + was + ", not \"return\" or \"success_then_return\"");
   if (was != "\"" + keep_best_by + "\"") {
     throw Error(file.string() + ": 'keep_best_by' is " + was + ", but the stage's keep_best_by is \"" + keep_best_by +
                 "\": the best evaluation so far was judged by the checkpoint's; resume with keep_best_by: " +

@@ -70,7 +70,7 @@ stages:
     params: {task: imitate, robot: arm, camera: camera, estimator: oracle, policy: zero, episodes: 2}
   - stage: train_policy
     params: {task: imitate, robot: arm, camera: camera, estimator: oracle, policy: ddpg, explorer: heuristic,
-             episodes: 40, eval_every: 4, eval_episodes: 1}
+             episodes: 80, eval_every: 4, eval_episodes: 1}
   - stage: evaluate
     params: {task: imitate, robot: arm, camera: camera, estimator: oracle, policy: ddpg, episodes: 2}
 )";
@@ -81,6 +81,10 @@ stages:
   // learned 0.71 cells; with the config's bounded elbow and wrist (action_scale 0.05, session
   // 11) 0.42 cells, event_from: 0.5 or not (1.03 with bc_weight: 1 beside it, 0.88 with the bound
   // at 0.2 and bc_weight).
+  // 40 episodes were too few to hold the bound against any change of rounding: seeds 1-6 of the
+  // same run learned 0.42, 0.57, 1.11, 0.41, 0.56, 1.28 cells, and the sanitizer build's other
+  // floating-point code gave seed 1 1.24 (session 12). With 80 episodes and keep_best_by: return
+  // seeds 1-6 learn 0.24, 0.23, 0.28, 0.45, 0.26, 0.52 cells: the bound holds with room.
   EXPECT_LT(learned, 0.5 * still) << "the arm that does not move: " << still << " cells";
   EXPECT_LT(learned, 1.0);
   std::printf("six joints: still %.3f cells, learned %.3f cells\n", still, learned);

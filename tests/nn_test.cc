@@ -292,6 +292,26 @@ void BuildFusable(Network& net, int first_channels = 16) {
 // to run fused (a CPU with AVX2 only blocks by 8: nothing is).
 bool FusesOnThisPath() { return ActiveKernels() == Kernels::kAvx512 || ActiveKernels() == Kernels::kAmx; }
 
+// The network's layers one by one, each its own Forward and Backward (the parameters' gradients
+// zeroed first, then added to): the reference the fused runs are held to. acts[i] is layer i's
+// output, grad_in d loss / d x.
+void LayerByLayer(Network& net, const Tensor& x, const Tensor& g, std::vector<Tensor>& acts, Tensor& grad_in) {
+  acts.assign(net.layer_count(), Tensor());
+  std::vector<Tensor> grads(net.layer_count());
+  const Tensor* in = &x;
+  for (size_t i = 0; i < net.layer_count(); ++i) {
+    net.layer(i).Forward(*in, acts[i]);
+    in = &acts[i];
+  }
+  for (Parameter* p : net.Parameters()) p->grad.setZero();
+  const Tensor* go = &g;
+  for (size_t i = net.layer_count(); i-- > 0;) {
+    Tensor* gi = i == 0 ? &grad_in : &grads[i - 1];
+    net.layer(i).Backward(i == 0 ? x : acts[i - 1], acts[i], *go, gi);
+    go = gi;
+  }
+}
+
 void CheckFusedMatchesLayerByLayer(Precision precision, int first_channels = 16, int fused = 5) {
   Network net;
   BuildFusable(net, first_channels);
@@ -314,20 +334,9 @@ void CheckFusedMatchesLayerByLayer(Precision precision, int first_channels = 16,
   std::vector<Matrix> fused_grads;
   for (Parameter* p : net.Parameters()) fused_grads.push_back(p->grad);
 
-  std::vector<Tensor> acts(net.layer_count()), grads(net.layer_count());
-  const Tensor* in = &x;
-  for (size_t i = 0; i < net.layer_count(); ++i) {
-    net.layer(i).Forward(*in, acts[i]);
-    in = &acts[i];
-  }
-  for (Parameter* p : net.Parameters()) p->grad.setZero();
-  const Tensor* go = &g;
+  std::vector<Tensor> acts;
   Tensor grad_in;
-  for (size_t i = net.layer_count(); i-- > 0;) {
-    Tensor* gi = i == 0 ? &grad_in : &grads[i - 1];
-    net.layer(i).Backward(i == 0 ? x : acts[i - 1], acts[i], *go, gi);
-    go = gi;
-  }
+  LayerByLayer(net, x, g, acts, grad_in);
   const auto close = [](const Matrix& a, const Matrix& b, const char* what) {
     ASSERT_EQ(a.rows(), b.rows()) << what;
     ASSERT_EQ(a.cols(), b.cols()) << what;
@@ -371,20 +380,9 @@ TEST(Fusion, LinearReluIsBitForBitTheLayersOneByOne) {
     std::vector<Matrix> grads;
     for (Parameter* p : net.Parameters()) grads.push_back(p->grad);
 
-    std::vector<Tensor> acts(net.layer_count()), layer_grads(net.layer_count());
-    const Tensor* in = &x;
-    for (size_t i = 0; i < net.layer_count(); ++i) {
-      net.layer(i).Forward(*in, acts[i]);
-      in = &acts[i];
-    }
-    for (Parameter* p : net.Parameters()) p->grad.setZero();
-    const Tensor* go = &g;
+    std::vector<Tensor> acts;
     Tensor one_by_one_grad_in;
-    for (size_t i = net.layer_count(); i-- > 0;) {
-      Tensor* gi = i == 0 ? &one_by_one_grad_in : &layer_grads[i - 1];
-      net.layer(i).Backward(i == 0 ? x : acts[i - 1], acts[i], *go, gi);
-      go = gi;
-    }
+    LayerByLayer(net, x, g, acts, one_by_one_grad_in);
     EXPECT_EQ(out, acts.back().m) << n;
     EXPECT_GT(out.cwiseAbs().maxCoeff(), 0.0f);
     EXPECT_EQ(out.minCoeff(), 0.0f) << "the last ReLU cut";

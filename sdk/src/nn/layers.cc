@@ -461,25 +461,28 @@ bool SmallProduct(int n, int in, int out) { return double(n) * in * out < 65536.
 
 // On oneDNN, row-major sgemm on mimic's column-major matrices: a column-major r x c matrix is
 // its transpose, row-major. out^T = W^T in^T, W_grad^T += g^T in, grad_in^T = W g^T.
+namespace {
+// out = in * weight (an in x out_features matrix), out already sized: Forward's and ForwardRelu's product.
+void LinearProduct(const Tensor& in, const Matrix& weight, int threads, Tensor& out) {
+  const int in_f = int(weight.rows()), out_f = int(weight.cols());
+  if (dnnl_backend::Enabled() && !SmallProduct(in.n, in_f, out_f)) {
+    dnnl_backend::Sgemm('N', 'N', out_f, in.n, in_f, 1.0f, weight.data(), in_f, in.m.data(), in.n, 0.0f, out.m.data(),
+                        in.n, threads);
+  } else {
+    out.m.noalias() = in.m * weight;
+  }
+}
+}  // namespace
+
 void Linear::Forward(const Tensor& in, Tensor& out) {
   out.Resize(in.n, OutputShape(in.shape));
-  if (dnnl_backend::Enabled() && !SmallProduct(in.n, in_, out_)) {
-    dnnl_backend::Sgemm('N', 'N', out_, in.n, in_, 1.0f, weight_.value.data(), in_, in.m.data(), in.n, 0.0f,
-                        out.m.data(), in.n, ThreadsFor(in.n));
-  } else {
-    out.m.noalias() = in.m * weight_.value;
-  }
+  LinearProduct(in, weight_.value, ThreadsFor(in.n), out);
   out.m.rowwise() += bias_.value.row(0);
 }
 
 void Linear::ForwardRelu(const Tensor& in, Tensor& out, int relu_threads) {
   out.Resize(in.n, OutputShape(in.shape));
-  if (dnnl_backend::Enabled() && !SmallProduct(in.n, in_, out_)) {
-    dnnl_backend::Sgemm('N', 'N', out_, in.n, in_, 1.0f, weight_.value.data(), in_, in.m.data(), in.n, 0.0f,
-                        out.m.data(), in.n, ThreadsFor(in.n));
-  } else {
-    out.m.noalias() = in.m * weight_.value;
-  }
+  LinearProduct(in, weight_.value, ThreadsFor(in.n), out);
   // Column by column: (x + b) then max(., 0), the same two roundings as the bias add and ReLU::Forward.
   const Eigen::Index rows = out.m.rows();
   parallel::ForRange(relu_threads, out.m.size(), [&](int64_t b, int64_t e) {

@@ -292,6 +292,21 @@ void BuildFusable(Network& net, int first_channels = 16) {
 // to run fused (a CPU with AVX2 only blocks by 8: nothing is).
 bool FusesOnThisPath() { return ActiveKernels() == Kernels::kAvx512 || ActiveKernels() == Kernels::kAmx; }
 
+// The network as a user runs it: the gradients flagged zero, Forward, then Backward with the input
+// gradient; its output, input gradient and every parameter's gradient (fused where it fuses).
+struct NetworkPass {
+  Matrix out, grad_in;
+  std::vector<Matrix> grads;
+};
+NetworkPass ForwardBackward(Network& net, const Tensor& x, const Tensor& g) {
+  NetworkPass pass;
+  net.ZeroGrad();
+  pass.out = net.Forward(x).m;
+  pass.grad_in = net.Backward(g, true)->m;
+  for (Parameter* p : net.Parameters()) pass.grads.push_back(p->grad);
+  return pass;
+}
+
 // The network's layers one by one, each its own Forward and Backward (the parameters' gradients
 // zeroed first, then added to): the reference the fused runs are held to. acts[i] is layer i's
 // output, grad_in d loss / d x.
@@ -325,14 +340,13 @@ void CheckFusedMatchesLayerByLayer(Precision precision, int first_channels = 16,
   Tensor g;
   g.Resize(x.n, net.output_shape());
   Randomize(g.m, rng);
-  net.ZeroGrad();
-  const Matrix fused_out = net.Forward(x).m;
+  const NetworkPass fused_pass = ForwardBackward(net, x, g);
   if (FusesOnThisPath()) {
     EXPECT_EQ(net.fused_layers(), fused) << "the convolutions with their ReLUs and pools";
   }
-  const Matrix fused_grad_in = net.Backward(g, true)->m;
-  std::vector<Matrix> fused_grads;
-  for (Parameter* p : net.Parameters()) fused_grads.push_back(p->grad);
+  const Matrix& fused_out = fused_pass.out;
+  const Matrix& fused_grad_in = fused_pass.grad_in;
+  const std::vector<Matrix>& fused_grads = fused_pass.grads;
 
   std::vector<Tensor> acts;
   Tensor grad_in;
@@ -374,11 +388,10 @@ TEST(Fusion, LinearReluIsBitForBitTheLayersOneByOne) {
     Tensor g;
     g.Resize(x.n, net.output_shape());
     Randomize(g.m, rng);
-    net.ZeroGrad();
-    const Matrix out = net.Forward(x).m;
-    const Matrix grad_in = net.Backward(g, true)->m;
-    std::vector<Matrix> grads;
-    for (Parameter* p : net.Parameters()) grads.push_back(p->grad);
+    const NetworkPass pass = ForwardBackward(net, x, g);
+    const Matrix& out = pass.out;
+    const Matrix& grad_in = pass.grad_in;
+    const std::vector<Matrix>& grads = pass.grads;
 
     std::vector<Tensor> acts;
     Tensor one_by_one_grad_in;

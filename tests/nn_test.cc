@@ -344,9 +344,6 @@ void CheckFusedMatchesLayerByLayer(Precision precision, int first_channels = 16,
   if (FusesOnThisPath()) {
     EXPECT_EQ(net.fused_layers(), fused) << "the convolutions with their ReLUs and pools";
   }
-  const Matrix& fused_out = fused_pass.out;
-  const Matrix& fused_grad_in = fused_pass.grad_in;
-  const std::vector<Matrix>& fused_grads = fused_pass.grads;
 
   std::vector<Tensor> acts;
   Tensor grad_in;
@@ -357,10 +354,10 @@ void CheckFusedMatchesLayerByLayer(Precision precision, int first_channels = 16,
     const float scale = std::max(1e-6f, b.cwiseAbs().maxCoeff());
     EXPECT_LE((a - b).cwiseAbs().maxCoeff(), 1e-5f * scale) << what;
   };
-  close(fused_out, acts.back().m, "output");
-  close(fused_grad_in, grad_in.m, "input gradient");
+  close(fused_pass.out, acts.back().m, "output");
+  close(fused_pass.grad_in, grad_in.m, "input gradient");
   const auto params = net.Parameters();
-  for (size_t k = 0; k < params.size(); ++k) close(fused_grads[k], params[k]->grad, "parameter gradient");
+  for (size_t k = 0; k < params.size(); ++k) close(fused_pass.grads[k], params[k]->grad, "parameter gradient");
 }
 
 TEST(Fusion, ConvolutionReluPoolMatchesTheLayersOneByOne) { CheckFusedMatchesLayerByLayer(Precision::kFp32); }
@@ -389,19 +386,15 @@ TEST(Fusion, LinearReluIsBitForBitTheLayersOneByOne) {
     g.Resize(x.n, net.output_shape());
     Randomize(g.m, rng);
     const NetworkPass pass = ForwardBackward(net, x, g);
-    const Matrix& out = pass.out;
-    const Matrix& grad_in = pass.grad_in;
-    const std::vector<Matrix>& grads = pass.grads;
-
     std::vector<Tensor> acts;
     Tensor one_by_one_grad_in;
     LayerByLayer(net, x, g, acts, one_by_one_grad_in);
-    EXPECT_EQ(out, acts.back().m) << n;
-    EXPECT_GT(out.cwiseAbs().maxCoeff(), 0.0f);
-    EXPECT_EQ(out.minCoeff(), 0.0f) << "the last ReLU cut";
-    EXPECT_EQ(grad_in, one_by_one_grad_in.m) << n;
+    EXPECT_EQ(pass.out, acts.back().m) << n;
+    EXPECT_GT(pass.out.cwiseAbs().maxCoeff(), 0.0f);
+    EXPECT_EQ(pass.out.minCoeff(), 0.0f) << "the last ReLU cut";
+    EXPECT_EQ(pass.grad_in, one_by_one_grad_in.m) << n;
     const auto params = net.Parameters();
-    for (size_t k = 0; k < params.size(); ++k) EXPECT_EQ(grads[k], params[k]->grad) << params[k]->name << " " << k << " " << n;
+    for (size_t k = 0; k < params.size(); ++k) EXPECT_EQ(pass.grads[k], params[k]->grad) << params[k]->name << " " << k << " " << n;
   }
 }
 

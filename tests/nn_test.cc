@@ -140,9 +140,15 @@ TEST(Gradients, Conv2dSharedAmongThreadsGivesTheSameResults) {
     EXPECT_GT(g1[i].cwiseAbs().maxCoeff(), 0.0f);
     EXPECT_EQ(g2[i], g2b[i]) << "parameter " << i;
   }
-  // The weight gradients were summed in two parts: not the same bits as one thread's sum.
-  EXPECT_NE(g1[0], g2[0]) << "the batch was not shared among threads";
-  EXPECT_NE(g1[2], g2[2]) << "the batch was not shared among threads";
+  // The weight gradients were summed in two parts: not the same bits as one thread's sum. mimic's
+  // own kernels (eigen) share the batch and add the threads' parts; on the oneDNN paths the
+  // primitive shares it, and its AVX-512 and AMX backward-weights convolutions reduce per thread
+  // too, but its AVX2 one (MIMIC_NN_ISA=avx2, or a CPU without AVX-512) reduces in an order that
+  // does not depend on the thread count: the same bits, and nothing to tell the sharing by.
+  if (ActiveKernels() != Kernels::kAvx2) {
+    EXPECT_NE(g1[0], g2[0]) << "the batch was not shared among threads (" << KernelsDescription() << ")";
+    EXPECT_NE(g1[2], g2[2]) << "the batch was not shared among threads (" << KernelsDescription() << ")";
+  }
 }
 
 // The memory-bound passes (ReLU, max-pooling of either kind, Flatten, ZeroGrad, Adam, the soft

@@ -22,6 +22,7 @@
 #pragma once
 
 #include <memory>
+#include <string>
 
 #include "mimic/nn/bf16.h"
 #include "mimic/nn/network.h"
@@ -44,6 +45,10 @@ class Inference {
   // True when one sample runs the planned chain (false: Network::Forward, or in bf16
   // Bf16Inference). Plans it if not yet.
   bool planned();
+  // The planned chain's steps in order, for logs and tests, e.g. "first_conv_relu_pool(3->16, k5) >
+  // convolution(brgconv:avx512_core) > pool16 > ... > sparse_linear(16384->128)"; "network" when
+  // Network::Forward runs (or "bf16_inference"). Plans it if not yet.
+  std::string Describe();
   Precision precision() const { return precision_; }
 
   struct Plan;  // the chain (inference.cc)

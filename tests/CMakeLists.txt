@@ -189,10 +189,9 @@ target_compile_definitions(mimic_sixdof_tests PRIVATE
 gtest_discover_tests(mimic_sixdof_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
 
 # MPI jobs (issue 22): `mpirun -np 2 --oversubscribe --allow-run-as-root mimic run`. In the
-# sanitizer build only with MIMIC_MPI_SANITIZE_TESTS: OpenMPI's own start-up allocations outlive
-# MPI_Finalize, suppressed by tests/lsan.supp (third-party frames only; the ranks unwind whole
-# stacks there, mpi_test.cc's Mpirun).
-option(MIMIC_MPI_SANITIZE_TESTS "Build and run the MPI tests in the sanitizer build (MIMIC_SANITIZE) too" OFF)
+# sanitizer build too (MIMIC_MPI_SANITIZE_TESTS, on by default): the ranks run with every
+# AddressSanitizer and UBSan check but leaks (mpi_test.cc's Mpirun says why).
+option(MIMIC_MPI_SANITIZE_TESTS "Build and run the MPI tests in the sanitizer build (MIMIC_SANITIZE) too" ON)
 if(MIMIC_MPI AND MIMIC_MPIEXEC AND (NOT MIMIC_SANITIZE OR MIMIC_MPI_SANITIZE_TESTS))
   add_executable(mimic_mpi_tests mpi_test.cc)
   target_link_libraries(mimic_mpi_tests PRIVATE GTest::gtest_main GTest::gmock nlohmann_json::nlohmann_json)

@@ -34,12 +34,17 @@ using ::testing::HasSubstr;
 using ::testing::Not;
 
 std::string Mpirun(int ranks) {
-  // Under AddressSanitizer (scripts/test's ASAN_OPTIONS) the ranks unwind whole stacks at each
-  // allocation: OpenMPI has no frame pointers and its components are dlclose()d at MPI_Finalize,
-  // so only the slow unwinder shows LeakSanitizer the OpenMPI libraries tests/lsan.supp names.
+  // Under AddressSanitizer (scripts/test's ASAN_OPTIONS) the ranks check every access and every
+  // undefined behaviour as any test does, but not leaks: what OpenMPI's start-up allocates
+  // outlives MPI_Finalize, and its components are dlclose()d there, so their stacks show
+  // "<unknown module>" frames no suppression can name (OpenMPI has no frame pointers). The slow
+  // unwinder, which would reach the OpenMPI libraries below them, deadlocks: a rank's malloc
+  // inside libgcc's _Unwind_Find_FDE unwinds again and waits on the unwinder's own lock (seen in
+  // the sweep test, both threads of a rank parked on it). The code these jobs run is leak-checked
+  // by the single-process tests of the same suite.
   std::string env;
   if (const char* asan = std::getenv("ASAN_OPTIONS"); asan != nullptr && *asan != '\0') {
-    env = "ASAN_OPTIONS='" + std::string(asan) + ":fast_unwind_on_malloc=0' ";
+    env = "ASAN_OPTIONS='" + std::string(asan) + ":detect_leaks=0' ";
   }
   return env + MIMIC_MPIEXEC + " -np " + std::to_string(ranks) + " --oversubscribe --allow-run-as-root ";
 }

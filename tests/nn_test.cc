@@ -1220,6 +1220,15 @@ TEST(Inference, OneSampleMatchesTheNetwork) {
   net.Initialize(6);
   Inference fast(net);
   EXPECT_EQ(fast.planned(), ActiveKernels() != Kernels::kEigen) << KernelsDescription();
+  // Describe names the chain: the layers' steps in order, the large product sparse.
+  const std::string plan = fast.Describe();
+  if (fast.planned()) {
+    EXPECT_NE(plan.find("convolution("), std::string::npos) << plan;
+    EXPECT_NE(plan.find("sparse_linear(1024->136)"), std::string::npos) << plan;
+    EXPECT_LT(plan.find("convolution("), plan.find("sparse_linear(")) << plan;
+  } else {
+    EXPECT_EQ(plan, "network");
+  }
   for (uint64_t seed : {1, 2, 3}) {
     const Tensor x = RandomInput(1, {3, 32, 32}, seed);
     const Matrix got = fast.Forward(x).m;
@@ -1233,54 +1242,6 @@ TEST(Inference, OneSampleMatchesTheNetwork) {
   const Tensor batch = RandomInput(3, {3, 32, 32}, 4);
   const Matrix got = fast.Forward(batch).m;
   EXPECT_EQ(got, net.Forward(batch).m);
-}
-
-// A first layer of few channels (a camera's 3, or 1) with its ReLU and 2x2 pool runs as one step
-// on AVX-512 (16 or 32 output channels, odd kernels, "same" padding, widths a multiple of 8); any
-// other first layer goes to oneDNN. Either way the chain gives Network::Forward's result to float
-// rounding, and the next layers read the step's output layout correctly.
-TEST(Inference, AFirstLayerOfFewChannelsRunsAsOneStepAndMatchesTheNetwork) {
-  struct Case {
-    int ic, oc, k, h, w;
-    bool fused;  // expected where AVX-512 runs
-  };
-  const Case cases[] = {{3, 16, 5, 64, 64, true}, {1, 32, 3, 16, 24, true},  {4, 16, 7, 10, 8, true},
-                        {3, 16, 5, 12, 12, false} /* width not a multiple of 8 */,
-                        {3, 24, 3, 16, 16, false} /* 24 channels */, {8, 16, 3, 16, 16, false} /* 8 inputs */};
-  const bool avx512 = ActiveKernels() == Kernels::kAvx512 || ActiveKernels() == Kernels::kAmx;
-  for (const Case& c : cases) {
-    SCOPED_TRACE(std::to_string(c.ic) + "->" + std::to_string(c.oc) + " k" + std::to_string(c.k) + " " +
-                 std::to_string(c.h) + "x" + std::to_string(c.w));
-    Network net;
-    net.Add<Conv2d>(c.ic, c.oc, c.k, 1, c.k / 2);
-    net.Add<ReLU>();
-    net.Add<MaxPool2d>(2);
-    net.Add<Conv2d>(c.oc, 16, 3, 1, 1);  // reads the step's output as its input
-    net.Add<ReLU>();
-    net.Add<Flatten>();
-    net.Add<Linear>(16 * (c.h / 2) * (c.w / 2), 10);
-    net.Build({c.ic, c.h, c.w});
-    net.Initialize(7);
-    for (Parameter* p : net.Parameters()) {  // biases that are not zero, some pooled maxima below zero
-      if (p->value.rows() == 1) p->value.setConstant(-0.05f);
-    }
-    Inference fast(net);
-    if (!fast.planned()) {
-      EXPECT_EQ(ActiveKernels(), Kernels::kEigen) << KernelsDescription();
-      continue;
-    }
-    const std::string plan = fast.Describe();
-    EXPECT_EQ(plan.rfind("first_conv_relu_pool", 0) == 0, c.fused && avx512) << plan;
-    for (uint64_t seed : {1, 2}) {
-      const Tensor x = RandomInput(1, {c.ic, c.h, c.w}, seed);
-      const Matrix got = fast.Forward(x).m;
-      const Matrix& want = net.Forward(x).m;
-      const float scale = want.cwiseAbs().maxCoeff();
-      EXPECT_GT(scale, 0.01f);
-      EXPECT_LT((got - want).cwiseAbs().maxCoeff(), 1e-5f * (1.0f + scale)) << plan;
-      EXPECT_EQ(fast.Forward(x).m, got) << "the same input, the same bits";
-    }
-  }
 }
 
 // The chain keeps its own reordered weights until Refresh; then it follows the network again

@@ -333,111 +333,6 @@ MIMIC_AVX512 void Pool16Run(const Pool16& p, const void* src, void* dst) {
   }
 }
 
-// ---- The first layer: a convolution of few input channels, its ReLU and a 2x2 max-pool, as one --
-// oneDNN's kernels block the channels, which a camera's 3 do not fill (the brgconv for 3 -> 16
-// ran at ~60% of this core's peak, then the pool read its 64x64x16 output again). Here 16 or 32
-// output channels lie in one or two vectors; for two output rows and 8 / V pixels of each, the
-// sums stay in registers while the taps go by (one weight vector a tap, the input pixel
-// broadcast, each broadcast serving both rows), then bias, ReLU and the 2x2 maximum are taken in registers and only the pooled
-// vectors are stored, channels innermost ("n h w c": what the next convolution reads). Each sum
-// runs over the taps in mimic's order (channel, row, column) from zero: fixed, so the same input
-// gives the same bits. max(a + b, c + b) = max(a, c) + b exactly (rounding is monotonic), so
-// ReLU-then-pool equals pool-then-ReLU here too.
-struct FirstConv {
-  int ic = 0, oc = 0, k = 0, pad = 0, h = 0, w = 0;
-  std::vector<float> padded;  // ic x (h + 2 pad) x (w + 2 pad): the input inside a zero border
-  std::vector<float> taps;    // (ic * k * k) x oc: tap (c, ky, kx)'s weight for every output channel
-  std::vector<float> bias;    // oc
-};
-
-// The pattern it takes: Conv2d(ic <= 4 -> 16 or 32, odd k <= 7, stride 1, "same" padding), ReLU,
-// MaxPool2d(2), on even maps whose width is a multiple of 8.
-bool FirstConvFits(const Conv2d& conv, const Shape& in) {
-  const int k = conv.kernel();
-  return conv.in_channels() <= 4 && (conv.out_channels() == 16 || conv.out_channels() == 32) && k % 2 == 1 &&
-         k <= 7 && conv.stride() == 1 && conv.padding() == (k - 1) / 2 && in.h % 2 == 0 && in.w % 8 == 0 &&
-         in.h >= 2;
-}
-
-void SetFirstConvWeights(const Conv2d& conv, FirstConv& f) {
-  const Matrix& w = conv.weight();  // (ic * k * k) x oc, column-major
-  const int taps = f.ic * f.k * f.k;
-  f.taps.assign(size_t(taps) * f.oc, 0.0f);
-  for (int t = 0; t < taps; ++t) {
-    for (int o = 0; o < f.oc; ++o) f.taps[size_t(t) * f.oc + o] = w(t, o);
-  }
-  f.bias.assign(conv.bias().data(), conv.bias().data() + f.oc);
-}
-
-// One padded input row r: the taps of row `w0` for conv row 0 (kTop), of row `w1` for conv row 1
-// (kBottom), every column kx.
-template <int V, bool kTop, bool kBottom>
-MIMIC_AVX512 __attribute__((always_inline)) inline void FirstConvRow(const float* r, const float* w0, const float* w1, int k,
-                                                                     int oc, __m512 (&acc)[2][8 / V][V]) {
-  constexpr int P = 8 / V;
-  for (int kx = 0; kx < k; ++kx) {
-    __m512 a[V], b[V];
-    for (int v = 0; v < V; ++v) {
-      if (kTop) a[v] = _mm512_loadu_ps(w0 + size_t(kx) * oc + 16 * v);
-      if (kBottom) b[v] = _mm512_loadu_ps(w1 + size_t(kx) * oc + 16 * v);
-    }
-#pragma GCC unroll 8
-    for (int j = 0; j < P; ++j) {
-      const __m512 x = _mm512_set1_ps(r[j + kx]);
-#pragma GCC unroll 2
-      for (int v = 0; v < V; ++v) {
-        if (kTop) acc[0][j][v] = _mm512_fmadd_ps(x, a[v], acc[0][j][v]);
-        if (kBottom) acc[1][j][v] = _mm512_fmadd_ps(x, b[v], acc[1][j][v]);
-      }
-    }
-  }
-}
-
-template <int V>
-MIMIC_AVX512 void FirstConvPoolRun(FirstConv& f, const float* x, float* out) {
-  constexpr int P = 8 / V;  // conv pixels of a row per block: 2 x P x V sums in 16 registers
-  const int pw = f.w + 2 * f.pad, ph = f.h + 2 * f.pad, k = f.k, oc = f.oc, ow = f.w / 2;
-  float* padded = f.padded.data();
-  for (int c = 0; c < f.ic; ++c) {
-    for (int y = 0; y < f.h; ++y) {
-      std::memcpy(padded + (size_t(c) * ph + y + f.pad) * pw + f.pad, x + (size_t(c) * f.h + y) * f.w, sizeof(float) * f.w);
-    }
-  }
-  __m512 bias[V];
-  for (int v = 0; v < V; ++v) bias[v] = _mm512_loadu_ps(f.bias.data() + 16 * v);
-  const __m512 zero = _mm512_setzero_ps();
-  for (int py = 0; py < f.h / 2; ++py) {
-    for (int x0 = 0; x0 < f.w; x0 += P) {
-      __m512 acc[2][P][V];
-#pragma GCC unroll 8
-      for (int j = 0; j < P; ++j) {
-        for (int v = 0; v < V; ++v) acc[0][j][v] = acc[1][j][v] = zero;
-      }
-      // Padded row 2 py + t is conv row 2 py's tap row t and conv row 2 py + 1's tap row t - 1:
-      // each pixel broadcast once serves both rows (half the loads per multiply-add). Either row's
-      // sum still runs over its taps in (channel, row, column) order.
-      for (int c = 0; c < f.ic; ++c) {
-        const float* tc = f.taps.data() + size_t(c) * k * k * oc;
-        const float* r = padded + (size_t(c) * ph + 2 * py) * pw + x0;
-        FirstConvRow<V, true, false>(r, tc, nullptr, k, oc, acc);
-        for (int t = 1; t < k; ++t) {
-          FirstConvRow<V, true, true>(r + size_t(t) * pw, tc + size_t(t) * k * oc, tc + size_t(t - 1) * k * oc, k, oc, acc);
-        }
-        FirstConvRow<V, false, true>(r + size_t(k) * pw, nullptr, tc + size_t(k - 1) * k * oc, k, oc, acc);
-      }
-#pragma GCC unroll 4
-      for (int j = 0; j < P / 2; ++j) {
-        float* to = out + (size_t(py) * ow + x0 / 2 + j) * oc;
-        for (int v = 0; v < V; ++v) {
-          const __m512 m = _mm512_max_ps(_mm512_max_ps(acc[0][2 * j][v], acc[0][2 * j + 1][v]),
-                                         _mm512_max_ps(acc[1][2 * j][v], acc[1][2 * j + 1][v]));
-          _mm512_storeu_ps(to + 16 * v, _mm512_max_ps(_mm512_add_ps(m, bias[v]), zero));
-        }
-      }
-    }
-  }
-}
-
 dnnl::primitive_attr ReluAfter(bool relu) {
   dnnl::primitive_attr attr;
   if (relu) {
@@ -452,8 +347,7 @@ dnnl::primitive_attr ReluAfter(bool relu) {
 
 struct Inference::Plan {
   struct Step {
-    enum Kind { kPrimitive, kLinear, kFlatRelu, kFlatTanh, kCopyOut, kPool, kFirstConv } kind = kPrimitive;
-    FirstConv first;  // kFirstConv: from the input to y's memory (conv: its layer)
+    enum Kind { kPrimitive, kLinear, kFlatRelu, kFlatTanh, kCopyOut, kPool } kind = kPrimitive;
     Pool16 pool;  // kPool: from x to y's memory
     dnnl::primitive primitive;
     std::string what;  // kPrimitive: what it is, for Describe
@@ -550,28 +444,6 @@ void Inference::MakePlan() {
       Layer& layer = net.layer(i);
       const Shape& is = net.layer_shape(i);
       const Shape& os = net.layer_shape(i + 1);
-      if (const auto* conv = dynamic_cast<const Conv2d*>(&layer); conv != nullptr && i == 0 && !half && HasAvx512() &&
-          IsRelu(net, 1) && net.layer_count() > 2 && FirstConvFits(*conv, is)) {
-        if (const auto* pool = dynamic_cast<const MaxPool2d*>(&net.layer(2)); pool != nullptr && pool->window() == 2) {
-          memory dst(memory::desc({1, conv->out_channels(), is.h / 2, is.w / 2}, Dt::f32, Tag::nhwc), engine);
-          Plan::Step s;
-          s.kind = Plan::Step::kFirstConv;
-          s.conv = conv;
-          s.first.ic = is.c;
-          s.first.oc = conv->out_channels();
-          s.first.k = conv->kernel();
-          s.first.pad = conv->padding();
-          s.first.h = is.h;
-          s.first.w = is.w;
-          s.first.padded.assign(size_t(is.c) * (is.h + 2 * s.first.pad) * (is.w + 2 * s.first.pad), 0.0f);
-          s.y = static_cast<float*>(dst.get_data_handle());
-          p.steps.push_back(std::move(s));
-          p.memories.push_back(dst);
-          cur = dst;
-          i += 2;  // the ReLU and the pool are done
-          continue;
-        }
-      }
       if (const auto* conv = dynamic_cast<const Conv2d*>(&layer)) {
         if (flat != nullptr || flattened) return;  // a convolution after flat features: not planned
         const bool relu = IsRelu(net, i + 1);
@@ -700,7 +572,6 @@ void Inference::MakePlan() {
       Plan::Step s;
       s.primitive = dnnl::reorder(cur, plain);
       s.what = "reorder";
-    s.what = "reorder";
       s.args = {{DNNL_ARG_FROM, cur}, {DNNL_ARG_TO, plain}};
       p.steps.push_back(std::move(s));
     } else {
@@ -740,10 +611,6 @@ std::string Inference::Describe() {
       case Plan::Step::kFlatTanh: out += "tanh"; break;
       case Plan::Step::kCopyOut: out += "copy_out"; break;
       case Plan::Step::kPool: out += "pool16"; break;
-      case Plan::Step::kFirstConv:
-        out += "first_conv_relu_pool(" + std::to_string(s.first.ic) + "->" + std::to_string(s.first.oc) + ", k" +
-               std::to_string(s.first.k) + ")";
-        break;
     }
   }
   return out;
@@ -756,9 +623,7 @@ void Inference::Refresh() {
   stale_ = false;
   dnnl_backend::ScopedThreads one(1);
   for (Plan::Step& s : plan_->steps) {
-    if (s.kind == Plan::Step::kFirstConv) {
-      SetFirstConvWeights(*s.conv, s.first);
-    } else if (s.conv != nullptr) {
+    if (s.conv != nullptr) {
       const Matrix& w = s.conv->weight();
       const int oc = s.conv->out_channels(), ic = s.conv->in_channels(), k = s.conv->kernel();
       // mimic's (ic*k*k) x oc column-major weights are oneDNN's "oihw".
@@ -824,14 +689,6 @@ const Tensor& Inference::Forward(const Tensor& input) {
         y = y.tanh();
         break;
       }
-      case Plan::Step::kFirstConv:
-        stream.wait();
-        if (s.first.oc == 16) {
-          FirstConvPoolRun<1>(s.first, input.m.data(), s.y);
-        } else {
-          FirstConvPoolRun<2>(s.first, input.m.data(), s.y);
-        }
-        break;
       case Plan::Step::kPool:
         stream.wait();
         if (s.pool.half) {

@@ -4,6 +4,10 @@
 #include <cmath>
 #include <limits>
 
+#if defined(__SSE__)
+#include <xmmintrin.h>
+#endif
+
 #include "mimic/error.h"
 #include "parallel.h"
 
@@ -117,11 +121,32 @@ struct AdamScalars {
 // hence whole 512-bit vectors where the CPU has them (GCC prefers 256 on this machine otherwise).
 // The restrict pointers are the function's own: through a lambda's captures GCC sees possible
 // aliasing and keeps the loop scalar.
+//
+// Subnormal moments are taken as zero and their products flushed to zero (the MXCSR's DAZ and FTZ
+// bits, set for the pass and put back after it). A unit that stops getting gradients (a ReLU that
+// went dead) has its first moment shrink by beta1 each step, into subnormal numbers within ~700
+// steps, where every multiply takes a microcode assist of ~100 cycles: Adam was 20% of a DDPG
+// pendulum run (docs/RESULTS.md, issue 21, sixth round). A subnormal moment moves no weight:
+// step * m / (sqrt(v) + eps) is then below 1e-30, far below half an ulp of any weight the
+// networks hold, so the weights (and every figure) stay the same to the bit; only the moments'
+// subnormal values become zeros.
+class FlushSubnormals {
+ public:
+#if defined(__SSE__)
+  FlushSubnormals() : saved_(_mm_getcsr()) { _mm_setcsr(saved_ | 0x8040u); }  // FTZ | DAZ
+  ~FlushSubnormals() { _mm_setcsr(saved_); }
+
+ private:
+  unsigned saved_;
+#endif
+};
+
 #if defined(__AVX512F__)
 __attribute__((target("prefer-vector-width=512")))
 #endif
 void AdamPass(float* __restrict w, const float* __restrict g, float* __restrict m, float* __restrict v, int64_t n,
               const AdamScalars s) {
+  const FlushSubnormals flush;
   for (int64_t k = 0; k < n; ++k) {
     const float gk = g[k] + s.decay * w[k];
     const float mk = s.b1 * m[k] + s.keep1 * gk;

@@ -5,10 +5,8 @@
 // convolution or a fully connected layer is applied as that layer writes its output, the
 // convolutions' weights are reordered once, and a large fully connected layer reads only the
 // weights of its non-zero inputs (after a ReLU about half of them: the layer is bound by the
-// speed its 8 MB of weights come from memory). With AVX-512, a first layer of few input channels
-// (a camera's 3) with its ReLU and 2x2 max-pool is one step of mimic's own (inference.cc,
-// FirstConv), fp32 only. Results equal Network::Forward's to float rounding (the products' sum
-// order).
+// speed its 8 MB of weights come from memory). Results equal Network::Forward's to float
+// rounding (the products' sum order).
 //
 // In bf16 (Precision::kBf16) on the AMX path (kernels.h) the same chain runs with bf16
 // activations: the convolutions on AMX tiles with fp32 sums and bf16 outputs, pooling on bf16,
@@ -47,9 +45,9 @@ class Inference {
   // True when one sample runs the planned chain (false: Network::Forward, or in bf16
   // Bf16Inference). Plans it if not yet.
   bool planned();
-  // The planned chain's steps in order, for logs and tests, e.g. "first_conv_relu_pool(3->16, k5) >
-  // convolution(brgconv:avx512_core) > pool16 > ... > sparse_linear(16384->128)"; "network" when
-  // Network::Forward runs (or "bf16_inference"). Plans it if not yet.
+  // The planned chain's steps in order, for logs and tests, e.g. "reorder > convolution(brgconv:
+  // avx512_core) > pool16 > ... > sparse_linear(16384->128, relu) > linear(128->25)"; "network"
+  // when Network::Forward runs (or "bf16_inference"). Plans it if not yet.
   std::string Describe();
   Precision precision() const { return precision_; }
 

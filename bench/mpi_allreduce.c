@@ -3,7 +3,7 @@
 // first), MPI_Iallreduce polled with naps, and a ring allreduce on non-blocking point-to-point
 // messages (what core/host/job.cc does for sums of 65,536 numbers or more). Plain MPI, no mimic:
 //   mpicc -O2 -march=native bench/mpi_allreduce.c -o /tmp/mpi_allreduce
-//   chrt -f 1 mpirun -np 2 --allow-run-as-root /tmp/mpi_allreduce      # real-time: near-idle cores
+//   chrt -f 1 mpirun -np 2 --allow-run-as-root /tmp/mpi_allreduce [N]  # real-time: near-idle cores; N floats (2,130,000)
 #include <mpi.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -49,7 +49,7 @@ int main(int argc, char** argv) {
   MPI_Init(&argc, &argv);
   MPI_Comm_rank(MPI_COMM_WORLD, &rank);
   MPI_Comm_size(MPI_COMM_WORLD, &ranks);
-  const size_t n = 2130000;
+  const size_t n = argc > 1 ? (size_t)atol(argv[1]) : 2130000;
   float* a = malloc(n * sizeof *a);
   float* tmp = malloc(n * sizeof *tmp);
   const char* names[] = {"MPI_Allreduce (blocking)", "MPI_Iallreduce, polled", "MPI_Iallreduce, polled, 50 us naps",

@@ -45,9 +45,15 @@ namespace {
 constexpr int kFailureTag = 7301;
 constexpr int kRingTag = 7302;
 // Float sums of at least this many numbers (the CNN's gradients) go round the ring
-// (RingReduceScatter, then RingAllGather, below); smaller ones (DDPG's, the stages' figures)
-// through MPI_Iallreduce, whose latency is lower.
+// (RingReduceScatter, then RingAllGather, below); smaller ones (the stages' figures) through
+// MPI_Iallreduce, whose latency is lower when the ring has many hops (2 (N - 1) messages in turn
+// against its log N rounds). With two ranks the ring is one exchange of halves each way, which
+// no algorithm undercuts: it takes sums from kRingMinTwoRanks on (a DDPG network's 17,000
+// gradients: 0.03 ms against 0.06 ms polled, bench/mpi_allreduce.c with the size as argument;
+// docs/RESULTS.md, issue 22, session 13). Two numbers have one sum whichever rank adds them, so
+// the bits are the same either way.
 constexpr size_t kRingMin = size_t(1) << 16;
+constexpr size_t kRingMinTwoRanks = size_t(1) << 10;
 // How long a wait polls without sleeping (Wait), unless the machine has more ranks than cores.
 constexpr double kSpinSeconds = 0.002;
 
@@ -111,7 +117,7 @@ class MpiJob final : public Job {
       ShmAllGather(data, n);
       return;
     }
-    if (n >= kRingMin && RingTakes(n)) {
+    if (n >= (size_ == 2 ? kRingMinTwoRanks : kRingMin) && RingTakes(n)) {
       RingReduceScatter(data, n);
       RingAllGather(data, n);
       return;

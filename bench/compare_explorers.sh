@@ -66,10 +66,11 @@ done
 arm=$(printf '%s\n' "$arm" | sed "s#urdf: urdf/#urdf: $(realpath configs/urdf)/#")
 
 variants=${VARIANTS:-heuristic_ddpg gaussian_ddpg ou_ddpg heuristic_alone}
-# Under mpirun: this process's rank and the job's size (OpenMPI, MPICH); below, each rank
+# Under mpirun: this process's rank and the job's size (scripts/lib/sweep.sh); below, each rank
 # prepares and runs only its own share of the runs.
-rank=${OMPI_COMM_WORLD_RANK:-${PMI_RANK:-}}
-ranks=${OMPI_COMM_WORLD_SIZE:-${PMI_SIZE:-1}}
+source scripts/lib/sweep.sh
+rank=$sweep_rank
+ranks=$sweep_ranks
 listed=0
 jobs=()
 # Seed by seed, every variant of a seed before the next seed: a sweep stopped early (the
@@ -128,32 +129,8 @@ YAML
   done
 done
 # Under mpirun (`mpirun -np N bench/compare_explorers.sh ...`, issue 22): one job, its runs spread
-# over the ranks (rank r takes runs r, r + N, ..., one at a time), rank 0 gathers the table once
-# every rank has finished its share (OUT/.<job>.rank<r>.done, named by the MPI job so that an
-# earlier job's files are not taken for this one's; the folder must be shared by the ranks).
-job=${PMIX_NAMESPACE:-${OMPI_MCA_ess_base_jobid:-${PMI_JOBID:-${SLURM_JOB_ID:-job}}}}
-if [ -n "$rank" ] && [ "$ranks" -gt 1 ]; then
-  rm -f "$out"/.*.rank"$rank".done
-  mine=()
-  for i in "${!jobs[@]}"; do [ $((i % ranks)) -eq "$rank" ] && mine+=("${jobs[$i]}"); done
-  echo "compare_explorers: rank $rank of $ranks: ${#mine[@]} of ${#jobs[@]} runs in $out"
-  jobs=("${mine[@]}")
-  JOBS=1
-fi
-[ "$rank" != "0" ] && [ -n "$rank" ] || echo "compare_explorers: ${#jobs[@]} runs to do in $out"
-# Each run is a plain `mimic run` of its own, not a rank of this job: without the launcher's
-# environment (with it, each mimic would join this MPI job and the ranks' runs would become one).
-export SWEEP_UNSET
-SWEEP_UNSET=$(env | sed -n 's/^\(OMPI_[A-Za-z0-9_]*\|PMIX_[A-Za-z0-9_]*\|PMI_[A-Za-z0-9_]*\|SLURM_NTASKS\)=.*/\1/p' | tr '\n' ' ')
-[ ${#jobs[@]} -eq 0 ] || printf '%s\n' "${jobs[@]}" | xargs -P "${JOBS:-$(nproc)}" -I{} bash -c \
-  'unset $SWEEP_UNSET; yaml=${1%%|*}; dir=${1##*|}; TIMEFORMAT="%U %S %R"
-   { time '"$mimic"' -q run "$yaml" --run-dir "$dir" > "$dir.log" 2>&1 || echo "failed: $dir (see $dir.log)" >&3; } 3>&2 2> "$dir.time"' _ {}
-if [ -n "$rank" ] && [ "$ranks" -gt 1 ]; then
-  touch "$out/.$job.rank$rank.done"
-  [ "$rank" -eq 0 ] || exit 0
-  while [ "$(ls "$out"/."$job".rank*.done 2>/dev/null | wc -l)" -lt "$ranks" ]; do sleep 2; done
-  rm -f "$out"/."$job".rank*.done
-fi
+# over the ranks, rank 0 gathers the table once every rank has finished (scripts/lib/sweep.sh).
+SWEEP_NAME=compare_explorers sweep_run "$mimic" "$out" "${jobs[@]}" || exit 0
 
 # The tables, from the runs that finished (summary.json "status": "ok"; a run stopped or still
 # going is left out and named under the table), so that a sweep cut short still reports the

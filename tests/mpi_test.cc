@@ -233,6 +233,66 @@ stages:
   }
 }
 
+// A seed sweep (scripts/sweep) as one MPI job: three runs of a short pendulum pipeline over two
+// ranks (rank 0 takes seeds 1 and 3, rank 1 seed 2), each a plain mimic run of its own, and rank
+// 0's tables the same as one process's; started again, nothing is run again.
+TEST_F(MpiTest, ASeedSweepSpreadsItsRunsOverTwoRanksAndWritesOneProcesssTables) {
+  std::string config = ReadAll(fs::path(MIMIC_SOURCE_DIR) / "configs/pendulum.yaml");
+  const auto replace = [&](const std::string& from, const std::string& to) {
+    const size_t at = config.find(from);
+    ASSERT_NE(at, std::string::npos) << from;
+    config.replace(at, from.size(), to);
+  };
+  replace("episodes: 100, eval_every: 10", "episodes: 4, eval_every: 2");
+  replace("episodes: 50}", "episodes: 2}");
+  const fs::path pipeline = Write("pendulum_short.yaml", config);
+  const std::string sweep = std::string("cd ") + MIMIC_SOURCE_DIR + " && MIMIC=" MIMIC_EXE " ";
+  const std::string args = " scripts/sweep -s 1-3 -o ";
+  const Result one = Shell(sweep + "JOBS=1 bash" + args + (dir_ / "one").string() + " " + pipeline.string() + " 2>&1");
+  ASSERT_EQ(one.status, 0) << one.output;
+  const Result two = Shell(sweep + Mpirun(2) + "bash" + args + (dir_ / "two").string() + " " + pipeline.string() + " 2>&1");
+  ASSERT_EQ(two.status, 0) << two.output;
+  EXPECT_THAT(two.output, HasSubstr("sweep: rank 1 of 2: 1 of 3 runs"));
+  EXPECT_THAT(two.output, HasSubstr("sweep: rank 0 of 2: 2 of 3 runs"));
+  // runs.csv without its wall-clock column, table.md without its date line: the same.
+  const auto figures = [](const std::string& csv) {
+    std::stringstream in(csv), out;
+    for (std::string line; std::getline(in, line);) {
+      std::vector<std::string> cells;
+      std::stringstream row(line);
+      for (std::string cell; std::getline(row, cell, ',');) cells.push_back(cell);
+      for (size_t i = 0; i < cells.size(); ++i) {
+        if (i != 3) out << cells[i] << ',';
+      }
+      out << '\n';
+    }
+    return out.str();
+  };
+  const std::string csv = ReadAll(dir_ / "two/runs.csv");
+  EXPECT_EQ(std::count(csv.begin(), csv.end(), '\n'), 4) << csv;  // the header and three runs
+  EXPECT_THAT(csv, HasSubstr("\"pendulum_short\",2,\"ok\""));
+  EXPECT_THAT(csv, HasSubstr("evaluate.mean_return"));
+  EXPECT_EQ(figures(csv), figures(ReadAll(dir_ / "one/runs.csv")));
+  const auto without_date = [](std::string table) {
+    const size_t at = table.find(" UTC, ");
+    return at == std::string::npos ? table : table.substr(table.find('\n', at));
+  };
+  const std::string table = ReadAll(dir_ / "two/table.md");
+  EXPECT_THAT(table, HasSubstr("3 of 3 runs finished (seeds 1, 2, 3)"));
+  EXPECT_THAT(table, HasSubstr("| evaluate.mean_return |"));
+  EXPECT_EQ(without_date(table), without_date(ReadAll(dir_ / "one/table.md")));
+  for (const char* run : {"pendulum_short-s1", "pendulum_short-s2", "pendulum_short-s3"}) {
+    EXPECT_EQ(Summary(dir_ / "two" / run).at("status"), "ok") << run;
+    EXPECT_FALSE(fs::exists(dir_ / "two" / run / "log.rank1.txt")) << run << " ran as a rank of the sweep's job";
+  }
+  const Result again = Shell(sweep + "bash" + args + (dir_ / "two").string() + " " + pipeline.string() + " 2>&1");
+  ASSERT_EQ(again.status, 0) << again.output;
+  EXPECT_THAT(again.output, HasSubstr("sweep: 0 runs to do"));
+  const Result bad = Shell(sweep + "bash scripts/sweep -s 3-1 " + pipeline.string() + " 2>&1");
+  EXPECT_EQ(bad.status, 2) << bad.output;
+  EXPECT_THAT(bad.output, HasSubstr("-s '3-1': '3-1' is not a seed or a range a-b"));
+}
+
 TEST_F(MpiTest, ARankKilledMidRunEndsTheJobWithAClearErrorAndTheRunResumesWithTheSameOrAnotherN) {
   // Epochs of about a second or more here, so that the kill lands mid-run.
   const int epochs = 8;

@@ -69,8 +69,8 @@ variants=${VARIANTS:-heuristic_ddpg gaussian_ddpg ou_ddpg heuristic_alone}
 # Under mpirun: this process's rank and the job's size (scripts/lib/sweep.sh); below, each rank
 # prepares and runs only its own share of the runs.
 source scripts/lib/sweep.sh
-rank=$sweep_rank
-ranks=$sweep_ranks
+SWEEP_NAME=compare_explorers
+sweep_check_path OUT "$out"
 listed=0
 jobs=()
 # Seed by seed, every variant of a seed before the next seed: a sweep stopped early (the
@@ -101,11 +101,13 @@ for seed in $(seq 1 "$seeds"); do
     esac
     tag=${variant/:/_s}; tag=${tag/=/}
     dir="$out/$tag-$seed"
-    [ -f "$dir/summary.json" ] && grep -q '"status": "ok"' "$dir/summary.json" && continue
+    # Every run has its index in this fixed order, finished or not, so that the ranks agree on
+    # whose it is (scripts/lib/sweep.sh); each rank prepares only its own unfinished ones.
     listed=$((listed + 1))
-    mine=1; [ -n "$rank" ] && [ $(((listed - 1) % ranks)) -ne "$rank" ] && mine=0
-    [ "$mine" -eq 1 ] && rm -rf "$dir" && mkdir -p "$dir"
-    [ "$mine" -eq 1 ] && cat > "$out/$tag-$seed.yaml" <<YAML
+    sweep_mine $((listed - 1)) || continue
+    sweep_finished "$dir" && continue
+    sweep_fresh "$dir"
+    cat > "$out/$tag-$seed.yaml" <<YAML
 name: $tag-$seed
 seed: $seed
 components:
@@ -130,7 +132,8 @@ YAML
 done
 # Under mpirun (`mpirun -np N bench/compare_explorers.sh ...`, issue 22): one job, its runs spread
 # over the ranks, rank 0 gathers the table once every rank has finished (scripts/lib/sweep.sh).
-SWEEP_NAME=compare_explorers sweep_run "$mimic" "$out" "${jobs[@]}" || exit 0
+SWEEP_NAME=compare_explorers sweep_run "$mimic" "$out" "${jobs[@]}"
+sweep_writer || exit 0
 
 # The tables, from the runs that finished (summary.json "status": "ok"; a run stopped or still
 # going is left out and named under the table), so that a sweep cut short still reports the

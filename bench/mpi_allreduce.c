@@ -1,7 +1,9 @@
 // The sum of the CNN's 2.13 M fp32 gradients between the ranks of one machine, four ways (issue
 // 22, docs/RESULTS.md): blocking MPI_Allreduce, MPI_Iallreduce polled (libnbc: what the host used
 // first), MPI_Iallreduce polled with naps, and a ring allreduce on non-blocking point-to-point
-// messages (what core/host/job.cc does for sums of 65,536 numbers or more). Plain MPI, no mimic:
+// messages (what core/host/job.cc does for sums of 65,536 numbers or more, and with two ranks from
+// 1,024). The size in floats is the argument (default the CNN's 2,130,000); 50 calls each, the time
+// a call to 0.01 ms. Plain MPI, no mimic:
 //   mpicc -O2 -march=native bench/mpi_allreduce.c -o /tmp/mpi_allreduce
 //   chrt -f 1 mpirun -np 2 --allow-run-as-root /tmp/mpi_allreduce [N]  # real-time: near-idle cores; N floats (2,130,000)
 #include <mpi.h>
@@ -50,6 +52,11 @@ int main(int argc, char** argv) {
   MPI_Comm_rank(MPI_COMM_WORLD, &rank);
   MPI_Comm_size(MPI_COMM_WORLD, &ranks);
   const size_t n = argc > 1 ? (size_t)atol(argv[1]) : 2130000;
+  if (n < (size_t)ranks) {
+    if (rank == 0) fprintf(stderr, "mpi_allreduce: the size (%s) must be a number of floats, at least the ranks (%d)\n", argv[1], ranks);
+    MPI_Finalize();
+    return 2;
+  }
   float* a = malloc(n * sizeof *a);
   float* tmp = malloc(n * sizeof *tmp);
   const char* names[] = {"MPI_Allreduce (blocking)", "MPI_Iallreduce, polled", "MPI_Iallreduce, polled, 50 us naps",

@@ -223,7 +223,7 @@ stages:
   ASSERT_EQ(one.status, 0) << one.output;
   const Result two = Shell(sweep + Mpirun(2) + "bash" + args + (dir_ / "two").string() + " 2>&1");
   ASSERT_EQ(two.status, 0) << two.output;
-  EXPECT_THAT(two.output, HasSubstr("rank 1 of 2: 1 of 2 runs"));
+  EXPECT_THAT(two.output, HasSubstr("compare_explorers: rank 1 of 2: 1 run to do"));
   const std::string table = ReadAll(dir_ / "two/table.md");
   EXPECT_THAT(table, HasSubstr("| heuristic_alone | 2 |"));  // both runs, one from each rank
   EXPECT_EQ(table, ReadAll(dir_ / "one/table.md"));
@@ -234,8 +234,9 @@ stages:
 }
 
 // A seed sweep (scripts/sweep) as one MPI job: three runs of a short pendulum pipeline over two
-// ranks (rank 0 takes seeds 1 and 3, rank 1 seed 2), each a plain mimic run of its own, and rank
-// 0's tables the same as one process's; started again, nothing is run again.
+// ranks (rank 0 takes seeds 1 and 3, rank 1 seed 2, made slow so that rank 0 must wait for it),
+// each a plain mimic run of its own, and rank 0's tables the same as one process's; started
+// again, nothing is run again; a run that fails is reported as failed, with exit status 1.
 TEST_F(MpiTest, ASeedSweepSpreadsItsRunsOverTwoRanksAndWritesOneProcesssTables) {
   std::string config = ReadAll(fs::path(MIMIC_SOURCE_DIR) / "configs/pendulum.yaml");
   const auto replace = [&](const std::string& from, const std::string& to) {
@@ -246,15 +247,25 @@ TEST_F(MpiTest, ASeedSweepSpreadsItsRunsOverTwoRanksAndWritesOneProcesssTables) 
   replace("episodes: 100, eval_every: 10", "episodes: 4, eval_every: 2");
   replace("episodes: 50}", "episodes: 2}");
   const fs::path pipeline = Write("pendulum_short.yaml", config);
-  const std::string sweep = std::string("cd ") + MIMIC_SOURCE_DIR + " && MIMIC=" MIMIC_EXE " ";
+  // mimic, but seed 2's run starts 3 s late, and with SWEEP_TEST_FAIL=N seed N's run fails.
+  const fs::path wrapper = Write("mimic_wrapper.sh", std::string("#!/bin/sh\n"
+                                                                 "case \"$*\" in\n"
+                                                                 "  *\"--seed 2\"*) sleep 3 ;;\n"
+                                                                 "esac\n"
+                                                                 "case \"$*\" in\n"
+                                                                 "  *\"--seed ${SWEEP_TEST_FAIL:-none}\"*) echo 'a failure' >&2; exit 3 ;;\n"
+                                                                 "esac\n"
+                                                                 "exec " MIMIC_EXE " \"$@\"\n"));
+  fs::permissions(wrapper, fs::perms::owner_all);
+  const std::string sweep = std::string("cd ") + MIMIC_SOURCE_DIR + " && MIMIC=" + wrapper.string() + " ";
   const std::string args = " scripts/sweep -s 1-3 -o ";
   const Result one = Shell(sweep + "JOBS=1 bash" + args + (dir_ / "one").string() + " " + pipeline.string() + " 2>&1");
   ASSERT_EQ(one.status, 0) << one.output;
   const Result two = Shell(sweep + Mpirun(2) + "bash" + args + (dir_ / "two").string() + " " + pipeline.string() + " 2>&1");
   ASSERT_EQ(two.status, 0) << two.output;
-  EXPECT_THAT(two.output, HasSubstr("sweep: rank 1 of 2: 1 of 3 runs"));
-  EXPECT_THAT(two.output, HasSubstr("sweep: rank 0 of 2: 2 of 3 runs"));
-  // runs.csv without its wall-clock column, table.md without its date line: the same.
+  EXPECT_THAT(two.output, HasSubstr("sweep: rank 1 of 2: 1 run to do"));
+  EXPECT_THAT(two.output, HasSubstr("sweep: rank 0 of 2: 2 runs to do"));
+  // runs.csv without its wall-clock column, table.md without its date line and wall seconds: the same.
   const auto figures = [](const std::string& csv) {
     std::stringstream in(csv), out;
     for (std::string line; std::getline(in, line);) {
@@ -270,17 +281,20 @@ TEST_F(MpiTest, ASeedSweepSpreadsItsRunsOverTwoRanksAndWritesOneProcesssTables) 
   };
   const std::string csv = ReadAll(dir_ / "two/runs.csv");
   EXPECT_EQ(std::count(csv.begin(), csv.end(), '\n'), 4) << csv;  // the header and three runs
-  EXPECT_THAT(csv, HasSubstr("\"pendulum_short\",2,\"ok\""));
+  EXPECT_THAT(csv, HasSubstr("\"pendulum_short\",2,\"ok\""));  // rank 1's, which rank 0 waited for
   EXPECT_THAT(csv, HasSubstr("evaluate.mean_return"));
   EXPECT_EQ(figures(csv), figures(ReadAll(dir_ / "one/runs.csv")));
-  const auto without_date = [](std::string table) {
-    const size_t at = table.find(" UTC, ");
-    return at == std::string::npos ? table : table.substr(table.find('\n', at));
+  const auto figures_of_table = [](const std::string& table) {
+    std::stringstream in(table), out;
+    for (std::string line; std::getline(in, line);) {
+      if (line.find(" UTC, ") == std::string::npos && line.find("(wall seconds)") == std::string::npos) out << line << '\n';
+    }
+    return out.str();
   };
   const std::string table = ReadAll(dir_ / "two/table.md");
   EXPECT_THAT(table, HasSubstr("3 of 3 runs finished (seeds 1, 2, 3)"));
   EXPECT_THAT(table, HasSubstr("| evaluate.mean_return |"));
-  EXPECT_EQ(without_date(table), without_date(ReadAll(dir_ / "one/table.md")));
+  EXPECT_EQ(figures_of_table(table), figures_of_table(ReadAll(dir_ / "one/table.md")));
   for (const char* run : {"pendulum_short-s1", "pendulum_short-s2", "pendulum_short-s3"}) {
     EXPECT_EQ(Summary(dir_ / "two" / run).at("status"), "ok") << run;
     EXPECT_FALSE(fs::exists(dir_ / "two" / run / "log.rank1.txt")) << run << " ran as a rank of the sweep's job";
@@ -288,6 +302,11 @@ TEST_F(MpiTest, ASeedSweepSpreadsItsRunsOverTwoRanksAndWritesOneProcesssTables) 
   const Result again = Shell(sweep + "bash" + args + (dir_ / "two").string() + " " + pipeline.string() + " 2>&1");
   ASSERT_EQ(again.status, 0) << again.output;
   EXPECT_THAT(again.output, HasSubstr("sweep: 0 runs to do"));
+  const Result failing = Shell(sweep + "SWEEP_TEST_FAIL=3 bash" + args + (dir_ / "failing").string() + " " + pipeline.string() + " 2>&1");
+  EXPECT_EQ(failing.status, 1) << failing.output;
+  EXPECT_THAT(failing.output, HasSubstr("failed: " + (dir_ / "failing/pendulum_short-s3").string()));
+  EXPECT_THAT(ReadAll(dir_ / "failing/runs.csv"), HasSubstr("\"pendulum_short\",3,\"failed\""));
+  EXPECT_THAT(ReadAll(dir_ / "failing/table.md"), HasSubstr("2 of 3 runs finished (seeds 1, 2); seed 3: failed"));
   const Result bad = Shell(sweep + "bash scripts/sweep -s 3-1 " + pipeline.string() + " 2>&1");
   EXPECT_EQ(bad.status, 2) << bad.output;
   EXPECT_THAT(bad.output, HasSubstr("-s '3-1': '3-1' is not a seed or a range a-b"));

@@ -595,7 +595,7 @@ bool Inference::planned() {
 }
 
 std::string Inference::Describe() {
-  if (!planned()) return bf16_ ? "bf16_inference" : "network";
+  if (!planned()) return precision_ == Precision::kBf16 ? "bf16_inference" : "network";
   std::string out;
   for (const Plan::Step& s : plan_->steps) {
     if (!out.empty()) out += " > ";

@@ -126,17 +126,19 @@ struct AdamScalars {
 // bits, set for the pass and put back after it). A unit that stops getting gradients (a ReLU that
 // went dead) has its first moment shrink by beta1 each step, into subnormal numbers within ~700
 // steps, where every multiply takes a microcode assist of ~100 cycles: Adam was 20% of a DDPG
-// pendulum run (docs/RESULTS.md, issue 21, sixth round). A subnormal moment moves no weight:
-// step * m / (sqrt(v) + eps) is then below 1e-30, far below half an ulp of any weight the
-// networks hold, so the weights (and every figure) stay the same to the bit; only the moments'
-// subnormal values become zeros.
+// pendulum run (docs/RESULTS.md, issue 22, "Session 13", found on the way). A subnormal moment moves no weight:
+// step * m / (sqrt(v) + eps) is then below 1e-30, below half an ulp of any weight larger than
+// ~1e-23 in magnitude, so the weights (and every figure measured: docs/RESULTS.md) stay the same
+// to the bit; only the moments' subnormal values become zeros.
 class FlushSubnormals {
  public:
 #if defined(__SSE__)
-  FlushSubnormals() : saved_(_mm_getcsr()) { _mm_setcsr(saved_ | 0x8040u); }  // FTZ | DAZ
-  ~FlushSubnormals() { _mm_setcsr(saved_); }
+  FlushSubnormals() : saved_(_mm_getcsr()) { _mm_setcsr(saved_ | kBits); }
+  // Only the two bits put back: the exception flags the pass raised stay raised.
+  ~FlushSubnormals() { _mm_setcsr((_mm_getcsr() & ~kBits) | (saved_ & kBits)); }
 
  private:
+  static constexpr unsigned kBits = 0x8040u;  // FTZ | DAZ
   unsigned saved_;
 #endif
 };
@@ -146,7 +148,7 @@ __attribute__((target("prefer-vector-width=512")))
 #endif
 void AdamPass(float* __restrict w, const float* __restrict g, float* __restrict m, float* __restrict v, int64_t n,
               const AdamScalars s) {
-  const FlushSubnormals flush;
+  [[maybe_unused]] const FlushSubnormals flush;
   for (int64_t k = 0; k < n; ++k) {
     const float gk = g[k] + s.decay * w[k];
     const float mk = s.b1 * m[k] + s.keep1 * gk;

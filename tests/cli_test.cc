@@ -220,6 +220,53 @@ TEST(Cli, CtrlCStopsCleanlyAndKeepsTheRunFolder) {
   fs::remove_all(d);
 }
 
+// Ctrl-C while train_estimator trains a CNN whose weights are larger than the 1 MB from which a
+// read gives way to a stop request (the imitation CNN at its default 64x64: 8.5 MB): the stage
+// stops, it does not fail, and nothing it cannot finish is attempted (before, its final
+// evaluation read weights.bin, the read ended "stopped on request" and the stage said "failed").
+TEST(Cli, CtrlCWhileALargeCnnTrainsStopsTheStageAndDoesNotFailIt) {
+  const fs::path d = TempDir("sigint_cnn");
+  std::ofstream(d / "cnn.yaml") << "seed: 3\n"
+                                   "components:\n"
+                                   "  cam: {interface: camera, plugin: pattern_camera, params: {width: 64, height: 64, motion: random}}\n"
+                                   "  cnn: {interface: estimator, plugin: imitation_cnn, params: {grid: 5, threads: 1}}\n"
+                                   "stages:\n"
+                                   "  - stage: collect\n"
+                                   "    params: {hand_camera: cam, robot_frames: 0, hand_frames: 200, grid: 5}\n"
+                                   "  - stage: train_estimator\n"
+                                   "    params: {estimator: cnn, epochs: 1000, patience: 1000, onnx: false}\n";
+  const fs::path run = d / "run";
+  const pid_t pid = ::fork();
+  if (pid == 0) {
+    const std::string dir = run.string(), file = (d / "cnn.yaml").string(), log = (d / "out.txt").string();
+    ::freopen(log.c_str(), "w", stderr);
+    ::dup2(2, 1);  // one file, one offset: the progress lines and the log together
+    ::execl(MIMIC_EXE, MIMIC_EXE, "run", file.c_str(), "--run-dir", dir.c_str(), nullptr);
+    ::_exit(127);
+  }
+  // Wait until an epoch has written its best weights (8.5 MB), then interrupt.
+  const fs::path weights = run / "02_train_estimator/weights.bin";
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(120);
+  while (!(fs::exists(weights) && fs::file_size(weights) > (1u << 20)) && std::chrono::steady_clock::now() < deadline) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  ASSERT_TRUE(fs::exists(weights)) << "no epoch finished in 120 s";
+  ::kill(pid, SIGINT);
+  int raw = 0;
+  ::waitpid(pid, &raw, 0);
+  ASSERT_TRUE(WIFEXITED(raw)) << "killed by signal " << WTERMSIG(raw);
+  EXPECT_EQ(WEXITSTATUS(raw), 130);
+  std::ifstream in(run / "summary.json");
+  const auto j = nlohmann::json::parse(in);
+  EXPECT_EQ(j["status"], "stopped");
+  EXPECT_EQ(j["stages"][1]["status"], "stopped");
+  std::ifstream log(d / "out.txt");
+  const std::string out((std::istreambuf_iterator<char>(log)), std::istreambuf_iterator<char>());
+  EXPECT_THAT(out, Not(HasSubstr("reading stopped on request"))) << out;
+  EXPECT_TRUE(fs::exists(run / "02_train_estimator/checkpoint/checkpoint.bin"));
+  fs::remove_all(d);
+}
+
 const char* kRecordPipeline =
     "components:\n"
     "  cam: {interface: camera, plugin: pattern_camera, params: {motion: random, background: plain}}\n"

@@ -387,7 +387,9 @@ int RunPipeline(const ValidatedPipeline& pipeline, const RunOptions& options) {
                     MemoryNote() + "); make what it builds smaller (a network's sizes, a batch), or free memory, "
                     "then continue with: mimic run --resume " + run.dir().string());
       } catch (const std::exception& e) {
-        entry["status"] = "failed";
+        // A stage that gave up on a stop request (e.g. a large read it was asked to cut short)
+        // stopped; it did not fail.
+        entry["status"] = StopRequested() ? "stopped" : "failed";
         throw Error("stage '" + s.name + "' (" + s.info->name + "): " + e.what());
       }
       entry["seconds"] = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();

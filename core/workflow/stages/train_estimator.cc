@@ -249,6 +249,13 @@ class TrainEstimatorStage : public Stage {
     progress.Finish();
     metrics.close();
     ctx.result.stopped = stopped;
+    if (stopped) {
+      // Ctrl-C: the checkpoint and the best weights so far are on disk; no final evaluation (it
+      // reads 8 MB of weights and every validation frame, which a stop request cuts short).
+      if (writer) Plots(metrics_path, ctx.out_dir / "curves.png");
+      ctx.result.outputs = {"metrics.csv", "curves.png", "checkpoint/"};
+      return;
+    }
     if (since_best >= patience && epoch < epochs) spdlog::info("train_estimator: no better for {} epochs; stopped early at epoch {}", patience, epoch);
 
     job.Barrier();  // rank 0 has written the best weights

@@ -11,9 +11,11 @@
 #include <filesystem>
 #include <fstream>
 #include <functional>
+#include <optional>
 #include <random>
 #include <sstream>
 #include <thread>
+#include <vector>
 
 #include <nlohmann/json.hpp>
 
@@ -185,6 +187,31 @@ TEST(Cli, RunWritesARunFolderAndEndsWithTheReportPath) {
   fs::remove_all(d);
 }
 
+// Starts `mimic ARGS...` (its output, both streams, into `log`), waits until `ready()` (at most
+// `limit`), sends SIGINT and waits for it to end. Returns its exit status, or -1 if a signal
+// killed it; `was_ready` says whether ready() came true before the limit.
+int RunThenInterrupt(const std::vector<std::string>& args, const std::function<bool()>& ready, std::chrono::seconds limit,
+                     bool* was_ready = nullptr, const fs::path& log = "/dev/null") {
+  const pid_t pid = ::fork();
+  if (pid == 0) {
+    ::freopen(log.c_str(), "w", stderr);
+    ::dup2(2, 1);  // one file, one offset: the progress lines and the log together
+    std::vector<char*> argv{const_cast<char*>(MIMIC_EXE)};
+    for (const std::string& a : args) argv.push_back(const_cast<char*>(a.c_str()));
+    argv.push_back(nullptr);
+    ::execv(MIMIC_EXE, argv.data());
+    ::_exit(127);
+  }
+  const auto deadline = std::chrono::steady_clock::now() + limit;
+  bool ok = false;
+  while (!(ok = ready()) && std::chrono::steady_clock::now() < deadline) std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  if (was_ready != nullptr) *was_ready = ok;
+  ::kill(pid, SIGINT);
+  int raw = 0;
+  ::waitpid(pid, &raw, 0);
+  return WIFEXITED(raw) ? WEXITSTATUS(raw) : -1;
+}
+
 TEST(Cli, CtrlCStopsCleanlyAndKeepsTheRunFolder) {
   const fs::path d = TempDir("sigint");
   std::ofstream(d / "long.yaml") << "components:\n"
@@ -192,26 +219,16 @@ TEST(Cli, CtrlCStopsCleanlyAndKeepsTheRunFolder) {
                                     "stages:\n"
                                     "  - stage: preview\n"
                                     "    params: {camera: cam, frames: 1000000, save_frames: false}\n";
-  const pid_t pid = ::fork();
-  if (pid == 0) {
-    const std::string runs = (d / "runs").string();
-    const std::string file = (d / "long.yaml").string();
-    ::freopen("/dev/null", "w", stderr);
-    ::execl(MIMIC_EXE, MIMIC_EXE, "run", file.c_str(), "--run-dir", runs.c_str(), nullptr);
-    ::_exit(127);
-  }
-  // Wait until the stage runs, then interrupt.
-  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(30);
-  while (!fs::exists(d / "runs/01_preview/estimates.csv") &&
-         std::chrono::steady_clock::now() < deadline) {
-    std::this_thread::sleep_for(std::chrono::milliseconds(20));
-  }
-  std::this_thread::sleep_for(std::chrono::milliseconds(200));
-  ::kill(pid, SIGINT);
-  int raw = 0;
-  ::waitpid(pid, &raw, 0);
-  ASSERT_TRUE(WIFEXITED(raw)) << "killed by signal " << WTERMSIG(raw);
-  EXPECT_EQ(WEXITSTATUS(raw), 130);
+  // Once the stage runs (and a little more), interrupt.
+  std::optional<std::chrono::steady_clock::time_point> seen;
+  const auto started = [&] {
+    if (!fs::exists(d / "runs/01_preview/estimates.csv")) return false;
+    if (!seen) seen = std::chrono::steady_clock::now();
+    return std::chrono::steady_clock::now() - *seen > std::chrono::milliseconds(200);
+  };
+  EXPECT_EQ(RunThenInterrupt({"run", (d / "long.yaml").string(), "--run-dir", (d / "runs").string()}, started,
+                             std::chrono::seconds(30)),
+            130);
   std::ifstream in(d / "runs/summary.json");
   const auto j = nlohmann::json::parse(in);
   EXPECT_EQ(j["status"], "stopped");
@@ -236,26 +253,14 @@ TEST(Cli, CtrlCWhileALargeCnnTrainsStopsTheStageAndDoesNotFailIt) {
                                    "  - stage: train_estimator\n"
                                    "    params: {estimator: cnn, epochs: 1000, patience: 1000, onnx: false}\n";
   const fs::path run = d / "run";
-  const pid_t pid = ::fork();
-  if (pid == 0) {
-    const std::string dir = run.string(), file = (d / "cnn.yaml").string(), log = (d / "out.txt").string();
-    ::freopen(log.c_str(), "w", stderr);
-    ::dup2(2, 1);  // one file, one offset: the progress lines and the log together
-    ::execl(MIMIC_EXE, MIMIC_EXE, "run", file.c_str(), "--run-dir", dir.c_str(), nullptr);
-    ::_exit(127);
-  }
-  // Wait until an epoch has written its best weights (8.5 MB), then interrupt.
+  // Once an epoch has written its best weights (8.5 MB), interrupt.
   const fs::path weights = run / "02_train_estimator/weights.bin";
-  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(120);
-  while (!(fs::exists(weights) && fs::file_size(weights) > (1u << 20)) && std::chrono::steady_clock::now() < deadline) {
-    std::this_thread::sleep_for(std::chrono::milliseconds(20));
-  }
-  ASSERT_TRUE(fs::exists(weights)) << "no epoch finished in 120 s";
-  ::kill(pid, SIGINT);
-  int raw = 0;
-  ::waitpid(pid, &raw, 0);
-  ASSERT_TRUE(WIFEXITED(raw)) << "killed by signal " << WTERMSIG(raw);
-  EXPECT_EQ(WEXITSTATUS(raw), 130);
+  bool trained = false;
+  EXPECT_EQ(RunThenInterrupt({"run", (d / "cnn.yaml").string(), "--run-dir", run.string()},
+                             [&] { return fs::exists(weights) && fs::file_size(weights) > (1u << 20); },
+                             std::chrono::seconds(120), &trained, d / "out.txt"),
+            130);
+  ASSERT_TRUE(trained) << "no epoch finished in 120 s";
   std::ifstream in(run / "summary.json");
   const auto j = nlohmann::json::parse(in);
   EXPECT_EQ(j["status"], "stopped");
@@ -391,23 +396,9 @@ stages:
 TEST(Cli, CtrlCDuringRecordKeepsEveryFrame) {
   const fs::path d = TempDir("record_sigint");
   std::ofstream(d / "p.yaml") << kRecordPipeline;
-  const pid_t pid = ::fork();
-  if (pid == 0) {
-    const std::string p = (d / "p.yaml").string(), rec = (d / "rec").string();
-    ::freopen("/dev/null", "w", stdout);
-    ::freopen("/dev/null", "w", stderr);
-    ::execl(MIMIC_EXE, MIMIC_EXE, "record", p.c_str(), "--camera", "cam", "-o", rec.c_str(), nullptr);
-    ::_exit(127);
-  }
-  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(30);
-  while (CountLines(d / "rec/frames.csv") < 30 && std::chrono::steady_clock::now() < deadline) {
-    std::this_thread::sleep_for(std::chrono::milliseconds(10));
-  }
-  ::kill(pid, SIGINT);
-  int raw = 0;
-  ::waitpid(pid, &raw, 0);
-  ASSERT_TRUE(WIFEXITED(raw)) << "killed by signal " << WTERMSIG(raw);
-  EXPECT_EQ(WEXITSTATUS(raw), 130);
+  EXPECT_EQ(RunThenInterrupt({"record", (d / "p.yaml").string(), "--camera", "cam", "-o", (d / "rec").string()},
+                             [&] { return CountLines(d / "rec/frames.csv") >= 30; }, std::chrono::seconds(30)),
+            130);
   // Every image is listed, every listed image exists, and the manifest counts them.
   const int listed = CountLines(d / "rec/frames.csv") - 1;
   EXPECT_GE(listed, 30);

@@ -24,6 +24,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "config_text.h"
 #include "shell.h"
 
 namespace mimic::test {
@@ -238,15 +239,9 @@ stages:
 // each a plain mimic run of its own, and rank 0's tables the same as one process's; started
 // again, nothing is run again; a run that fails is reported as failed, with exit status 1.
 TEST_F(MpiTest, ASeedSweepSpreadsItsRunsOverTwoRanksAndWritesOneProcesssTables) {
-  std::string config = ReadAll(fs::path(MIMIC_SOURCE_DIR) / "configs/pendulum.yaml");
-  const auto replace = [&](const std::string& from, const std::string& to) {
-    const size_t at = config.find(from);
-    ASSERT_NE(at, std::string::npos) << from;
-    config.replace(at, from.size(), to);
-  };
-  replace("episodes: 100, eval_every: 10", "episodes: 4, eval_every: 2");
-  replace("episodes: 50}", "episodes: 2}");
-  const fs::path pipeline = Write("pendulum_short.yaml", config);
+  const fs::path pipeline =
+      Write("pendulum_short.yaml", test::EditedConfig("configs/pendulum.yaml", {{"episodes: 100, eval_every: 10", "episodes: 4, eval_every: 2"},
+                                                                                  {"episodes: 50}", "episodes: 2}"}}));
   // mimic, but seed 2's run starts 3 s late, and with SWEEP_TEST_FAIL=N seed N's run fails.
   const fs::path wrapper = Write("mimic_wrapper.sh", std::string("#!/bin/sh\n"
                                                                  "case \"$*\" in\n"

@@ -75,6 +75,8 @@ void CheckGradients(Network& net, Tensor x, double tolerance, float eps = 1e-2f)
   EXPECT_GT(checked, 0);
 }
 
+// n samples of shape s, each value from N(0, 1) with the seed: an input, or an output gradient
+// (RandomInput(x.n, net.output_shape(), seed)).
 Tensor RandomInput(int n, Shape s, uint64_t seed) {
   std::mt19937_64 rng(seed);
   Tensor x;
@@ -118,10 +120,7 @@ TEST(Gradients, Conv2dSharedAmongThreadsGivesTheSameResults) {
     net.SetThreads(threads);
     const Tensor x = RandomInput(7, {3, 48, 48}, 8);  // 7 samples: uneven shares
     *out = net.Forward(x).m;
-    Tensor g;
-    g.Resize(x.n, net.output_shape());
-    std::mt19937_64 rng(2);
-    Randomize(g.m, rng);
+    const Tensor g = RandomInput(x.n, net.output_shape(), 2);  // the output gradient
     net.ZeroGrad();
     *input_grad = net.Backward(g, true)->m;
     grads->clear();
@@ -342,10 +341,7 @@ void CheckFusedMatchesLayerByLayer(Precision precision, int first_channels = 16,
     GTEST_SKIP() << e.what();
   }
   const Tensor x = RandomInput(32, {3, 16, 16}, 12);
-  std::mt19937_64 rng(13);
-  Tensor g;
-  g.Resize(x.n, net.output_shape());
-  Randomize(g.m, rng);
+  const Tensor g = RandomInput(x.n, net.output_shape(), 13);  // the output gradient
   const NetworkPass fused_pass = ForwardBackward(net, x, g);
   if (FusesOnThisPath()) {
     EXPECT_EQ(net.fused_layers(), fused) << "the convolutions with their ReLUs and pools";
@@ -422,10 +418,7 @@ TEST(Network, ZeroGradThenBackwardWritesAndASecondBackwardAdds) {
   net.Build({3, 16, 16});
   net.Initialize(14);
   const Tensor x = RandomInput(8, {3, 16, 16}, 15);
-  std::mt19937_64 rng(16);
-  Tensor g;
-  g.Resize(x.n, net.output_shape());
-  Randomize(g.m, rng);
+  const Tensor g = RandomInput(x.n, net.output_shape(), 16);  // the output gradient
   for (Parameter* p : net.Parameters()) p->grad.setConstant(1e3f);  // stale values: must not leak in
   net.ZeroGrad();
   net.Forward(x);
@@ -465,10 +458,7 @@ TEST(Network, BackwardInputGivesTheInputGradientAndLeavesTheParametersAlone) {
   net.Build({3, 16, 16});
   net.Initialize(21);
   const Tensor x = RandomInput(16, {3, 16, 16}, 22);
-  std::mt19937_64 rng(23);
-  Tensor g;
-  g.Resize(x.n, net.output_shape());
-  Randomize(g.m, rng);
+  const Tensor g = RandomInput(x.n, net.output_shape(), 23);  // the output gradient
   net.Forward(x);
   net.ZeroGrad();
   const Matrix full = net.Backward(g, true)->m;  // writes every gradient
@@ -511,10 +501,7 @@ TEST(Adam, AStepAfterZeroGradWithoutBackwardSeesZeroGradients) {
   make(a);
   make(b);
   const Tensor x = RandomInput(5, {12}, 22);
-  Tensor g;
-  g.Resize(x.n, a.output_shape());
-  std::mt19937_64 rng(23);
-  Randomize(g.m, rng);
+  const Tensor g = RandomInput(x.n, a.output_shape(), 23);  // the output gradient
   Adam adam_a(a.Parameters(), AdamOptions{}), adam_b(b.Parameters(), AdamOptions{});
   for (Network* net : {&a, &b}) {
     net->ZeroGrad();
@@ -1513,10 +1500,7 @@ TEST(Kernels, Bf16ProductsAreCloseToFp32) {
     if (bf16) net.SetPrecision(Precision::kBf16);
     const Tensor x = RandomInput(8, {3, 16, 16}, 2);
     results->push_back(net.Forward(x).m);
-    Tensor g;
-    g.Resize(x.n, net.output_shape());
-    std::mt19937_64 rng(3);
-    Randomize(g.m, rng);
+    const Tensor g = RandomInput(x.n, net.output_shape(), 3);  // the output gradient
     net.ZeroGrad();
     results->push_back(net.Backward(g, true)->m);
     for (Parameter* p : net.Parameters()) results->push_back(p->grad);

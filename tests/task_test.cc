@@ -18,6 +18,7 @@
 
 #include "host/registry.h"
 #include "host/runner.h"
+#include "config_text.h"
 #include "run_yaml.h"
 
 namespace mimic {
@@ -240,14 +241,8 @@ TEST(ProgressQuiet, SilencesBarsAndLines) {
 // configs/pendulum.yaml in short: 6,000 steps (the config: 20,000), 10 noise-free episodes. An
 // untrained policy scores about -1200; the full config about -150 (docs/RESULTS.md).
 TEST_F(TaskTest, DdpgLearnsThePendulumSwingUpThroughTheLoop) {
-  std::string yaml = ReadFile(fs::path(MIMIC_SOURCE_DIR) / "configs/pendulum.yaml");
-  const auto replace = [&](const std::string& from, const std::string& to) {
-    const size_t at = yaml.find(from);
-    ASSERT_NE(at, std::string::npos) << from;
-    yaml.replace(at, from.size(), to);
-  };
-  replace("episodes: 100, eval_every: 10", "episodes: 30, eval_every: 0");
-  replace("episodes: 50}", "episodes: 10}");
+  const std::string yaml = test::EditedConfig(
+      "configs/pendulum.yaml", {{"episodes: 100, eval_every: 10", "episodes: 30, eval_every: 0"}, {"episodes: 50}", "episodes: 10}"}});
   ASSERT_EQ(Run(yaml), kExitOk);
   const auto m = Summary()["stages"][1]["metrics"];
   EXPECT_GT(m["mean_return"].get<double>(), -500.0);
@@ -293,16 +288,12 @@ std::vector<std::vector<std::string>> WithoutSeconds(const fs::path& csv) {
 // that was never stopped (the replay buffer, the sampler's state and the explorer's state are in
 // the checkpoint; the episodes after it are run again).
 TEST_F(TaskTest, CtrlCDuringTrainPolicyThenResumeGivesTheUninterruptedRun) {
-  std::string yaml = ReadFile(fs::path(MIMIC_SOURCE_DIR) / "configs/pendulum.yaml");
-  const auto replace = [&](const std::string& from, const std::string& to) {
-    const size_t at = yaml.find(from);
-    ASSERT_NE(at, std::string::npos) << from;
-    yaml.replace(at, from.size(), to);
-  };
-  replace("actor_hidden: [128, 128], critic_hidden: [128, 128]", "actor_hidden: [32, 32], critic_hidden: [32, 32]");
-  replace("batch: 128, warmup: 1000", "batch: 32, warmup: 300");
-  replace("episodes: 100, eval_every: 10", "episodes: 14, eval_every: 4, eval_episodes: 2, checkpoint_every: 3");
-  replace("episodes: 50}", "episodes: 3}");
+  const std::string yaml =
+      test::EditedConfig("configs/pendulum.yaml",
+                   {{"actor_hidden: [128, 128], critic_hidden: [128, 128]", "actor_hidden: [32, 32], critic_hidden: [32, 32]"},
+                    {"batch: 128, warmup: 1000", "batch: 32, warmup: 300"},
+                    {"episodes: 100, eval_every: 10", "episodes: 14, eval_every: 4, eval_episodes: 2, checkpoint_every: 3"},
+                    {"episodes: 50}", "episodes: 3}"}});
   std::ofstream(dir_ / "p.yaml") << yaml;
   const std::string pipeline = (dir_ / "p.yaml").string();
   ASSERT_EQ(Wait(Spawn({"run", pipeline, "--run-dir", (dir_ / "a").string()}, dir_ / "a.log")), 0)

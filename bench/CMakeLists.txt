@@ -38,3 +38,10 @@ target_compile_definitions(bench_loop PRIVATE MIMIC_SOURCE_DIR="${PROJECT_SOURCE
 # One control period of a six-servo arm on the fake bus at 1 Mbps wire timing (plugins/servo).
 add_executable(bench_servo servo_bench.cc)
 target_link_libraries(bench_servo PRIVATE mimic_servo_bus benchmark::benchmark)
+
+# One sum over the ranks through the host's MPI job (issue 22): run it under mpirun.
+if(MIMIC_MPI)
+  add_executable(bench_collective collective_bench.cc)
+  target_link_libraries(bench_collective PRIVATE mimic_host)
+  target_include_directories(bench_collective PRIVATE ${PROJECT_SOURCE_DIR}/core)
+endif()

@@ -195,9 +195,9 @@ option(MIMIC_MPI_SANITIZE_TESTS "Build and run the MPI tests in the sanitizer bu
 if(MIMIC_MPI AND MIMIC_MPIEXEC AND (NOT MIMIC_SANITIZE OR MIMIC_MPI_SANITIZE_TESTS))
   add_executable(mimic_mpi_tests mpi_test.cc)
   target_link_libraries(mimic_mpi_tests PRIVATE GTest::gtest_main GTest::gmock nlohmann_json::nlohmann_json)
-  add_dependencies(mimic_mpi_tests mimic mimic_camera mimic_vision mimic_policy mimic_sim mimic_tasks)
+  add_dependencies(mimic_mpi_tests mimic mimic_camera mimic_vision mimic_policy mimic_sim mimic_tasks mimic_test_good)
   target_compile_definitions(mimic_mpi_tests PRIVATE MIMIC_EXE="$<TARGET_FILE:mimic>" MIMIC_MPIEXEC="${MIMIC_MPIEXEC}"
-                             MIMIC_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+                             MIMIC_SOURCE_DIR="${PROJECT_SOURCE_DIR}" MIMIC_TEST_GOOD_DIR="${good_dir}")
   # Each test starts two processes on this machine's cores: one at a time.
   gtest_discover_tests(mimic_mpi_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600 RUN_SERIAL TRUE LABELS mpi)
 endif()

@@ -175,6 +175,10 @@ TEST_F(MpiTest, ThreeRanksSumALargeLayerThroughSharedMemoryAndRoundTheRingAsOneR
   const Result ring = Shell("MIMIC_MPI_SHARED_MEMORY=0 " + Mpirun(3) + MIMIC_EXE " run " + pipeline.string() + " --run-dir " +
                             (dir_ / "ring").string() + " 2>&1");
   ASSERT_EQ(ring.status, 0) << ring.output;
+  // By default sums of fewer than 1,048,576 numbers: the 65,536 on their own, with no messages.
+  const Result flat = Run(3, pipeline, dir_ / "flat");
+  ASSERT_EQ(flat.status, 0) << flat.output;
+  EXPECT_THAT(ReadAll(dir_ / "flat/log.txt"), HasSubstr("smaller sums (65536 numbers here) go through shared memory"));
   const std::string shared = "sums of 65536 numbers or more go through shared memory";
   EXPECT_THAT(ReadAll(dir_ / "three/log.txt"), HasSubstr(shared));
   EXPECT_THAT(ReadAll(dir_ / "ring/log.txt"), Not(HasSubstr(shared)));
@@ -194,6 +198,7 @@ TEST_F(MpiTest, ThreeRanksSumALargeLayerThroughSharedMemoryAndRoundTheRingAsOneR
   EXPECT_GT(l1[0], l1[3]) << "one rank did not learn";
   for (size_t e = 0; e < 2; ++e) EXPECT_NEAR(l3[e], l1[e], 0.01 * l1[e]) << "epoch " << e + 1;
   EXPECT_EQ(Figures(dir_ / "three" / csv), Figures(dir_ / "ring" / csv));
+  EXPECT_EQ(Figures(dir_ / "flat" / csv), Figures(dir_ / "ring" / csv));
   EXPECT_EQ(Summary(dir_ / "three").at("ranks"), 3);
 }
 
@@ -448,10 +453,16 @@ stages:
   - stage: evaluate
     params: {task: swing_up, robot: pendulum, policy: ddpg, episodes: 3}
 )");
+  // The networks' sums (the critic's 1,251 numbers, the actor's 1,219) through shared memory, with no message between the ranks;
+  // again round the ring of MPI's messages (MIMIC_MPI_SHARED_MEMORY=0): the same run, bit for bit.
   const Result two = Run(2, pipeline, dir_ / "two");
   ASSERT_EQ(two.status, 0) << two.output;
-  const Result again = Run(2, pipeline, dir_ / "again");
+  const Result again = Shell("MIMIC_MPI_SHARED_MEMORY=0 " + Mpirun(2) + MIMIC_EXE " run " + pipeline.string() + " --run-dir " +
+                             (dir_ / "again").string() + " 2>&1");
   ASSERT_EQ(again.status, 0) << again.output;
+  const std::string flat = "smaller sums (1251 numbers here) go through shared memory with no message";
+  EXPECT_THAT(ReadAll(dir_ / "two/log.txt"), HasSubstr(flat));
+  EXPECT_THAT(ReadAll(dir_ / "again/log.txt"), Not(HasSubstr("go through shared memory")));
   const nlohmann::json s = Summary(dir_ / "two");
   EXPECT_EQ(s.at("status"), "ok");
   const auto& train = s.at("stages").at(0).at("metrics");
@@ -463,6 +474,55 @@ stages:
   EXPECT_EQ(std::count(rows.begin(), rows.end(), '\n'), 1 + 3) << rows;  // the header, a row a round
   EXPECT_EQ(rows, Figures(dir_ / "again" / csv));
   EXPECT_EQ(ReadAll(dir_ / "two" / "02_evaluate" / "evaluation.csv"), ReadAll(dir_ / "again" / "02_evaluate" / "evaluation.csv"));
+  // What the stage's collective calls cost rank 0 (two sums an update and the rounds' agreements),
+  // in its summary and in each rank's log.
+  const auto& mpi = s.at("stages").at(0).at("mpi");
+  EXPECT_GT(mpi.at("calls").get<double>(), 2 * 300);
+  EXPECT_GT(mpi.at("seconds").get<double>(), 0);
+  EXPECT_LE(mpi.at("waiting_seconds").get<double>(), mpi.at("seconds").get<double>());
+  EXPECT_FALSE(s.at("stages").at(1).contains("mpi")) << "evaluate is rank 0's alone";
+  EXPECT_THAT(ReadAll(dir_ / "two/log.rank1.txt"), HasSubstr("stage train_policy: MPI: "));
+}
+
+// A stop request that reaches one rank late (here rank 1, during the updates of the second round,
+// after the round's agreement: as Ctrl-C can reach one process of several a moment after the
+// others) stops both ranks together at the next agreement: the job ends "stopped" with the last
+// checkpoint, not with ranks making different collective calls (before: rank 1 left the stage
+// while rank 0 went on, and rank 1's wait ended the job as failed).
+TEST_F(MpiTest, AStopRequestSeenByOneRankDuringTheUpdatesStopsBothAtTheNextRound) {
+  const fs::path pipeline = Write("stop.yaml", R"(name: mpi_stop
+seed: 3
+components:
+  pendulum:
+    interface: robot
+    plugin: pendulum
+  swing_up:
+    interface: task
+    plugin: swing_up
+  late:
+    interface: policy
+    plugin: glitch_policy
+    params: {fault: stop, rank: 1, after: 250, count: 1}
+  noise:
+    interface: explorer
+    plugin: gaussian
+stages:
+  - stage: train_policy
+    params: {task: swing_up, robot: pendulum, policy: late, explorer: noise, episodes: 20, eval_every: 2, eval_episodes: 3,
+             checkpoint_every: 2}
+)");
+  const Result r = Run(2, pipeline, dir_ / "run", std::string("--plugin-path ") + MIMIC_TEST_GOOD_DIR);
+  EXPECT_EQ(r.status, 130) << r.output;
+  EXPECT_THAT(r.output, Not(HasSubstr("waited for the others")));
+  const nlohmann::json s = Summary(dir_ / "run");
+  EXPECT_EQ(s.at("status"), "stopped") << s.dump(1);
+  EXPECT_EQ(s.at("stages").at(0).at("status"), "stopped");
+  // Rounds 1 and 2 (200 updates each: the stop came at update 251) are whole, round 3's
+  // episodes are not counted.
+  const std::string rows = Figures(dir_ / "run" / "01_train_policy" / "metrics.csv");
+  EXPECT_EQ(std::count(rows.begin(), rows.end(), '\n'), 1 + 2) << rows;
+  const nlohmann::json progress = nlohmann::json::parse(ReadAll(dir_ / "run" / "01_train_policy" / "policy" / "progress.json"));
+  EXPECT_EQ(progress.at("episode"), 4);
 }
 
 }  // namespace

@@ -305,6 +305,9 @@ int main(int argc, char** argv) {
       // Under mpirun: one rank of an MPI job (core/host/job.h); the job ends with this rank.
       const std::unique_ptr<Job> job = JoinJob();
       run_options.collective = job.get();
+      if (job) run_options.collective_stats = [&job] { return job->TakeStats(); };
+      bool agreed_end = false;  // every rank ends with the same status (runner.h)
+      run_options.agreed_end = [&agreed_end] { agreed_end = true; };
       if (job && job->rank() != 0) Progress::SetQuiet(true);  // the console's progress is rank 0's
       // The streams (MCAP recording, live view) are rank 0's, as the run folder is.
       std::optional<RunStreams> streams;
@@ -326,7 +329,7 @@ int main(int argc, char** argv) {
       }
       if (streams) streams->Close();
       if (g_signal != 0) spdlog::warn("stopped by signal {}", static_cast<int>(g_signal));
-      if (job) job->End(status);
+      if (job) job->End(agreed_end ? 0 : status);
       return status;
     }
     if (*cl.exporter) {

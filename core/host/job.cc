@@ -1,11 +1,13 @@
 #include "job.h"
 
 #include <algorithm>
+#include <atomic>
 #include <climits>
 #include <cstdint>
 #include <cstdlib>
 #include <cstring>
 #include <ctime>
+#include <new>
 #include <string>
 #include <thread>
 #include <vector>
@@ -34,7 +36,12 @@ int LauncherSize() {
   return std::getenv("PMIX_RANK") ? 1 : 0;
 }
 
+std::atomic<int> g_patient{0};  // PatientWaits alive
+
 }  // namespace
+
+PatientWaits::PatientWaits() { ++g_patient; }
+PatientWaits::~PatientWaits() { --g_patient; }
 
 #ifdef MIMIC_MPI
 
@@ -62,6 +69,15 @@ constexpr double kSpinSeconds = 0.002;
 // memory call waits for MPI_Ibarrier, and DDPG's 20,000 sums of 70,000 numbers were 1-3% slower
 // that way (docs/RESULTS.md, issue 22, session 12). MIMIC_MPI_SHARED_MEMORY=N sets it (0: never).
 constexpr size_t kShmMin = size_t(1) << 20;
+// Float sums smaller than that, when every rank is on this machine, go through a second shared
+// window without MPI between the ranks at all (Flat*, below): each rank writes its numbers into
+// its slot and raises its flag; once every flag is up, each rank adds every slot itself, in the
+// ring's order. One wait a sum instead of the ring's two messages each way: a 17,153-number sum
+// (a DDPG network of 128-128; two an update) takes 0.013 ms against the ring's 0.023 ms, 1,024
+// numbers 0.0017 against 0.0037 ms (bench/collective_bench.cc, two ranks; docs/RESULTS.md, issue
+// 22, session 14). Each rank reads the other ranks' whole buffers, so only sums where that is at
+// most this many numbers.
+constexpr size_t kFlatMaxReads = size_t(1) << 18;
 size_t SharedMemoryMin() {
   const char* v = std::getenv("MIMIC_MPI_SHARED_MEMORY");
   if (v == nullptr || *v == '\0') return kShmMin;
@@ -112,9 +128,14 @@ class MpiJob final : public Job {
   int local_size() const override { return local_size_; }
 
   void AllreduceSum(float* data, size_t n) const override {
+    const Timed timed(*this);
     if (n >= kRingMin && ShmTakes(n)) {  // (and at least shm_min_)
       ShmReduceScatter(data, n);
       ShmAllGather(data, n);
+      return;
+    }
+    if (FlatTakes(n)) {
+      FlatSum(data, n);
       return;
     }
     if (n >= (size_ == 2 ? kRingMinTwoRanks : kRingMin) && RingTakes(n)) {
@@ -127,34 +148,48 @@ class MpiJob final : public Job {
     });
   }
   void AllreduceSum(double* data, size_t n) const override {
+    const Timed timed(*this);
     Chunks(n, "a sum of " + std::to_string(n) + " numbers", [&](size_t at, int count, MPI_Request* r) {
       return MPI_Iallreduce(MPI_IN_PLACE, data + at, count, MPI_DOUBLE, MPI_SUM, MPI_COMM_WORLD, r);
     });
   }
   void AllreduceMax(double* data, size_t n) const override {
+    const Timed timed(*this);
     Chunks(n, "a maximum of " + std::to_string(n) + " numbers", [&](size_t at, int count, MPI_Request* r) {
       return MPI_Iallreduce(MPI_IN_PLACE, data + at, count, MPI_DOUBLE, MPI_MAX, MPI_COMM_WORLD, r);
     });
   }
   void Broadcast(void* data, size_t bytes, int root) const override {
+    const Timed timed(*this);
     auto* p = static_cast<char*>(data);
     Chunks(bytes, "a broadcast of " + std::to_string(bytes) + " bytes from rank " + std::to_string(root),
            [&](size_t at, int count, MPI_Request* r) { return MPI_Ibcast(p + at, count, MPI_BYTE, root, MPI_COMM_WORLD, r); });
   }
   void ReduceScatterSum(float* data, size_t n) const override {
+    const Timed timed(*this);
     if (ShmTakes(n)) ShmReduceScatter(data, n);
+    else if (FlatTakes(n)) FlatSum(data, n, rank_);
     else if (RingTakes(n)) RingReduceScatter(data, n);
     else AllreduceSum(data, n);
   }
   void AllGather(float* data, size_t n) const override {
+    const Timed timed(*this);
     if (ShmTakes(n)) ShmAllGather(data, n);
+    else if (FlatTakes(n)) FlatAllGather(data, n);
     else if (RingTakes(n)) RingAllGather(data, n);
     else Collective::AllGather(data, n);
   }
   void Barrier() const override {
+    const Timed timed(*this);
     MPI_Request r;
     Check(MPI_Ibarrier(MPI_COMM_WORLD, &r), "MPI_Ibarrier");
     Wait(&r, 1, "a barrier");
+  }
+
+  CollectiveStats TakeStats() override {
+    const CollectiveStats out = stats_;
+    stats_ = {};
+    return out;
   }
 
   void End(int status) override {
@@ -166,6 +201,7 @@ class MpiJob final : public Job {
         MPI_Request_free(&failure_request_);
       }
       FreeWindow();
+      FreeFlatWindow();
       if (node_ != MPI_COMM_NULL) MPI_Comm_free(&node_);
       MPI_Comm_free(&ring_);
       MPI_Finalize();
@@ -334,6 +370,120 @@ class MpiJob final : public Job {
     shm_capacity_ = 0;
   }
 
+  // Float sums below the shared-memory path's size, every rank on this machine (kFlatMaxReads):
+  // a second window holds for every rank a flag (the number of its last call whose numbers are in
+  // its slot; a cache line of its own) and two slots (consecutive calls alternate: a rank writes
+  // a slot again two calls later, after it has seen every flag of the call between, which each
+  // rank raises only after reading the slots of the call before). Each rank copies its numbers in
+  // and raises its flag; once every flag is up, each adds every chunk itself, in the ring's order
+  // (chunk c: rank c + 1's, then c + 2's, ..., then rank c's own): the same bits as the ring, on
+  // every rank, with one wait instead of the ring's 2 (N - 1) messages. Three ranks or more take
+  // it only where the ring would (from kRingMin numbers): below, MPI_Iallreduce adds in OpenMPI's
+  // order, which ranks on several machines keep; with two, a + b has one value whoever adds it.
+  bool FlatTakes(size_t n) const {
+    return node_ != MPI_COMM_NULL && n > 0 && n < shm_min_ && size_t(size_ - 1) * n <= kFlatMaxReads &&
+           (size_ == 2 || n >= kRingMin);
+  }
+  std::atomic<uint64_t>& FlatFlag(int rank) const { return *reinterpret_cast<std::atomic<uint64_t>*>(flat_base_[size_t(rank)]); }
+  const float* FlatSlot(int rank, uint64_t call) const {
+    return reinterpret_cast<const float*>(flat_base_[size_t(rank)] + kFlatHeader) + (call % 2) * flat_capacity_;
+  }
+  void FlatReserve(size_t n) const {
+    if (n <= flat_capacity_) return;
+    // Every rank makes the same calls with the same sizes (collective.h): every rank grows the
+    // window at the same call, to the same power of two. Blocking, once per size.
+    FreeFlatWindow();
+    size_t capacity = 1024;
+    while (capacity < n) capacity *= 2;
+    MPI_Info info;
+    MPI_Info_create(&info);
+    MPI_Info_set(info, "alloc_shared_noncontig", "true");  // each rank's part on pages of its own
+    void* base = nullptr;
+    const MPI_Aint bytes = MPI_Aint(kFlatHeader + 2 * capacity * sizeof(float));
+    const int rc = MPI_Win_allocate_shared(bytes, 1, info, node_, &base, &flat_window_);
+    MPI_Info_free(&info);
+    Check(rc, "MPI_Win_allocate_shared");
+    flat_base_.assign(size_t(size_), nullptr);
+    for (int r = 0; r < size_; ++r) {
+      MPI_Aint size = 0;
+      int unit = 0;
+      void* p = nullptr;
+      Check(MPI_Win_shared_query(flat_window_, r, &size, &unit, &p), "MPI_Win_shared_query");
+      flat_base_[size_t(r)] = static_cast<char*>(p);
+    }
+    Check(MPI_Win_lock_all(MPI_MODE_NOCHECK, flat_window_), "MPI_Win_lock_all");
+    new (flat_base_[size_t(rank_)]) std::atomic<uint64_t>(0);
+    flat_calls_ = 0;
+    flat_capacity_ = capacity;
+    if (!flat_logged_ && rank_ == 0) {
+      spdlog::info("MPI: the {} ranks are on this machine: smaller sums ({} numbers here) go through shared memory "
+                   "with no message between the ranks (MIMIC_MPI_SHARED_MEMORY=0: through MPI's messages)", size_, n);
+    }
+    flat_logged_ = true;
+    // No rank raises a flag before every rank has set its own to 0.
+    MPI_Win_sync(flat_window_);
+    MPI_Request r;
+    Check(MPI_Ibarrier(node_, &r), "MPI_Ibarrier");
+    Wait(&r, 1, "setting up a shared-memory sum");
+  }
+  // Copies [lo, hi) of `data` into this rank's slot of a new call, raises its flag and waits
+  // for every rank's: the call's number.
+  uint64_t FlatPublish(const float* data, size_t n, size_t lo, size_t hi, const char* what) const {
+    FlatReserve(n);
+    const uint64_t call = ++flat_calls_;
+    std::memcpy(const_cast<float*>(FlatSlot(rank_, call)) + lo, data + lo, (hi - lo) * sizeof(float));
+    FlatFlag(rank_).store(call, std::memory_order_release);
+    Poll([&] {
+      for (int p = 0; p < size_; ++p) {
+        if (FlatFlag(p).load(std::memory_order_acquire) < call) return false;
+      }
+      return true;
+    }, [&] { return std::string(what) + " of " + std::to_string(n) + " numbers"; });
+    return call;
+  }
+  // The sum of every chunk, or of chunk `only` alone (a reduce-scatter: the rest is left as it was).
+  void FlatSum(float* data, size_t n, int only = -1) const {
+    const uint64_t call = FlatPublish(data, n, 0, n, "a sum");
+    for (int c = 0; c < size_; ++c) {
+      if (only >= 0 && c != only) continue;
+      const auto [lo, hi] = Shard(n, c, size_);
+      const float* own = FlatSlot(c, call) + lo;
+      float* __restrict d = data + lo;
+      if (size_ == 2) {
+        const float* __restrict t = FlatSlot(1 - c, call) + lo;
+        for (size_t i = 0, m = hi - lo; i < m; ++i) d[i] = own[i] + t[i];
+        continue;
+      }
+      constexpr size_t kBlock = 2048;  // the partial sums of a block stay in L1
+      float acc[kBlock];
+      for (size_t b = 0; b < hi - lo; b += kBlock) {
+        const size_t m = std::min(kBlock, hi - lo - b);
+        const float* first = FlatSlot((c + 1) % size_, call) + lo + b;
+        std::copy(first, first + m, acc);
+        for (int k = 2; k < size_; ++k) {
+          const float* __restrict t = FlatSlot((c + k) % size_, call) + lo + b;
+          for (size_t i = 0; i < m; ++i) acc[i] += t[i];
+        }
+        for (size_t i = 0; i < m; ++i) d[b + i] = own[b + i] + acc[i];
+      }
+    }
+  }
+  void FlatAllGather(float* data, size_t n) const {
+    const auto [lo, hi] = Shard(n, rank_, size_);
+    const uint64_t call = FlatPublish(data, n, lo, hi, "an exchange (weights or gradients)");
+    for (int p = 0; p < size_; ++p) {
+      if (p == rank_) continue;
+      const auto [plo, phi] = Shard(n, p, size_);
+      std::memcpy(data + plo, FlatSlot(p, call) + plo, (phi - plo) * sizeof(float));
+    }
+  }
+  void FreeFlatWindow() const {
+    if (flat_window_ == MPI_WIN_NULL) return;
+    MPI_Win_unlock_all(flat_window_);
+    MPI_Win_free(&flat_window_);
+    flat_capacity_ = 0;
+  }
+
   int RingChunk(int c) const { return ((c % size_) + size_) % size_; }
   int RingLeft() const { return (rank_ + size_ - 1) % size_; }
   int RingRight() const { return (rank_ + 1) % size_; }
@@ -363,21 +513,33 @@ class MpiJob final : public Job {
   // instead of a process stuck in MPI for ever (no call here blocks). Spins, then naps
   // (a rank waiting for rank 0's collect stage costs no CPU).
   void Wait(MPI_Request* requests, int count, const std::string& what) const {
+    Poll([&] {
+      int done = 0;
+      MPI_Testall(count, requests, &done, MPI_STATUSES_IGNORE);
+      return done != 0;
+    }, [&] { return what; });
+  }
+  // Polls `done` until it is true (the loop of Wait, above); `what` names the wait in its error.
+  template <class Done, class What>
+  void Poll(Done&& done, What&& what) const {
+    if (done()) return;
     const double start = MPI_Wtime();
-    int done = 0;
     double stop_seen = -1;
     long polls = 0;
-    while (!done) {
-      MPI_Testall(count, requests, &done, MPI_STATUSES_IGNORE);
-      if (done) break;
+    struct Waited {  // the time spent here, however the wait ends
+      const MpiJob& job;
+      double start;
+      ~Waited() { job.stats_.waiting_seconds += MPI_Wtime() - start; }
+    } waited_here{*this, start};
+    while (!done()) {
       if (rank_ == 0) TakeFailure();
       // A stop request reaches the ranks at about the same time (mpirun passes Ctrl-C on to
       // all), and the stages agree on it at their next step: give the others 0.3 s to arrive.
       // mpirun's SIGKILL follows its SIGTERM after about 1 s.
-      if (StopRequested() && stop_seen < 0) stop_seen = MPI_Wtime();
+      if (StopRequested() && stop_seen < 0 && g_patient.load() == 0) stop_seen = MPI_Wtime();
       if (stop_seen >= 0 && MPI_Wtime() - stop_seen > 0.3) {
         throw Error("the MPI job is ending while rank " + std::to_string(rank_) + " of " + std::to_string(size_) +
-                    " waited for the others (" + what + "): stopped (Ctrl-C), or another rank stopped or died "
+                    " waited for the others (" + std::string(what()) + "): stopped (Ctrl-C), or another rank stopped or died "
                     "(mpirun's message names it); what the last checkpoint holds is kept: continue with "
                     "mpirun -np N mimic run --resume RUN_FOLDER (any N)");
       }
@@ -406,8 +568,24 @@ class MpiJob final : public Job {
                 std::to_string(status.MPI_SOURCE) + ".txt)");
   }
 
+  // The time of one collective call, in stats_ (a call made inside another counts once).
+  struct Timed {
+    explicit Timed(const MpiJob& job) : job(job), outer(job.depth_++ == 0), start(outer ? MPI_Wtime() : 0) {}
+    ~Timed() {
+      if (--job.depth_ != 0) return;
+      ++job.stats_.calls;
+      job.stats_.seconds += MPI_Wtime() - start;
+    }
+    const MpiJob& job;
+    bool outer;
+    double start;
+  };
+  static constexpr size_t kFlatHeader = 64;  // a rank's flag, alone on its cache line
+
   int rank_ = 0, size_ = 1, local_size_ = 1;
   bool ended_ = false;
+  mutable CollectiveStats stats_;
+  mutable int depth_ = 0;
   mutable char failure_[2048] = {};
   mutable MPI_Request failure_request_ = MPI_REQUEST_NULL;
   MPI_Comm ring_ = MPI_COMM_NULL;
@@ -418,6 +596,11 @@ class MpiJob final : public Job {
   mutable size_t shm_capacity_ = 0;       // floats a slot holds
   mutable uint64_t shm_calls_ = 0;
   mutable bool shm_logged_ = false;
+  mutable MPI_Win flat_window_ = MPI_WIN_NULL;
+  mutable std::vector<char*> flat_base_;  // each rank's flag and slots in the flat window
+  mutable size_t flat_capacity_ = 0;      // floats a slot holds
+  mutable uint64_t flat_calls_ = 0;
+  mutable bool flat_logged_ = false;
   double spin_seconds_ = kSpinSeconds;
   mutable std::vector<float> ring_buffer_;  // the chunk coming from the left
 };

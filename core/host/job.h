@@ -3,6 +3,7 @@
 // every component and stage; otherwise none (mimic::SingleProcess()).
 #pragma once
 
+#include <cstdint>
 #include <memory>
 #include <string>
 
@@ -10,16 +11,38 @@
 
 namespace mimic {
 
+// What a rank's collective calls cost since the last TakeStats(): how many, their time, and the
+// part of it spent waiting for the other ranks (the rest moves and adds the numbers).
+struct CollectiveStats {
+  uint64_t calls = 0;
+  double seconds = 0, waiting_seconds = 0;
+};
+
 // The host's side of a job: the Collective, and how the job ends.
 class Job : public Collective {
  public:
+  // This rank's CollectiveStats since the last call; starts them again.
+  virtual CollectiveStats TakeStats() = 0;
   // This rank's run has ended with `status` (an exit status of runner.h). 0 on every rank: the
-  // job ends cleanly (MPI_Finalize). Anything else: the whole job is ended now (MPI_Abort), so
+  // job ends cleanly (MPI_Finalize); the host passes 0 too when the ranks agreed on a stop
+  // (RunOptions::agreed_end), and exits with its own status after. Anything else: the whole job is ended now (MPI_Abort), so
   // that no rank waits forever for one that has left.
   virtual void End(int status) = 0;
   // This rank failed with `message`: rank 0 hears it (its waits end with an error naming this
   // rank and the message, which lands in summary.json), then the job is ended.
   virtual void ReportFailure(const std::string& message) = 0;
+};
+
+// While one lives, this process's waits for the other ranks ignore stop requests: a rank other
+// than 0 waiting between stages for rank 0, which decides what comes next (the next stage that
+// runs on every rank, whose first agreement passes the stop on, or the end). If rank 0 dies,
+// mpirun ends every rank; on Ctrl-C, mpirun's SIGTERM is followed by its SIGKILL.
+class PatientWaits {
+ public:
+  PatientWaits();
+  ~PatientWaits();
+  PatientWaits(const PatientWaits&) = delete;
+  PatientWaits& operator=(const PatientWaits&) = delete;
 };
 
 // Joins the MPI job when mimic was started by mpirun (its environment says so) and built with

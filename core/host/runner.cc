@@ -183,7 +183,13 @@ class RunLog {
 // with its own seeds, and the collective stages run with rank 0, which says (a broadcast before
 // each) which stage, in which folder, resuming or not, with which artifacts; the other stages
 // are rank 0's alone. Rank 0 ends the job when it is done: every rank then leaves.
-int RunFollower(const ValidatedPipeline& pipeline, const Collective& job) {
+// "MPI: ..." for the log: what the stage's collective calls cost this rank.
+std::string DescribeStats(const CollectiveStats& st) {
+  return fmt::format("{} collective calls, {:.2f} s in them, {:.2f} s of it polling (waiting for the other ranks or for "
+                     "MPI to move the numbers)", st.calls, st.seconds, st.waiting_seconds);
+}
+
+int RunFollower(const ValidatedPipeline& pipeline, const Collective& job, const RunOptions& options) {
   std::string dir;
   job.Broadcast(dir);
   if (dir.empty()) return kExitInvalid;  // rank 0 could not make the run folder: it says why
@@ -201,9 +207,18 @@ int RunFollower(const ValidatedPipeline& pipeline, const Collective& job) {
   std::map<std::string, std::string> artifacts;
   for (;;) {
     std::string text;
-    job.Broadcast(text);
+    {
+      // Rank 0 decides what comes next, however long its own stages take: a stop request that
+      // reached this rank waits for it (the next collective stage passes it on at its first
+      // agreement).
+      const PatientWaits patient;
+      job.Broadcast(text);
+    }
     const nlohmann::json m = nlohmann::json::parse(text);
-    if (m.at("action") == "end") return m.at("status").get<int>();
+    if (m.at("action") == "end") {
+      if (options.agreed_end) options.agreed_end();
+      return m.at("status").get<int>();
+    }
     artifacts = m.at("artifacts").get<std::map<std::string, std::string>>();
     const size_t i = m.at("stage").get<size_t>();
     const ResolvedStage& s = pipeline.stages.at(i);
@@ -216,11 +231,13 @@ int RunFollower(const ValidatedPipeline& pipeline, const Collective& job) {
                          result, artifacts, m.at("resuming").get<bool>(), job};
     spdlog::info("stage {}/{}: {} ({}){}", i + 1, pipeline.stages.size(), s.name, s.info->name,
                  context.resuming ? ", resuming" : "");
+    if (options.collective_stats) options.collective_stats();  // from the stage's start
     try {
       s.info->factory()->Run(context);
     } catch (const std::exception& e) {
       throw Error("stage '" + s.name + "' (" + s.info->name + "): " + e.what());
     }
+    if (options.collective_stats) spdlog::info("stage {}: MPI: {}", s.name, DescribeStats(options.collective_stats()));
   }
 }
 
@@ -229,7 +246,7 @@ int RunFollower(const ValidatedPipeline& pipeline, const Collective& job) {
 int RunPipeline(const ValidatedPipeline& pipeline, const RunOptions& options) {
   if (options.resume && options.run_dir.empty()) throw Error("--resume needs the run folder");
   const Collective& job = options.collective ? *options.collective : SingleProcess();
-  if (job.rank() != 0) return RunFollower(pipeline, job);
+  if (job.rank() != 0) return RunFollower(pipeline, job, options);
   std::unique_ptr<RunFolder> run_folder;
   try {
     run_folder = std::make_unique<RunFolder>(options.runs_root, pipeline.spec.name, options.run_dir, options.resume);
@@ -376,6 +393,8 @@ int RunPipeline(const ValidatedPipeline& pipeline, const RunOptions& options) {
       run.WriteSummary();
       spdlog::info("stage {}/{}: {} ({}){}", i + 1, pipeline.stages.size(), s.name, s.info->name,
                    resuming ? ", resuming" : "");
+      const bool measured = together && options.collective_stats;
+      if (measured) options.collective_stats();  // from the stage's start
       const auto start = std::chrono::steady_clock::now();
       StreamBus::Global().SetStage(s.name);
       try {
@@ -394,6 +413,11 @@ int RunPipeline(const ValidatedPipeline& pipeline, const RunOptions& options) {
       }
       entry["seconds"] = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
       entry["metrics"] = result.metrics;
+      if (measured) {
+        const CollectiveStats st = options.collective_stats();
+        entry["mpi"] = {{"calls", st.calls}, {"seconds", st.seconds}, {"waiting_seconds", st.waiting_seconds}};
+        spdlog::info("stage {}: MPI: {}", s.name, DescribeStats(st));
+      }
       entry["outputs"] = result.outputs;
       // Paths inside the run folder are kept relative to it, so that a copied or moved run
       // folder resumes with its own files.
@@ -429,9 +453,13 @@ int RunPipeline(const ValidatedPipeline& pipeline, const RunOptions& options) {
                                                : "failed";
   if (!error.empty()) summary["error"] = error;
   run.WriteSummary();
-  if (job.size() > 1 && status == kExitOk) {  // otherwise the host ends the whole job (Job::End)
+  // Done, or stopped at a point the ranks agreed on (a stage that returned stopped; the other
+  // ranks wait for the next message): every rank ends with this status. Otherwise (a failure, an
+  // interrupted wait) the others may be anywhere, and the host ends the whole job (Job::End).
+  if (job.size() > 1 && (status == kExitOk || (status == kExitStopped && error.empty()))) {
     std::string message = nlohmann::json({{"action", "end"}, {"status", status}}).dump();
     job.Broadcast(message);
+    if (options.agreed_end) options.agreed_end();
   }
   if (status == kExitStopped) {
     spdlog::warn("stopped on request; everything written so far is kept. Continue with: mimic run --resume {}",

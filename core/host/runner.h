@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "component_set.h"
+#include "job.h"
 #include "registry.h"
 #include "validate.h"
 
@@ -29,6 +30,13 @@ struct RunOptions {
   // folder, its log and summary.json; the others write only their shard log (log.rank<N>.txt),
   // run the stages marked `collective` with rank 0 and wait while it runs the others.
   const Collective* collective = nullptr;
+  // What this rank's collective calls cost since the last call (job.h's Job::TakeStats), asked
+  // after each stage that runs on every rank: its log says it, and rank 0's summary.json too (the
+  // stage's "mpi": calls, seconds, waiting_seconds). Empty: not asked.
+  std::function<CollectiveStats()> collective_stats;
+  // Called when every rank knows the job ends with the status RunPipeline returns (done, or
+  // stopped where the ranks agreed): the job can then end cleanly (Job::End(0)) whatever it is.
+  std::function<void()> agreed_end;
   // Called once the run folder exists, before any component is built: attaches the run's stream
   // sinks (MCAP recording, live view) to StreamBus::Global(). The caller closes them after.
   std::function<void(const std::filesystem::path& run_dir)> open_streams;

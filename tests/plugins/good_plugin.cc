@@ -9,6 +9,7 @@
 
 #include <mimic/observation.h>
 #include <mimic/plugin.h>
+#include <mimic/stop.h>
 #include <opencv2/imgproc.hpp>
 
 namespace mimic::test {
@@ -340,6 +341,7 @@ ParamSchema GlitchSchema(Interface wrapped, const char* wrapped_param, std::vect
   s.Int("after", 5, "calls that behave before the fault").Min(0);
   s.Int("count", 1000000, "faulty calls, then normal again").Min(0);
   s.Double("stall", 5.0, "fault stall: seconds a call hangs").Range(0, 600).Unit("s");
+  s.Int("rank", -1, "under mpirun: the rank that misbehaves (-1: every rank)").Min(-1);
   return s;
 }
 
@@ -347,16 +349,19 @@ class Glitch {
  protected:
   explicit Glitch(const ComponentContext& ctx)
       : fault_(ctx.params().GetString("fault")), after_(ctx.params().GetInt("after")),
-        count_(ctx.params().GetInt("count")), stall_(ctx.params().GetDouble("stall")) {}
+        count_(ctx.params().GetInt("count")), stall_(ctx.params().GetDouble("stall")),
+        rank_(ctx.params().GetInt("rank")), job_(&ctx.collective()) {}
   // True when this call is faulty.
   bool Now() {
     const int64_t i = calls_++;
-    return i >= after_ && i < after_ + count_;
+    return i >= after_ && i < after_ + count_ && (rank_ < 0 || job_->rank() == rank_);
   }
   void Stall() const { std::this_thread::sleep_for(std::chrono::duration<double>(stall_)); }
   std::string fault_;
   int64_t after_, count_, calls_ = 0;
   double stall_;
+  int64_t rank_;
+  const Collective* job_;
 };
 
 class GlitchCamera : public Camera, Glitch {
@@ -423,7 +428,7 @@ class GlitchPolicy : public Policy, Glitch {
   void Configure(const PolicySpec& spec) override { size_ = spec.action_size; }
   void Act(const std::vector<double>&, std::vector<double>& action) override {
     action.assign(size_, 0.0);
-    if (fault_ == "stall" || fault_ == "nan_loss") return;
+    if (fault_ == "stall" || fault_ == "nan_loss" || fault_ == "stop") return;
     if (!Now()) return;
     if (fault_ == "nan_action") action[0] = std::nan("");
     if (fault_ == "wrong_size") action.push_back(0.0);
@@ -432,6 +437,9 @@ class GlitchPolicy : public Policy, Glitch {
   UpdateStats Update() override {
     if (fault_ == "nan_loss" && Now()) return {{"critic_loss", std::nan("")}};
     if (fault_ == "stall" && Now()) Stall();
+    // A stop request (Ctrl-C) that reaches this process while it updates, as one rank of an MPI
+    // job can see it later than the others.
+    if (fault_ == "stop" && Now()) RequestStop();
     return {{"critic_loss", 0.5}};
   }
   void Save(const std::filesystem::path& dir) const override {
@@ -469,7 +477,7 @@ MIMIC_PLUGIN("mimic_test_good", "1.2.3") {
   registrar.Add<GlitchRobot>("glitch_robot", "a robot that misbehaves",
                              GlitchSchema(Interface::kRobot, "robot", {"nan_state", "timeout"}));
   registrar.Add<GlitchPolicy>("glitch_policy", "a policy that misbehaves",
-                              GlitchSchema(Interface::kPolicy, nullptr, {"nan_action", "wrong_size", "nan_loss", "stall"}));
+                              GlitchSchema(Interface::kPolicy, nullptr, {"nan_action", "wrong_size", "nan_loss", "stall", "stop"}));
   // Registered as a robot, but the factory makes a camera.
   mimic::ComponentInfo liar;
   liar.interface = mimic::Interface::kRobot;

@@ -178,6 +178,10 @@ class TrainEstimatorStage : public Stage {
     std::vector<int> batch_cells;
     std::vector<ImagePoint> batch_points;
     bool stopped = false;
+    // Under mpirun the ranks stop together at a batch they agreed on (below): a stop request
+    // that reaches one rank after the epoch's last agreement waits for the next epoch's first, so
+    // that every rank makes the same collective calls (the evaluation, the checkpoint's gather).
+    bool agreed_stop = false;
     while (epoch < epochs && since_best < patience) {
       const auto start = std::chrono::steady_clock::now();
       std::mt19937_64 rng(ctx.seed ^ (0x9e3779b97f4a7c15ull * uint64_t(epoch + 1)));
@@ -192,6 +196,7 @@ class TrainEstimatorStage : public Stage {
         if (job.size() > 1) job.AllreduceMax(&stop, 1);
         if (stop > 0) {
           RequestStop();
+          agreed_stop = true;
           break;
         }
         batch_images.clear();
@@ -210,7 +215,7 @@ class TrainEstimatorStage : public Stage {
         loss_sum += trainable->TrainBatch(batch_images, batch_points, batch_cells);
         ++batches;
       }
-      if (StopRequested()) {  // the unfinished epoch is dropped; the checkpoint is the last whole one
+      if (job.size() > 1 ? agreed_stop : StopRequested()) {  // the unfinished epoch is dropped; the checkpoint is the last whole one
         stopped = true;
         break;
       }

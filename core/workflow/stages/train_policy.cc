@@ -269,21 +269,26 @@ class TrainPolicyStage : public Stage {
       EpisodeResult r;
       if (active) r = loop.Run(ctx.seed + uint64_t(episode + job.rank()) * 7919, my_steps, budget);
       skipped += r.skipped;
+      bool agreed_stop = false;
       if (several) {
         // The round's end, on every rank: a stop anywhere stops all; the steps of every rank;
         // the updates (as many as the longest episode's steps), each a collective step.
         double agree[3] = {StopRequested() ? 1.0 : 0.0, double(r.steps) * updates_per_step, 0};
         job.AllreduceMax(agree, 2);
-        if (agree[0] > 0) RequestStop();
+        agreed_stop = agree[0] > 0;
+        if (agreed_stop) RequestStop();
         double steps = double(r.steps);
         job.AllreduceSum(&steps, 1);
         my_steps = total_steps + int64_t(steps);
-        for (int64_t u = 0; u < int64_t(agree[1]) && !(agree[0] > 0); ++u) {
+        for (int64_t u = 0; u < int64_t(agree[1]) && !agreed_stop; ++u) {
           UpdateStats stats = policy.Update();
           if (!stats.empty()) r.last_update = std::move(stats);
         }
       }
-      if (StopRequested()) {  // the unfinished episode's steps stay in the replay buffer only
+      // Under mpirun the ranks stop at the round's end they agreed on: a stop request that reaches
+      // a rank during the updates waits for the next round's agreement, so that every rank makes
+      // the same collective calls.
+      if (several ? agreed_stop : StopRequested()) {  // the unfinished episode's steps stay in the replay buffer only
         total_steps = steps_before;
         stopped = true;
         break;
@@ -302,7 +307,8 @@ class TrainPolicyStage : public Stage {
         // Noise-free episodes of the current policy (no learning, not counted as training);
         // under mpirun each rank runs every size()-th of them: the same episodes whatever N.
         std::vector<EpisodeResult> evals;
-        for (int64_t k = job.rank(); k < eval_episodes && !StopRequested(); k += job.size()) {
+        // (Under mpirun every rank runs its share whole: GatherEvaluations counts on it.)
+        for (int64_t k = job.rank(); k < eval_episodes && (several || !StopRequested()); k += job.size()) {
           int64_t eval_steps = 0;
           evals.push_back(eval_loop.Run(ctx.seed + 1000003 + uint64_t(episode) * 1009 + uint64_t(k), eval_steps, 0));
         }

@@ -237,6 +237,46 @@ TEST(Cli, CtrlCStopsCleanlyAndKeepsTheRunFolder) {
   fs::remove_all(d);
 }
 
+// Ctrl-C while DDPG updates: most of an update is oneDNN's AVX-512 sgemm, whose kernel points
+// rsp into the heap while it runs (uxlfoundation/oneDNN#4845, in Debian 12's oneDNN 2.6). A
+// signal delivered to a thread inside it wrote its frame there, and the run aborted on a
+// corrupted heap instead of stopping: 4 of 8 such interrupts here before the fix. The host takes
+// SIGINT and SIGTERM in a thread of their own, blocked in every other (core/cli/main.cc): each
+// interrupt, at a different moment of the updates, stops the run cleanly.
+TEST(Cli, CtrlCDuringDdpgUpdatesStopsCleanlyEveryTime) {
+  const fs::path d = TempDir("sigint_ddpg");
+  std::ofstream(d / "p.yaml") << R"(name: sig
+seed: 1
+components:
+  pendulum: {interface: robot, plugin: pendulum}
+  swing_up: {interface: task, plugin: swing_up}
+  ddpg: {interface: policy, plugin: ddpg, params: {actor_hidden: [256, 256], critic_hidden: [256, 256], batch: 256, warmup: 200}}
+  noise: {interface: explorer, plugin: gaussian}
+stages:
+  - stage: train_policy
+    params: {task: swing_up, robot: pendulum, policy: ddpg, explorer: noise, episodes: 1000, eval_every: 0}
+)";
+  for (int attempt = 0; attempt < 8; ++attempt) {
+    const fs::path run = d / ("run" + std::to_string(attempt));
+    const fs::path csv = run / "01_train_policy" / "metrics.csv";
+    std::optional<std::chrono::steady_clock::time_point> seen;
+    const auto updating = [&] {  // a row written: past the warm-up, the updates run; then a while
+      std::ifstream in(csv);
+      const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+      if (std::count(text.begin(), text.end(), '\n') < 2) return false;
+      if (!seen) seen = std::chrono::steady_clock::now();
+      return std::chrono::steady_clock::now() - *seen > std::chrono::milliseconds(37 * attempt);
+    };
+    bool was_ready = false;
+    const int status = RunThenInterrupt({"run", (d / "p.yaml").string(), "--run-dir", run.string()}, updating,
+                                        std::chrono::seconds(60), &was_ready, d / "log.txt");
+    ASSERT_TRUE(was_ready) << ReadText(d / "log.txt");
+    ASSERT_EQ(status, 130) << "interrupt " << attempt + 1 << ": " << ReadText(d / "log.txt");
+    EXPECT_EQ(nlohmann::json::parse(ReadText(run / "summary.json")).at("status"), "stopped");
+  }
+  fs::remove_all(d);
+}
+
 // Ctrl-C while train_estimator trains a CNN whose weights are larger than the 1 MB from which a
 // read gives way to a stop request (the imitation CNN at its default 64x64: 8.5 MB): the stage
 // stops, it does not fail, and nothing it cannot finish is attempted (before, its final

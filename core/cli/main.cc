@@ -1,4 +1,5 @@
 // mimic: the host. Loads the plugins a pipeline names, validates it, runs its stages.
+#include <pthread.h>
 #include <unistd.h>
 
 #include <charconv>
@@ -8,6 +9,7 @@
 #include <optional>
 #include <cstdio>
 #include <iostream>
+#include <thread>
 
 #include <CLI/CLI.hpp>
 #include <mimic/files.h>
@@ -45,21 +47,59 @@ volatile std::sig_atomic_t g_signal = 0;
 // before that (start-up, parsing, `check`, `plugins`), a signal ends the process at once.
 volatile std::sig_atomic_t g_cooperative = 0;
 
-void OnSignal(int signal) {
+// A stop request from SIGINT or SIGTERM; the second ends the process at once (as the signal's
+// default action would: killed by it).
+void TakeSignal(int signal) {
+  const bool again = g_signal != 0;
   g_signal = signal;
   RequestStop();
   if (!g_cooperative) ::_exit(kExitStopped);
-  // A second Ctrl-C ends the process at once.
+  if (!again) return;
   std::signal(signal, SIG_DFL);
+  sigset_t one;
+  sigemptyset(&one);
+  sigaddset(&one, signal);
+  pthread_sigmask(SIG_UNBLOCK, &one, nullptr);
+  ::raise(signal);
+  ::_exit(128 + signal);
+}
+void OnSignal(int signal) { TakeSignal(signal); }  // async-signal-safe: a flag, an atomic, _exit
+
+sigset_t StopSignals() {
+  sigset_t set;
+  sigemptyset(&set);
+  sigaddset(&set, SIGINT);
+  sigaddset(&set, SIGTERM);
+  return set;
 }
 
+// SIGINT and SIGTERM reach no thread that computes: they are blocked in the thread that starts
+// here (main's, before any other exists: every thread mimic, oneDNN and OpenMP start inherits
+// the mask), and one thread of their own takes them (sigwait). oneDNN 2.6's AVX-512 sgemm
+// (jit_avx512_common_gemm_f32, what every DDPG update and the CNN's fully connected layers run)
+// points rsp into the heap while it runs, so a signal delivered to a thread inside it writes its
+// frame there: the heap was corrupted, and Ctrl-C during train_policy aborted one run in three
+// ("corrupted size vs. prev_size", "free(): invalid pointer"; uxlfoundation/oneDNN#4845, fixed in
+// oneDNN 3.11, Debian 12 ships 2.6.3). The handler stays installed for a thread started before
+// this ran (a library's own), which never runs that kernel.
 // Signals are honoured from the first instruction of main (and before: this also runs as a
 // static constructor, once the libraries' own have run).
 [[gnu::constructor]] void InstallSignalHandlers() {
+  static bool installed = false;
+  if (installed) return;
+  installed = true;
   std::signal(SIGINT, OnSignal);
   std::signal(SIGTERM, OnSignal);
   // A video encoder (ffmpeg) that dies must fail its writer, not kill mimic.
   std::signal(SIGPIPE, SIG_IGN);
+  const sigset_t set = StopSignals();
+  pthread_sigmask(SIG_BLOCK, &set, nullptr);
+  std::thread([set] {
+    for (;;) {
+      int signal = 0;
+      if (sigwait(&set, &signal) == 0) TakeSignal(signal);
+    }
+  }).detach();
 }
 
 Registry ScanFor(const Globals& g, const std::vector<fs::path>& pipeline_dirs, bool load_all = false) {

@@ -41,7 +41,7 @@ act() {  # act VERB X Y | act key K: one xdotool action on the window, retried
   done
   echo "xdotool $* failed 5 times"; kill $pid; exit 1
 }
-for i in $(seq 100); do
+for i in $(seq 300); do  # up to 30 s: Qt's first window under a full suite on two cores
   [ -n "$(window)" ] && break
   sleep 0.1
 done

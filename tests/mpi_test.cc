@@ -484,13 +484,17 @@ stages:
   EXPECT_THAT(ReadAll(dir_ / "two/log.rank1.txt"), HasSubstr("stage train_policy: MPI: "));
 }
 
-// A stop request that reaches one rank late (here rank 1, during the updates of the second round,
-// after the round's agreement: as Ctrl-C can reach one process of several a moment after the
-// others) stops both ranks together at the next agreement: the job ends "stopped" with the last
-// checkpoint, not with ranks making different collective calls (before: rank 1 left the stage
-// while rank 0 went on, and rank 1's wait ended the job as failed).
-TEST_F(MpiTest, AStopRequestSeenByOneRankDuringTheUpdatesStopsBothAtTheNextRound) {
-  const fs::path pipeline = Write("stop.yaml", R"(name: mpi_stop
+// A stop request that reaches one rank late (here rank 1, during a round's updates, after the
+// round's agreement: as Ctrl-C can reach one process of several a moment after the others) stops
+// both ranks together at the next agreement: the job ends "stopped" with the last checkpoint, not
+// with ranks making different collective calls (before: rank 1 left the stage while rank 0 went
+// on, and rank 1's wait ended the job as failed; with the patient wait of a rank between stages,
+// the two would now wait for each other for ever: the test times out).
+class MpiStopTest : public MpiTest {
+ protected:
+  // Two arms whose policy (glitch_policy) requests a stop on rank 1 at its update `at` (from 1).
+  void RunWithStopAt(int at) {
+    const fs::path pipeline = Write("stop.yaml", R"(name: mpi_stop
 seed: 3
 components:
   pendulum:
@@ -502,7 +506,7 @@ components:
   late:
     interface: policy
     plugin: glitch_policy
-    params: {fault: stop, rank: 1, after: 250, count: 1}
+    params: {fault: stop, rank: 1, after: )" + std::to_string(at - 1) + R"(, count: 1}
   noise:
     interface: explorer
     plugin: gaussian
@@ -511,18 +515,51 @@ stages:
     params: {task: swing_up, robot: pendulum, policy: late, explorer: noise, episodes: 20, eval_every: 2, eval_episodes: 3,
              checkpoint_every: 2}
 )");
-  const Result r = Run(2, pipeline, dir_ / "run", std::string("--plugin-path ") + MIMIC_TEST_GOOD_DIR);
-  EXPECT_EQ(r.status, 130) << r.output;
-  EXPECT_THAT(r.output, Not(HasSubstr("waited for the others")));
-  const nlohmann::json s = Summary(dir_ / "run");
-  EXPECT_EQ(s.at("status"), "stopped") << s.dump(1);
-  EXPECT_EQ(s.at("stages").at(0).at("status"), "stopped");
-  // Rounds 1 and 2 (200 updates each: the stop came at update 251) are whole, round 3's
-  // episodes are not counted.
-  const std::string rows = Figures(dir_ / "run" / "01_train_policy" / "metrics.csv");
-  EXPECT_EQ(std::count(rows.begin(), rows.end(), '\n'), 1 + 2) << rows;
-  const nlohmann::json progress = nlohmann::json::parse(ReadAll(dir_ / "run" / "01_train_policy" / "policy" / "progress.json"));
-  EXPECT_EQ(progress.at("episode"), 4);
+    const Result r = Run(2, pipeline, dir_ / "run", std::string("--plugin-path ") + MIMIC_TEST_GOOD_DIR);
+    EXPECT_EQ(r.status, 130) << r.output;
+    EXPECT_THAT(r.output, Not(HasSubstr("waited for the others")));
+    const nlohmann::json s = Summary(dir_ / "run");
+    EXPECT_EQ(s.at("status"), "stopped") << s.dump(1);
+    EXPECT_EQ(s.at("stages").at(0).at("status"), "stopped");
+    progress_ = nlohmann::json::parse(ReadAll(dir_ / "run" / "01_train_policy" / "policy" / "progress.json"));
+    std::stringstream lines(ReadAll(dir_ / "run" / "01_train_policy" / "metrics.csv"));
+    for (std::string line; std::getline(lines, line);) {
+      std::vector<std::string> cells;
+      std::stringstream fields(line);
+      for (std::string cell; std::getline(fields, cell, ',');) cells.push_back(cell);
+      if (!line.empty() && line.back() == ',') cells.emplace_back();
+      table_.push_back(cells);
+    }
+  }
+  // Row `row`'s evaluation (0: the header), "" when it has none.
+  std::string Evaluation(size_t row) const {
+    const size_t eval = size_t(std::find(table_[0].begin(), table_[0].end(), "eval_return") - table_[0].begin());
+    return eval < table_.at(row).size() ? table_[row][eval] : "";
+  }
+  nlohmann::json progress_;
+  std::vector<std::vector<std::string>> table_;
+};
+
+// The stop at update 251, the 51st of round 2: the ranks agree on a stop every 50 updates, so
+// round 2 ends at its 100th, uncounted; the checkpoint is round 1's.
+TEST_F(MpiStopTest, AStopOneRankSeesDuringTheUpdatesStopsBothWithinFiftyUpdates) {
+  RunWithStopAt(251);
+  ASSERT_EQ(table_.size(), 1u + 1) << "the header and round 1";
+  EXPECT_NE(Evaluation(1), "");
+  EXPECT_EQ(progress_.at("episode"), 2);
+}
+
+// The stop at update 391, the 191st of round 2, after its last agreement: round 2 ends whole, but
+// its evaluation ran with rank 1's stop pending (its episodes ended at once): dropped on both
+// ranks (its cells empty; the best policy is still round 1's). Round 2 is checkpointed, and round
+// 3's first agreement stops both.
+TEST_F(MpiStopTest, AStopOneRankSeesAfterTheLastAgreementDropsTheEvaluationItCutShort) {
+  RunWithStopAt(391);
+  ASSERT_EQ(table_.size(), 1u + 2) << "the header and rounds 1 and 2";
+  EXPECT_NE(Evaluation(1), "") << "round 1's evaluation is a real one";
+  EXPECT_EQ(Evaluation(2), "") << "round 2's was cut short";
+  EXPECT_EQ(progress_.at("episode"), 4);
+  EXPECT_EQ(progress_.at("best_episode"), 2);
 }
 
 }  // namespace

@@ -36,12 +36,7 @@ int LauncherSize() {
   return std::getenv("PMIX_RANK") ? 1 : 0;
 }
 
-std::atomic<int> g_patient{0};  // PatientWaits alive
-
 }  // namespace
-
-PatientWaits::PatientWaits() { ++g_patient; }
-PatientWaits::~PatientWaits() { --g_patient; }
 
 #ifdef MIMIC_MPI
 
@@ -425,6 +420,7 @@ class MpiJob final : public Job {
     MPI_Request r;
     Check(MPI_Ibarrier(node_, &r), "MPI_Ibarrier");
     Wait(&r, 1, "setting up a shared-memory sum");
+    MPI_Win_sync(flat_window_);
   }
   // Copies [lo, hi) of `data` into this rank's slot of a new call, raises its flag and waits
   // for every rank's: the call's number.
@@ -536,7 +532,7 @@ class MpiJob final : public Job {
       // A stop request reaches the ranks at about the same time (mpirun passes Ctrl-C on to
       // all), and the stages agree on it at their next step: give the others 0.3 s to arrive.
       // mpirun's SIGKILL follows its SIGTERM after about 1 s.
-      if (StopRequested() && stop_seen < 0 && g_patient.load() == 0) stop_seen = MPI_Wtime();
+      if (StopRequested() && stop_seen < 0 && !PatientWaits::Active()) stop_seen = MPI_Wtime();
       if (stop_seen >= 0 && MPI_Wtime() - stop_seen > 0.3) {
         throw Error("the MPI job is ending while rank " + std::to_string(rank_) + " of " + std::to_string(size_) +
                     " waited for the others (" + std::string(what()) + "): stopped (Ctrl-C), or another rank stopped or died "
@@ -581,6 +577,7 @@ class MpiJob final : public Job {
     double start;
   };
   static constexpr size_t kFlatHeader = 64;  // a rank's flag, alone on its cache line
+  static_assert(std::atomic<uint64_t>::is_always_lock_free, "the flags are shared between processes");
 
   int rank_ = 0, size_ = 1, local_size_ = 1;
   bool ended_ = false;

@@ -33,18 +33,6 @@ class Job : public Collective {
   virtual void ReportFailure(const std::string& message) = 0;
 };
 
-// While one lives, this process's waits for the other ranks ignore stop requests: a rank other
-// than 0 waiting between stages for rank 0, which decides what comes next (the next stage that
-// runs on every rank, whose first agreement passes the stop on, or the end). If rank 0 dies,
-// mpirun ends every rank; on Ctrl-C, mpirun's SIGTERM is followed by its SIGKILL.
-class PatientWaits {
- public:
-  PatientWaits();
-  ~PatientWaits();
-  PatientWaits(const PatientWaits&) = delete;
-  PatientWaits& operator=(const PatientWaits&) = delete;
-};
-
 // Joins the MPI job when mimic was started by mpirun (its environment says so) and built with
 // MIMIC_MPI; null otherwise (with a warning if mpirun started it but MPI is not built in).
 // Throws mimic::Error when MPI cannot start.

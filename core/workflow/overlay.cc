@@ -1,6 +1,9 @@
 #include "workflow/overlay.h"
 
+#include <pthread.h>
 #include <sys/wait.h>
+
+#include <csignal>
 
 #include <cstdlib>
 
@@ -82,8 +85,32 @@ cv::Mat ContactSheet(const std::vector<cv::Mat>& images, int columns) {
   return sheet;
 }
 
+namespace {
+
+// The host blocks SIGINT and SIGTERM in its threads (core/cli/main.cc), and a child inherits the
+// mask across exec: unblocked in this thread while it starts one, so that ffmpeg answers them
+// as any process does (Ctrl-C on the terminal's process group, mpirun's or Slurm's SIGTERM).
+class ChildSignals {
+ public:
+  ChildSignals() {
+    sigemptyset(&set_);
+    sigaddset(&set_, SIGINT);
+    sigaddset(&set_, SIGTERM);
+    pthread_sigmask(SIG_UNBLOCK, &set_, &old_);
+  }
+  ~ChildSignals() { pthread_sigmask(SIG_SETMASK, &old_, nullptr); }
+  ChildSignals(const ChildSignals&) = delete;
+  ChildSignals& operator=(const ChildSignals&) = delete;
+
+ private:
+  sigset_t set_, old_;
+};
+
+}  // namespace
+
 VideoPipe::VideoPipe(const std::filesystem::path& path, int width, int height, double fps)
     : path_(path), width_(width), height_(height) {
+  const ChildSignals child_signals;
   if (std::system("command -v ffmpeg > /dev/null 2>&1") != 0) {
     error_ = "no ffmpeg on the PATH (scripts/setup installs it: apt-get install ffmpeg)";
     return;

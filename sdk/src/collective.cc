@@ -2,9 +2,18 @@
 #include "mimic/collective.h"
 
 #include <algorithm>
+#include <atomic>
 #include <vector>
 
 namespace mimic {
+
+namespace {
+std::atomic<int> g_patient{0};  // PatientWaits alive
+}  // namespace
+
+PatientWaits::PatientWaits() { ++g_patient; }
+PatientWaits::~PatientWaits() { --g_patient; }
+bool PatientWaits::Active() { return g_patient.load() > 0; }
 
 Collective::~Collective() = default;
 

@@ -193,7 +193,10 @@ class TrainEstimatorStage : public Stage {
         // Every rank must take every step (the gradients are summed over the ranks): a stop
         // request ends the epoch on all of them at the same batch.
         double stop = StopRequested() ? 1.0 : 0.0;
-        if (job.size() > 1) job.AllreduceMax(&stop, 1);
+        if (job.size() > 1) {
+          const PatientWaits patient;  // a rank the stop reached first waits for the others' batch
+          job.AllreduceMax(&stop, 1);
+        }
         if (stop > 0) {
           RequestStop();
           agreed_stop = true;
@@ -250,6 +253,19 @@ class TrainEstimatorStage : public Stage {
                     loss_sum / std::max<int64_t>(1, batches), e.accuracy, PerKind(e).c_str(), best,
                     static_cast<long long>(best_epoch));
       progress.Update(epoch, note);
+    }
+    if (!stopped) {
+      // A stop after the last agreement (the last epoch's evaluation, its checkpoint): every rank
+      // stops here, before the final evaluation reads the best weights.
+      double stop = StopRequested() ? 1.0 : 0.0;
+      if (job.size() > 1) {
+        const PatientWaits patient;
+        job.AllreduceMax(&stop, 1);
+      }
+      if (stop > 0) {
+        RequestStop();
+        stopped = true;
+      }
     }
     progress.Finish();
     metrics.close();

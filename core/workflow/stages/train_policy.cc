@@ -27,6 +27,9 @@ namespace fs = std::filesystem;
 
 namespace {
 
+// Updates between two agreements on a stop within a round under mpirun (train_policy's loop).
+constexpr int64_t kStopCheck = 50;
+
 // metrics.csv's columns for a task's layout.
 std::vector<std::string> Columns(const TaskLayout& layout) {
   std::vector<std::string> c = {"episode", "steps", "return"};
@@ -151,11 +154,14 @@ void ReadProgress(const fs::path& file, int64_t episodes, int64_t episode_steps,
 }
 
 // Every rank's share of the evaluation episodes (rank r ran episodes r, r + N, ...), on every
-// rank in the order of one process: the return, success and the task's metrics of each.
+// rank in the order of one process: the return, success and the task's metrics of each. Empty on
+// every rank when a stop request reached any rank before its share was done (an episode run
+// with a stop pending ends at once: its return is not the policy's).
 std::vector<EpisodeResult> GatherEvaluations(const Collective& job, const std::vector<EpisodeResult>& mine,
                                              int64_t episodes, size_t metrics) {
   const size_t width = 2 + metrics;
-  std::vector<double> all(size_t(episodes) * width, 0.0);
+  std::vector<double> all(size_t(episodes) * width + 1, 0.0);
+  all.back() = StopRequested() ? 1.0 : 0.0;  // summed: the ranks cut short
   double ran = double(mine.size());
   for (size_t j = 0; j < mine.size(); ++j) {
     double* slot = &all[(size_t(job.rank()) + j * size_t(job.size())) * width];
@@ -163,8 +169,15 @@ std::vector<EpisodeResult> GatherEvaluations(const Collective& job, const std::v
     slot[1] = mine[j].success ? 1 : 0;
     for (size_t m = 0; m < metrics; ++m) slot[2 + m] = m < mine[j].metrics.size() ? mine[j].metrics[m] : NAN;
   }
-  job.AllreduceSum(all.data(), all.size());
-  job.AllreduceSum(&ran, 1);
+  {
+    const PatientWaits patient;  // every live rank comes, however long its share takes
+    job.AllreduceSum(all.data(), all.size());
+    job.AllreduceSum(&ran, 1);
+  }
+  if (all.back() > 0) {
+    RequestStop();
+    return {};
+  }
   std::vector<EpisodeResult> out(static_cast<size_t>(ran));
   for (size_t k = 0; k < out.size(); ++k) {
     const double* slot = &all[k * width];
@@ -274,13 +287,31 @@ class TrainPolicyStage : public Stage {
         // The round's end, on every rank: a stop anywhere stops all; the steps of every rank;
         // the updates (as many as the longest episode's steps), each a collective step.
         double agree[3] = {StopRequested() ? 1.0 : 0.0, double(r.steps) * updates_per_step, 0};
-        job.AllreduceMax(agree, 2);
+        {
+          const PatientWaits patient;  // a rank the stop reached first waits for the others' episodes
+          job.AllreduceMax(agree, 2);
+        }
         agreed_stop = agree[0] > 0;
         if (agreed_stop) RequestStop();
         double steps = double(r.steps);
         job.AllreduceSum(&steps, 1);
         my_steps = total_steps + int64_t(steps);
         for (int64_t u = 0; u < int64_t(agree[1]) && !agreed_stop; ++u) {
+          // Every kStopCheck updates, agree on a stop again: the round's updates (thousands with a
+          // camera task's long episodes) must not keep a Ctrl-C waiting (mpirun's SIGKILL follows
+          // its SIGTERM after about a second). A maximum changes no figure.
+          if (u > 0 && u % kStopCheck == 0) {
+            double stop = StopRequested() ? 1.0 : 0.0;
+            {
+              const PatientWaits patient;
+              job.AllreduceMax(&stop, 1);
+            }
+            agreed_stop = stop > 0;
+            if (agreed_stop) {
+              RequestStop();
+              break;
+            }
+          }
           UpdateStats stats = policy.Update();
           if (!stats.empty()) r.last_update = std::move(stats);
         }
@@ -307,17 +338,23 @@ class TrainPolicyStage : public Stage {
         // Noise-free episodes of the current policy (no learning, not counted as training);
         // under mpirun each rank runs every size()-th of them: the same episodes whatever N.
         std::vector<EpisodeResult> evals;
-        // (Under mpirun every rank runs its share whole: GatherEvaluations counts on it.)
-        for (int64_t k = job.rank(); k < eval_episodes && (several || !StopRequested()); k += job.size()) {
+        for (int64_t k = job.rank(); k < eval_episodes && !StopRequested(); k += job.size()) {
           int64_t eval_steps = 0;
           evals.push_back(eval_loop.Run(ctx.seed + 1000003 + uint64_t(episode) * 1009 + uint64_t(k), eval_steps, 0));
         }
+        // A stop during the evaluation (on any rank) cuts its episodes short: it is dropped (its
+        // cells stay empty, the best policy is not judged by it) and the run stops after this row.
         if (several) evals = GatherEvaluations(job, evals, eval_episodes, layout.metrics.size());
-        last_eval = Summarise(evals, layout.metrics.size());
-        row.insert(row.end(), {CsvNumber(last_eval.mean_return), CsvNumber(last_eval.std_return), CsvNumber(last_eval.success_rate)});
-        for (double m : last_eval.metrics) row.push_back(CsvNumber(m));
-        const bool better = BetterEvaluation(keep_best_by, last_eval, best_success, best_return);
-        if (better && !StopRequested()) {
+        else if (StopRequested()) evals.clear();
+        if (!evals.empty()) last_eval = Summarise(evals, layout.metrics.size());
+        if (evals.empty()) {
+          row.resize(columns.size());
+        } else {
+          row.insert(row.end(), {CsvNumber(last_eval.mean_return), CsvNumber(last_eval.std_return), CsvNumber(last_eval.success_rate)});
+          for (double m : last_eval.metrics) row.push_back(CsvNumber(m));
+        }
+        const bool better = !evals.empty() && BetterEvaluation(keep_best_by, last_eval, best_success, best_return);
+        if (better) {
           best_success = last_eval.success_rate;
           best_return = last_eval.mean_return;
           best_episode = episode;

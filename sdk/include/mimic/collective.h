@@ -71,6 +71,22 @@ class Collective {
   bool SameOnEveryRank(uint64_t value) const;
 };
 
+// While one lives (in any thread of this process), the job's waits for the other ranks do not
+// give up on a stop request. Without it a wait that sees a stop gives the others 0.3 s, then
+// ends the job (a rank that stopped must not wait for ever for ranks that will not come). For
+// calls every live rank reaches however long it takes: the ranks' agreement on a stop (a rank
+// the stop reached first waits there for the others to finish their step), a rank other than 0
+// waiting for rank 0 between stages. If a rank dies, mpirun ends every rank.
+class PatientWaits {
+ public:
+  PatientWaits();
+  ~PatientWaits();
+  PatientWaits(const PatientWaits&) = delete;
+  PatientWaits& operator=(const PatientWaits&) = delete;
+  // True while a PatientWaits lives.
+  static bool Active();
+};
+
 // The job of one process: rank 0 of 1; the calls leave the data as it is.
 const Collective& SingleProcess();
 

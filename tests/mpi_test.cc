@@ -550,7 +550,7 @@ TEST_F(MpiStopTest, AStopOneRankSeesDuringTheUpdatesStopsBothWithinFiftyUpdates)
 }
 
 // The stop at update 391, the 191st of round 2, after its last agreement: round 2 ends whole, but
-// its evaluation ran with rank 1's stop pending (its episodes ended at once): dropped on both
+// its evaluation ran with rank 1's stop pending (rank 1 ran none of its share): dropped on both
 // ranks (its cells empty; the best policy is still round 1's). Round 2 is checkpointed, and round
 // 3's first agreement stops both.
 TEST_F(MpiStopTest, AStopOneRankSeesAfterTheLastAgreementDropsTheEvaluationItCutShort) {

@@ -110,7 +110,6 @@ class ChildSignals {
 
 VideoPipe::VideoPipe(const std::filesystem::path& path, int width, int height, double fps)
     : path_(path), width_(width), height_(height) {
-  const ChildSignals child_signals;
   if (std::system("command -v ffmpeg > /dev/null 2>&1") != 0) {
     error_ = "no ffmpeg on the PATH (scripts/setup installs it: apt-get install ffmpeg)";
     return;
@@ -119,6 +118,7 @@ VideoPipe::VideoPipe(const std::filesystem::path& path, int width, int height, d
   const std::string cmd = "ffmpeg -y -xerror -loglevel error -f rawvideo -pix_fmt bgr24 -s " + std::to_string(width) + "x" +
                           std::to_string(height) + " -r " + std::to_string(fps) +
                           " -i - -pix_fmt yuv420p -vf 'pad=ceil(iw/2)*2:ceil(ih/2)*2' '" + path.string() + "'";
+  const ChildSignals child_signals;  // (not around std::system: it ignores SIGINT meanwhile)
   pipe_ = ::popen(cmd.c_str(), "w");
 }
 

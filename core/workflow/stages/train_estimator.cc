@@ -240,7 +240,12 @@ class TrainEstimatorStage : public Stage {
           trainable->SetLearningRate(lr);
         }
       }
-      trainable->PrepareCheckpoint();  // every rank: the optimiser's shards to rank 0
+      {
+        // Every rank: the optimiser's shards to rank 0. Every rank comes (the epoch's end), one
+        // the stop reached first too, however long rank 0 takes to save the best weights.
+        const PatientWaits patient;
+        trainable->PrepareCheckpoint();
+      }
       if (writer) {
         const fs::path next = checkpoint_dir.Begin();
         trainable->SaveCheckpoint(next / "checkpoint.bin");
@@ -255,9 +260,22 @@ class TrainEstimatorStage : public Stage {
       progress.Update(epoch, note);
     }
     if (!stopped) {
-      // A stop after the last agreement (the last epoch's evaluation, its checkpoint): every rank
-      // stops here, before the final evaluation reads the best weights.
-      double stop = StopRequested() ? 1.0 : 0.0;
+      {
+        const PatientWaits patient;
+        job.Barrier();  // rank 0 has written the best weights
+      }
+      // The best weights, for the final evaluation and the later stages. A stop request cuts the
+      // 8 MB read short (mimic/files.h).
+      bool loaded = false;
+      try {
+        if (fs::exists(weights)) trainable->LoadWeights(weights);
+        loaded = true;
+      } catch (const std::exception&) {
+        if (!StopRequested()) throw;
+      }
+      // A stop after the last agreement (the last epoch's evaluation, its checkpoint, that read):
+      // every rank stops here, before the final evaluation's sums.
+      double stop = StopRequested() || !loaded ? 1.0 : 0.0;
       if (job.size() > 1) {
         const PatientWaits patient;
         job.AllreduceMax(&stop, 1);
@@ -279,8 +297,6 @@ class TrainEstimatorStage : public Stage {
     }
     if (since_best >= patience && epoch < epochs) spdlog::info("train_estimator: no better for {} epochs; stopped early at epoch {}", patience, epoch);
 
-    job.Barrier();  // rank 0 has written the best weights
-    if (fs::exists(weights)) trainable->LoadWeights(weights);  // later stages use the best
     const Evaluation e = Evaluate(estimator, name, ctx.components, data, images, val, job);
     if (!writer) return;
     WritePng(ctx.out_dir / "confusion.png",

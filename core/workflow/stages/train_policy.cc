@@ -156,7 +156,8 @@ void ReadProgress(const fs::path& file, int64_t episodes, int64_t episode_steps,
 // Every rank's share of the evaluation episodes (rank r ran episodes r, r + N, ...), on every
 // rank in the order of one process: the return, success and the task's metrics of each. Empty on
 // every rank when a stop request reached any rank before its share was done (an episode run
-// with a stop pending ends at once: its return is not the policy's).
+// with a stop pending ends at once: its return is not the policy's); the stop is then requested
+// on every rank.
 std::vector<EpisodeResult> GatherEvaluations(const Collective& job, const std::vector<EpisodeResult>& mine,
                                              int64_t episodes, size_t metrics) {
   const size_t width = 2 + metrics;
@@ -334,6 +335,7 @@ class TrainPolicyStage : public Stage {
       for (double m : r.metrics) row.push_back(CsvNumber(m));
       row.insert(row.end(), {CsvNumber(stat("critic_loss")), CsvNumber(stat("actor_q")), CsvNumber(seconds)});
       const bool evaluate = eval_every > 0 && (episode / eval_every != episode_before / eval_every || episode == episodes);
+      bool evaluated = false;  // and not dropped
       if (evaluate) {
         // Noise-free episodes of the current policy (no learning, not counted as training);
         // under mpirun each rank runs every size()-th of them: the same episodes whatever N.
@@ -346,7 +348,8 @@ class TrainPolicyStage : public Stage {
         // cells stay empty, the best policy is not judged by it) and the run stops after this row.
         if (several) evals = GatherEvaluations(job, evals, eval_episodes, layout.metrics.size());
         else if (StopRequested()) evals.clear();
-        if (!evals.empty()) last_eval = Summarise(evals, layout.metrics.size());
+        evaluated = !evals.empty();
+        if (evaluated) last_eval = Summarise(evals, layout.metrics.size());
         if (evals.empty()) {
           row.resize(columns.size());
         } else {
@@ -374,11 +377,24 @@ class TrainPolicyStage : public Stage {
       char note[160];
       std::snprintf(note, sizeof note, "return %.1f%s", r.ret, r.success ? "  success" : "");
       std::string text = note;
-      if (evaluate) {
+      if (evaluated) {
         std::snprintf(note, sizeof note, "  eval %.1f", last_eval.mean_return);
         text += note;
       }
       progress.Update(episode, text);
+    }
+    if (several && !stopped) {
+      // A stop one rank saw after the last round's agreement: every rank's stage ends stopped
+      // (not "ok" on rank 0 with the stop carried into the next stage).
+      double stop = StopRequested() ? 1.0 : 0.0;
+      {
+        const PatientWaits patient;
+        job.AllreduceMax(&stop, 1);
+      }
+      if (stop > 0) {
+        RequestStop();
+        stopped = true;
+      }
     }
     progress.Finish();
     metrics.close();

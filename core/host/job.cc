@@ -287,24 +287,38 @@ class MpiJob final : public Job {
     // Collective: every rank makes the same calls with the same sizes (collective.h), so every
     // rank grows the window at the same call. Blocking, once per size (the first step).
     FreeWindow();
-    void* base = nullptr;
-    const MPI_Aint bytes = MPI_Aint(2 * n * sizeof(float));
-    Check(MPI_Win_allocate_shared(bytes, int(sizeof(float)), MPI_INFO_NULL, node_, &base, &window_), "MPI_Win_allocate_shared");
-    shm_base_.assign(size_t(size_), nullptr);
-    for (int r = 0; r < size_; ++r) {
-      MPI_Aint size = 0;
-      int unit = 0;
-      void* p = nullptr;
-      Check(MPI_Win_shared_query(window_, r, &size, &unit, &p), "MPI_Win_shared_query");
-      shm_base_[size_t(r)] = static_cast<float*>(p);
-    }
-    Check(MPI_Win_lock_all(MPI_MODE_NOCHECK, window_), "MPI_Win_lock_all");
+    shm_base_.clear();
+    for (char* p : AllocateShared(MPI_Aint(2 * n * sizeof(float)), false, window_)) shm_base_.push_back(reinterpret_cast<float*>(p));
     if (!shm_logged_ && rank_ == 0) {
       spdlog::info("MPI: the {} ranks are on this machine: sums of {} numbers or more go through shared memory "
                    "(MIMIC_MPI_SHARED_MEMORY=N sets the size, 0: round the ring)", size_, shm_min_);
     }
     shm_capacity_ = n;
     shm_logged_ = true;
+  }
+  // A shared window of `bytes` bytes on every rank of this machine (collective), open for loads and
+  // stores (a passive epoch on all of it): each rank's part, in rank order. `own_pages`: each part
+  // on pages of its own (alloc_shared_noncontig).
+  std::vector<char*> AllocateShared(MPI_Aint bytes, bool own_pages, MPI_Win& window) const {
+    MPI_Info info = MPI_INFO_NULL;
+    if (own_pages) {
+      MPI_Info_create(&info);
+      MPI_Info_set(info, "alloc_shared_noncontig", "true");
+    }
+    void* base = nullptr;
+    const int rc = MPI_Win_allocate_shared(bytes, 1, info, node_, &base, &window);
+    if (own_pages) MPI_Info_free(&info);
+    Check(rc, "MPI_Win_allocate_shared");
+    std::vector<char*> parts(size_t(size_), nullptr);
+    for (int r = 0; r < size_; ++r) {
+      MPI_Aint size = 0;
+      int unit = 0;
+      void* p = nullptr;
+      Check(MPI_Win_shared_query(window, r, &size, &unit, &p), "MPI_Win_shared_query");
+      parts[size_t(r)] = static_cast<char*>(p);
+    }
+    Check(MPI_Win_lock_all(MPI_MODE_NOCHECK, window), "MPI_Win_lock_all");
+    return parts;
   }
   // Every rank's writes to its slot seen by every rank (the unified memory model's
   // sync - barrier - sync).
@@ -390,23 +404,8 @@ class MpiJob final : public Job {
     FreeFlatWindow();
     size_t capacity = 1024;
     while (capacity < n) capacity *= 2;
-    MPI_Info info;
-    MPI_Info_create(&info);
-    MPI_Info_set(info, "alloc_shared_noncontig", "true");  // each rank's part on pages of its own
-    void* base = nullptr;
-    const MPI_Aint bytes = MPI_Aint(kFlatHeader + 2 * capacity * sizeof(float));
-    const int rc = MPI_Win_allocate_shared(bytes, 1, info, node_, &base, &flat_window_);
-    MPI_Info_free(&info);
-    Check(rc, "MPI_Win_allocate_shared");
-    flat_base_.assign(size_t(size_), nullptr);
-    for (int r = 0; r < size_; ++r) {
-      MPI_Aint size = 0;
-      int unit = 0;
-      void* p = nullptr;
-      Check(MPI_Win_shared_query(flat_window_, r, &size, &unit, &p), "MPI_Win_shared_query");
-      flat_base_[size_t(r)] = static_cast<char*>(p);
-    }
-    Check(MPI_Win_lock_all(MPI_MODE_NOCHECK, flat_window_), "MPI_Win_lock_all");
+    // Each rank's part on pages of its own.
+    flat_base_ = AllocateShared(MPI_Aint(kFlatHeader + 2 * capacity * sizeof(float)), true, flat_window_);
     new (flat_base_[size_t(rank_)]) std::atomic<uint64_t>(0);
     flat_calls_ = 0;
     flat_capacity_ = capacity;

@@ -81,6 +81,34 @@ stages:
 )";
 }
 
+// Pendulum swing-up on every rank: `policy` (its plugin line and params, indented as a
+// component's), Gaussian noise, train_policy for `episodes` with an evaluation and a checkpoint
+// every 2 episodes; then `more_stages`.
+std::string PendulumPipeline(const std::string& policy, int episodes, const std::string& more_stages = "") {
+  return R"(name: mpi_pendulum
+seed: 3
+components:
+  pendulum:
+    interface: robot
+    plugin: pendulum
+  swing_up:
+    interface: task
+    plugin: swing_up
+  policy:
+    interface: policy
+)" + policy + R"(
+  noise:
+    interface: explorer
+    plugin: gaussian
+    params: {sigma: 0.2, fade: false}
+stages:
+  - stage: train_policy
+    params: {task: swing_up, robot: pendulum, policy: policy, explorer: noise, episodes: )" +
+         std::to_string(episodes) + R"(, eval_every: 2, eval_episodes: 3,
+             checkpoint_every: 2}
+)" + more_stages;
+}
+
 class MpiTest : public ::testing::Test {
  protected:
   void SetUp() override {
@@ -101,17 +129,27 @@ class MpiTest : public ::testing::Test {
     return Shell(Mpirun(ranks) + MIMIC_EXE " run " + pipeline.string() + " --run-dir " + run_dir.string() + " " + extra + " 2>&1");
   }
   static nlohmann::json Summary(const fs::path& run_dir) { return nlohmann::json::parse(ReadAll(run_dir / "summary.json")); }
-  // metrics.csv without its seconds column (the only one that depends on the machine's speed).
-  static std::string Figures(const fs::path& csv) {
-    std::stringstream in(ReadAll(csv)), out;
-    std::string line;
-    int seconds = -1;
-    for (bool header = true; std::getline(in, line); header = false) {
+  // A CSV file's rows, each its cells (a trailing comma: an empty last cell).
+  static std::vector<std::vector<std::string>> Cells(const fs::path& csv) {
+    std::stringstream in(ReadAll(csv));
+    std::vector<std::vector<std::string>> rows;
+    for (std::string line; std::getline(in, line);) {
       std::vector<std::string> cells;
       std::stringstream fields(line);
       for (std::string cell; std::getline(fields, cell, ',');) cells.push_back(cell);
       if (!line.empty() && line.back() == ',') cells.emplace_back();
+      rows.push_back(std::move(cells));
+    }
+    return rows;
+  }
+  // metrics.csv without its seconds column (the only one that depends on the machine's speed).
+  static std::string Figures(const fs::path& csv) {
+    std::stringstream out;
+    int seconds = -1;
+    bool header = true;
+    for (const std::vector<std::string>& cells : Cells(csv)) {
       if (header) seconds = int(std::find(cells.begin(), cells.end(), "seconds") - cells.begin());
+      header = false;
       for (size_t i = 0; i < cells.size(); ++i) {
         if (int(i) != seconds) out << cells[i] << ',';
       }
@@ -429,30 +467,11 @@ TEST_F(MpiTest, ARankKilledWhileRankZeroCollectsAloneEndsTheJobAtOnceAndKeepsThe
 }
 
 TEST_F(MpiTest, TwoArmsTrainOnePolicyAndTheSameSeedGivesTheSameFigures) {
-  const fs::path pipeline = Write("pendulum.yaml", R"(name: mpi_pendulum
-seed: 3
-components:
-  pendulum:
-    interface: robot
-    plugin: pendulum
-  swing_up:
-    interface: task
-    plugin: swing_up
-  ddpg:
-    interface: policy
-    plugin: ddpg
-    params: {actor_hidden: [32, 32], critic_hidden: [32, 32], batch: 32, warmup: 300}
-  noise:
-    interface: explorer
-    plugin: gaussian
-    params: {sigma: 0.2, fade: false}
-stages:
-  - stage: train_policy
-    params: {task: swing_up, robot: pendulum, policy: ddpg, explorer: noise, episodes: 6, eval_every: 2, eval_episodes: 3,
-             checkpoint_every: 2}
-  - stage: evaluate
-    params: {task: swing_up, robot: pendulum, policy: ddpg, episodes: 3}
-)");
+  const fs::path pipeline = Write("pendulum.yaml", PendulumPipeline(R"(    plugin: ddpg
+    params: {actor_hidden: [32, 32], critic_hidden: [32, 32], batch: 32, warmup: 300})",
+                                                                      6, R"(  - stage: evaluate
+    params: {task: swing_up, robot: pendulum, policy: policy, episodes: 3}
+)"));
   // The networks' sums (the critic's 1,251 numbers, the actor's 1,219) through shared memory, with no message between the ranks;
   // again round the ring of MPI's messages (MIMIC_MPI_SHARED_MEMORY=0): the same run, bit for bit.
   const Result two = Run(2, pipeline, dir_ / "two");
@@ -494,27 +513,9 @@ class MpiStopTest : public MpiTest {
  protected:
   // Two arms whose policy (glitch_policy) requests a stop on rank 1 at its update `at` (from 1).
   void RunWithStopAt(int at) {
-    const fs::path pipeline = Write("stop.yaml", R"(name: mpi_stop
-seed: 3
-components:
-  pendulum:
-    interface: robot
-    plugin: pendulum
-  swing_up:
-    interface: task
-    plugin: swing_up
-  late:
-    interface: policy
-    plugin: glitch_policy
-    params: {fault: stop, rank: 1, after: )" + std::to_string(at - 1) + R"(, count: 1}
-  noise:
-    interface: explorer
-    plugin: gaussian
-stages:
-  - stage: train_policy
-    params: {task: swing_up, robot: pendulum, policy: late, explorer: noise, episodes: 20, eval_every: 2, eval_episodes: 3,
-             checkpoint_every: 2}
-)");
+    const fs::path pipeline = Write("stop.yaml", PendulumPipeline(R"(    plugin: glitch_policy
+    params: {fault: stop, rank: 1, after: )" + std::to_string(at - 1) + ", count: 1}",
+                                                                  20));
     const Result r = Run(2, pipeline, dir_ / "run", std::string("--plugin-path ") + MIMIC_TEST_GOOD_DIR);
     EXPECT_EQ(r.status, 130) << r.output;
     EXPECT_THAT(r.output, Not(HasSubstr("waited for the others")));
@@ -522,14 +523,7 @@ stages:
     EXPECT_EQ(s.at("status"), "stopped") << s.dump(1);
     EXPECT_EQ(s.at("stages").at(0).at("status"), "stopped");
     progress_ = nlohmann::json::parse(ReadAll(dir_ / "run" / "01_train_policy" / "policy" / "progress.json"));
-    std::stringstream lines(ReadAll(dir_ / "run" / "01_train_policy" / "metrics.csv"));
-    for (std::string line; std::getline(lines, line);) {
-      std::vector<std::string> cells;
-      std::stringstream fields(line);
-      for (std::string cell; std::getline(fields, cell, ',');) cells.push_back(cell);
-      if (!line.empty() && line.back() == ',') cells.emplace_back();
-      table_.push_back(cells);
-    }
+    table_ = Cells(dir_ / "run" / "01_train_policy" / "metrics.csv");
   }
   // Row `row`'s evaluation (0: the header), "" when it has none.
   std::string Evaluation(size_t row) const {

@@ -54,10 +54,18 @@ act key s      # frame 2: not in the frame
 sleep 0.5
 act click 240 60   # frame 3 at (0.75, 0.25)
 sleep 0.5
-act key q
+# q ends the program, which may destroy the window between xdotool's key-down and key-up: the
+# key-up then fails with BadWindow although q was taken. So q is done when the program has ended.
+for attempt in 1 2 3 4 5; do
+  kill -0 $pid 2>/dev/null || break
+  w=$(window)
+  [ -n "$w" ] && xdotool key --window "$w" q 2>/dev/null || true
+  for i in $(seq 20); do kill -0 $pid 2>/dev/null || break; sleep 0.1; done
+done
+kill -0 $pid 2>/dev/null && { echo "q did not end mimic label"; kill $pid; exit 1; }
 wait $pid
 EOF2
-timeout 90 xvfb-run -a bash "$work/drive.sh" "$mimic" "$work"
+timeout 90 xvfb-run -a bash "$work/drive.sh" "$mimic" "$work" || { echo "--- mimic label printed:"; cat "$work/out.txt"; exit 1; }
 cat "$work/out.txt"
 grep -q "5 frames; hand 2 labelled, 1 absent" "$work/out.txt"
 # The clicks landed where they were made (u, v within half a view pixel).

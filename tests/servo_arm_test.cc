@@ -444,6 +444,69 @@ TEST_P(ServoArmTest, CalibrationRefusesAJointThatDidNotMove) {
                     HasSubstr("joint 'elbow_flex' moved only 50 ticks")));
 }
 
+// Bus behaviours the vendors' specifications allow, which the fake shows on request.
+TEST_P(ServoArmTest, AnAdapterThatHandsBackEveryPacketIsUnderstood) {
+  FakeServoBus::Faults echo;
+  echo.echo = true;  // transmit tied to receive: each request comes back before its reply
+  fake_.set_faults(echo);
+  Robot& arm = Build();
+  arm.Reset(0);
+  for (uint8_t id = 1; id <= 6; ++id) EXPECT_EQ(Torque(id), 1) << "servo " << int(id);
+  std::vector<double> c = Zeros();
+  c[1] = 0.2;
+  for (int i = 0; i < 200; ++i) ASSERT_TRUE(arm.Apply(c).ok()) << i;
+  const JointState st = arm.State();
+  EXPECT_NEAR(st.position[1], CommandToJoint(arm.Info().joints[1], CommandKind::kPosition, 0.2), 0.01);
+}
+
+TEST_P(ServoArmTest, ServosWhoseStatusReturnLevelLeavesOutRepliesStillWork) {
+  const servo::Register& level = family_.status_return_level;
+  if (&family_ == &servo::Dynamixel()) {
+    fake_.SetRegister(1, level.address, 1, 0);  // pings only (a RAM setting)
+    fake_.SetRegister(2, level.address, 1, 1);  // pings and reads, no write replies
+  } else {
+    fake_.SetRegister(1, level.address, 1, 0);  // reads and pings, no write replies
+  }
+  Robot& arm = Build();
+  arm.Reset(0);  // torque on: one write to each servo
+  for (uint8_t id = 1; id <= 6; ++id) EXPECT_EQ(Torque(id), 1) << "servo " << int(id);
+  std::vector<double> c = Zeros();
+  c[0] = -0.3;
+  for (int i = 0; i < 200; ++i) ASSERT_TRUE(arm.Apply(c).ok()) << i;
+  EXPECT_NEAR(arm.State().position[0], CommandToJoint(arm.Info().joints[0], CommandKind::kPosition, -0.3), 0.01);
+  if (&family_ == &servo::Dynamixel()) {
+    EXPECT_EQ(fake_.Register(1, level.address, 1), 2);  // set to answer everything
+    EXPECT_EQ(fake_.Register(2, level.address, 1), 1);  // left as it was: writes not waited for
+  }
+}
+
+TEST_P(ServoArmTest, APositionReadPastOneTurnWithTorqueOffIsTheOneTheServoHolds) {
+  // A Dynamixel with torque off counts on past 4095 (turned by hand past the wrap); torque on
+  // brings it back within the turn. The driver reads the position within the turn from the start.
+  fake_.MoveByHand(1, 1900 + family_.ticks_per_turn);
+  Robot& arm = Build();
+  const double here = (1900 - 2048) * 2 * M_PI / 4096;
+  EXPECT_NEAR(arm.State().position[0], here, 1e-6);
+  arm.Reset(0);
+  EXPECT_GE(Goal(1), 0);
+  EXPECT_LT(Goal(1), family_.ticks_per_turn);
+  EXPECT_NEAR(arm.State().position[0], 0.0, 0.06);  // the start pose (the middle), reached
+}
+
+TEST_P(ServoArmTest, CalibrationRefusesAJointWhoseRangeCrossesTheTurn) {
+  // Both families: an STS reads 4095 then 0; a Dynamixel with torque off 4095 then 4096 (its
+  // position within the turn jumps the same way once torque is on).
+  const servo::ArmPreset& preset =
+      &family_ == &servo::Feetech() ? servo::So101Preset() : servo::KochPreset();
+  servo::ArmLayout layout{preset.joints, {1, 2, 3, 4, 5, 6}, preset.models, "gripper"};
+  servo::ServoBus bus(family_, fake_.port(), 1000000, std::chrono::milliseconds(1000));
+  bus.Open();
+  ScriptedHand hand(fake_, {2800, 900, 1000, 1100, 200, 1500}, {3600, 2100, 2050, 1950, 2048, 1600},
+                    {4600, 3200, 3100, 3000, 3900, 2900}, 1500);
+  EXPECT_THAT(ErrorOf([&] { servo::RunCalibration(bus, layout, hand); }),
+              HasSubstr("joint 'shoulder_pan' crossed the encoder's wrap point"));
+}
+
 // configs/*_bringup.yaml on the fake bus: only `port:` differs from the real arm.
 TEST_P(ServoArmTest, TheBringUpConfigRunsWithOnlyThePortChanged) {
   const std::string name = &family_ == &servo::Feetech() ? "so101_bringup" : "koch_bringup";

@@ -210,6 +210,12 @@ TEST_P(BusTest, EachFaultNamesThePortTheServoAndTheRegister) {
 
   f = {};
   f.drop_replies = 1;
+  if (family_.reads_reply_from > 0) {
+    // Dynamixel: the first read of a servo that times out is probed (a ping, the read again: a
+    // servo at a status return level of pings only); a reply lost once is read again.
+    fake_.set_faults(f);
+    EXPECT_TRUE(bus_->Read(2, family_.present_position, &data).ok());
+  }
   fake_.set_faults(f);
   r = bus_->Read(2, family_.present_position, &data);
   EXPECT_EQ(r.code, BusResult::Code::kTimeout);

@@ -7,7 +7,7 @@ add_library(mimic_servo_bus STATIC
   src/packet.cc src/family.cc src/serial_port.cc src/servo_bus.cc src/fake_servo_bus.cc
   src/calibration.cc src/servo_arm.cc)
 target_include_directories(mimic_servo_bus PUBLIC src)
-target_link_libraries(mimic_servo_bus PUBLIC mimic::sdk PRIVATE yaml-cpp util Threads::Threads)
+target_link_libraries(mimic_servo_bus PUBLIC mimic::sdk PRIVATE yaml-cpp util Threads::Threads spdlog::spdlog)
 set_target_properties(mimic_servo_bus PROPERTIES POSITION_INDEPENDENT_CODE ON
   CXX_VISIBILITY_PRESET hidden VISIBILITY_INLINES_HIDDEN ON)
 

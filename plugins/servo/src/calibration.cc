@@ -119,7 +119,9 @@ std::vector<int32_t> ReadPositions(ServoBus& bus, const ArmLayout& layout) {
   const BusResult r = bus.SyncRead(layout.ids, f.present_position, &data);
   if (!r.ok()) throw Error(r.message);
   std::vector<int32_t> out;
-  for (const Bytes& d : data) out.push_back(f.Decode(d.data(), f.present_position.size));
+  // A Dynamixel with torque off counts on past one turn: the position within the turn is what
+  // it holds once torque is on, so a range across the turn's 0/4095 shows as a jump (below).
+  for (const Bytes& d : data) out.push_back(f.OneTurn(f.Decode(d.data(), f.present_position.size)));
   return out;
 }
 

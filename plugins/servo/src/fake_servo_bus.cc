@@ -27,6 +27,7 @@ FakeServoBus::FakeServoBus(const Family& family, std::vector<Servo> servos, Opti
     Put(s, family_.operating_mode, family_.position_mode);
     Put(s, family_.goal_position, spec.position);
     if (family_.hardware_error.size > 0) Put(s, family_.hardware_error, 0);
+    Put(s, family_.status_return_level, family_.writes_reply_from);  // answers everything
     Sync(s);
     servos_.push_back(s);
   }
@@ -110,6 +111,11 @@ int32_t FakeServoBus::Register(uint8_t id, uint16_t address, int size) const {
   return 0;
 }
 
+void FakeServoBus::SetRegister(uint8_t id, uint16_t address, int size, int32_t value) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  if (State* s = Find(id)) Put(*s, {address, static_cast<uint16_t>(size), ""}, value);
+}
+
 std::vector<Bytes> FakeServoBus::received() const {
   std::lock_guard<std::mutex> lock(mutex_);
   return received_;
@@ -167,7 +173,13 @@ int32_t FakeServoBus::Get(const State& s, uint16_t address, int size) const {
 }
 
 void FakeServoBus::Sync(State& s) {
-  Put(s, family_.present_position, static_cast<int32_t>(std::lround(s.position)));
+  int32_t ticks = static_cast<int32_t>(std::lround(s.position));
+  const bool torque_off = s.mem[family_.torque_enable.address] == 0;
+  if (!(family_.multi_turn_when_off && torque_off)) {  // within one turn
+    ticks %= family_.ticks_per_turn;
+    if (ticks < 0) ticks += family_.ticks_per_turn;
+  }
+  Put(s, family_.present_position, ticks);
   Put(s, family_.present_velocity,
       static_cast<int32_t>(std::lround(s.velocity / family_.ticks_per_s_per_velocity)));
 }
@@ -227,9 +239,18 @@ void FakeServoBus::Handle(const Frame& f, Bytes* out) {
   };
   auto write_mem = [&](State& s, uint16_t address, const uint8_t* data, size_t n) {
     if (address + n > sizeof s.mem) return;
+    const bool was_off = s.mem[family_.torque_enable.address] == 0;
     std::memcpy(s.mem + address, data, n);
     if (address == family_.id.address && n >= 1) s.spec.id = data[0];
+    if (was_off && s.mem[family_.torque_enable.address] != 0) {
+      // Torque on in position mode: a Dynamixel's position is back within one turn.
+      s.position = std::fmod(s.position, family_.ticks_per_turn);
+      if (s.position < 0) s.position += family_.ticks_per_turn;
+      Sync(s);
+    }
   };
+  // What its status return level lets a servo answer.
+  auto level = [&](const State& s) { return s.mem[family_.status_return_level.address]; };
   switch (f.instruction) {
     case kPing: {
       State* s = Find(f.id);
@@ -246,7 +267,7 @@ void FakeServoBus::Handle(const Frame& f, Bytes* out) {
       State* s = Find(f.id);
       if (s == nullptr || p.size() < static_cast<size_t>(2 * ab)) return;
       const uint16_t address = word(0), length = word(ab);
-      if (address + length > sizeof s->mem) return;
+      if (address + length > sizeof s->mem || level(*s) < family_.reads_reply_from) return;
       Reply(*s, Bytes(s->mem + address, s->mem + address + length), out);
       return;
     }
@@ -254,8 +275,9 @@ void FakeServoBus::Handle(const Frame& f, Bytes* out) {
       State* s = Find(f.id);
       if (s == nullptr || p.size() < static_cast<size_t>(ab)) return;
       const uint16_t address = word(0);
+      const bool answer = level(*s) >= family_.writes_reply_from;  // the level before this write
       write_mem(*s, address, p.data() + ab, p.size() - ab);
-      Reply(*s, {}, out);
+      if (answer) Reply(*s, {}, out);
       return;
     }
     case kReboot: {
@@ -270,7 +292,7 @@ void FakeServoBus::Handle(const Frame& f, Bytes* out) {
       const uint16_t address = word(0), length = word(ab);
       for (size_t i = 2 * ab; i < p.size(); ++i) {
         State* s = Find(p[i]);
-        if (s == nullptr || address + length > sizeof s->mem) continue;
+        if (s == nullptr || address + length > sizeof s->mem || level(*s) < family_.reads_reply_from) continue;
         Reply(*s, Bytes(s->mem + address, s->mem + address + length), out);
       }
       return;
@@ -331,6 +353,7 @@ void FakeServoBus::Serve() {
       {
         std::lock_guard<std::mutex> lock(mutex_);
         received_.push_back(raw);
+        if (faults_.echo) out = raw;
         Advance();
         Handle(frame, &out);
       }

@@ -41,6 +41,7 @@ class FakeServoBus {
     int alarm_id = -1;         // this servo reports `alarm_bits` ...
     uint8_t alarm_bits = 0;    // ... Feetech: in its error byte; Dynamixel: in register 70,
                                // with the alert bit (0x80) in its error byte
+    bool echo = false;         // the adapter hands every packet back before the replies
   };
 
   FakeServoBus(const Family& family, std::vector<Servo> servos, Options options);
@@ -65,6 +66,9 @@ class FakeServoBus {
   void MoveByHand(uint8_t id, int32_t ticks);
   int32_t Position(uint8_t id) const;  // present position, ticks
   int32_t Register(uint8_t id, uint16_t address, int size) const;
+  // Sets a register as a servo's own configuration would (e.g. its status return level, which
+  // decides what it answers: Family::reads_reply_from, writes_reply_from).
+  void SetRegister(uint8_t id, uint16_t address, int size, int32_t value);
   // Every instruction packet received, as it came on the wire.
   std::vector<Bytes> received() const;
   void ClearReceived();

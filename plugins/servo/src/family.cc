@@ -8,7 +8,7 @@ std::string Family::RegisterName(uint16_t address, uint16_t size) const {
   }
   for (const Register* r :
        {&model_number, &id, &baud, &operating_mode, &torque_enable, &goal_position,
-        &present_position, &present_velocity, &hardware_error, &lock}) {
+        &present_position, &present_velocity, &hardware_error, &lock, &status_return_level}) {
     if (r->size > 0 && r->address == address) {
       return std::string(r->name) + " (" + std::to_string(address) + ")";
     }
@@ -71,6 +71,12 @@ int Family::BaudValue(int bps) const {
   return -1;
 }
 
+int32_t Family::OneTurn(int32_t ticks) const {
+  if (!multi_turn_when_off) return ticks;
+  const int32_t m = ticks % ticks_per_turn;
+  return m < 0 ? m + ticks_per_turn : m;
+}
+
 const Family& Feetech() {
   static const FeetechCodec codec;
   static const Family f{
@@ -102,6 +108,11 @@ const Family& Feetech() {
        {5, 76800},
        {6, 57600},
        {7, 38400}},
+      /*status_return_level=*/{8, 1, "response_status_level"},
+      /*reads_reply_from=*/0,
+      /*writes_reply_from=*/1,
+      /*multi_turn_when_off=*/false,
+      /*max_id=*/253,
   };
   return f;
 }
@@ -134,7 +145,13 @@ const Family& Dynamixel() {
        {"xc430-w150", 1070},
        {"xm430-w350", 1020},
        {"xm540-w270", 1120}},
-      {{0, 9600}, {1, 57600}, {2, 115200}, {3, 1000000}, {4, 2000000}, {5, 3000000}, {6, 4000000}},
+      // 7 (4.5 Mbps): X430 and X540 (the XL330 stops at 6).
+      {{0, 9600}, {1, 57600}, {2, 115200}, {3, 1000000}, {4, 2000000}, {5, 3000000}, {6, 4000000}, {7, 4500000}},
+      /*status_return_level=*/{68, 1, "status_return_level"},
+      /*reads_reply_from=*/1,
+      /*writes_reply_from=*/2,
+      /*multi_turn_when_off=*/true,
+      /*max_id=*/252,
   };
   return f;
 }

@@ -39,6 +39,20 @@ struct Family {
   int ticks_per_turn;               // 4096 for STS and X-series
   std::vector<Model> models;
   std::vector<std::pair<int, int>> bauds;  // (baud register value, bits per second)
+  // Which instructions a servo answers, by its status return level (the e-Manual's Status Return
+  // Level, RAM; Feetech's Response_Status_Level, EEPROM): Ping always; reads from level
+  // `reads_reply_from`; writes from `writes_reply_from` (below it a write has no reply).
+  Register status_return_level;
+  uint8_t reads_reply_from, writes_reply_from;
+  // Dynamixel X: with torque off Present Position counts on past one turn (4 bytes, any value);
+  // torque on in position mode resets it to the position within one turn (the e-Manual's note
+  // on Operating Mode). Feetech STS stays within 0..4095.
+  bool multi_turn_when_off;
+  int max_id;  // the highest id a servo may have (Dynamixel 252; Feetech 253: 254 is broadcast)
+
+  // The position within one turn that the servo holds in position mode: `ticks` modulo
+  // ticks_per_turn, in [0, ticks_per_turn) (as read, for a family whose readings never leave it).
+  int32_t OneTurn(int32_t ticks) const;
 
   // The register's name at `address` for messages ("present_position (56)"), or "register N";
   // `size` tells the combined `state` read from the single register at the same address.

@@ -1,6 +1,7 @@
 #include "servo_arm.h"
 
 #include <mimic/params.h>
+#include <spdlog/spdlog.h>
 
 #include <algorithm>
 #include <cmath>
@@ -48,7 +49,7 @@ ParamSchema ServoArmSchema(const ArmPreset& preset) {
   s.Int("baud", 1000000, "bus speed; every servo must be set to it")
       .Range(9600, 4500000)
       .Unit("baud");
-  s.DoubleList("ids", preset.ids, "servo id per joint").Range(0, 252);
+  s.DoubleList("ids", preset.ids, "servo id per joint").Range(0, f.max_id);
   s.StringList("models", preset.models,
                std::string("servo model per joint, checked against what each servo reports (") +
                    f.ModelList() + ")");
@@ -201,6 +202,7 @@ ServoArm::ServoArm(const ComponentContext& ctx, const Family& family)
   state_.velocity.assign(n, 0.0);
   if (const Status s = ReadState(); !s.ok()) throw Error("cannot read the servos: " + s.message());
   goal_ = state_.position;
+  if (!bus_.note().empty()) spdlog::info("{}", bus_.note());
 }
 
 ServoArm::~ServoArm() {
@@ -292,8 +294,10 @@ Status ServoArm::ReadState() const {
   const double rad_per_tick = 2.0 * M_PI / family_.ticks_per_turn;
   for (size_t i = 0; i < data.size(); ++i) {
     const JointCalibration& j = joints_[i];
-    const int32_t ticks =
-        family_.Decode(data[i].data() + family_.position_offset, family_.present_position.size);
+    // A Dynamixel with torque off counts on past one turn; in position mode it holds the
+    // position within the turn (Family::OneTurn).
+    const int32_t ticks = family_.OneTurn(
+        family_.Decode(data[i].data() + family_.position_offset, family_.present_position.size));
     const int32_t speed =
         family_.Decode(data[i].data() + family_.velocity_offset, family_.present_velocity.size);
     state_.position[i] = TicksToRad(j, ticks, family_.ticks_per_turn);
@@ -357,8 +361,10 @@ void ServoArm::Reset(uint64_t) {
       start.push_back(CommandToJoint(j, CommandKind::kPosition, 0.0));
   }
   const double period = info_.control_period_s;
-  const double step = start_speed_ * period;
-  // Ramp the goals to the start pose, then wait for the servos to get there.
+  // Ramp the goals to the start pose at start_speed, then wait for the servos to get there. A
+  // loop lasts a control period, or longer on a slow bus (a low baud, many servos, return
+  // delays): each step is start_speed times the loop's own time, so the ramp keeps its speed.
+  auto last = Clock::now();
   double worst_distance = 0;
   for (size_t i = 0; i < n; ++i)
     worst_distance = std::max(worst_distance, std::fabs(start[i] - goal_[i]));
@@ -369,6 +375,10 @@ void ServoArm::Reset(uint64_t) {
   for (;;) {
     bool at_goal = true, arrived = true;
     std::vector<double> next = goal_;
+    const auto now = Clock::now();
+    const double dt = std::clamp(std::chrono::duration<double>(now - last).count(), period, std::max(period, 0.1));
+    last = now;
+    const double step = start_speed_ * dt;
     for (size_t i = 0; i < n; ++i) {
       next[i] += std::clamp(start[i] - goal_[i], -step, step);
       at_goal = at_goal && next[i] == start[i];
@@ -460,15 +470,13 @@ void ServoArm::Stop() {
     std::vector<Bytes> data;
     if (bus_.SyncRead(layout_.ids, family_.present_position, &data).ok()) {
       std::vector<Bytes> goals;
-      for (const Bytes& d : data) goals.push_back(d);  // same size as goal_position
-      if (family_.present_position.size == family_.goal_position.size) {
-        bus_.SyncWrite(layout_.ids, family_.goal_position, goals);
-        for (size_t i = 0; i < n; ++i) {
-          goal_[i] =
-              TicksToRad(joints_[i], family_.Decode(data[i].data(), family_.present_position.size),
-                         family_.ticks_per_turn);
-        }
+      std::vector<int32_t> ticks;
+      for (const Bytes& d : data) {
+        ticks.push_back(family_.OneTurn(family_.Decode(d.data(), family_.present_position.size)));
+        goals.push_back(family_.Encode(ticks.back(), family_.goal_position.size));
       }
+      bus_.SyncWrite(layout_.ids, family_.goal_position, goals);
+      for (size_t i = 0; i < n; ++i) goal_[i] = TicksToRad(joints_[i], ticks[i], family_.ticks_per_turn);
     }
     return;
   }

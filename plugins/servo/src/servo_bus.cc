@@ -14,6 +14,10 @@ ServoBus::ServoBus(const Family& family, std::string port, int baud,
 
 void ServoBus::Open() {
   buffer_.clear();
+  sent_.clear();
+  // A servo may have been powered off and on meanwhile: its status return level is learnt again.
+  write_replies_.assign(256, true);
+  level_checked_.assign(256, false);
   port_.Open(path_, baud_);
 }
 
@@ -41,6 +45,8 @@ BusResult ServoBus::Send(const Bytes& packet, int id, const Register& reg) {
     return Fail(BusResult::Code::kTimeout, id, reg, "could not send within 100 ms");
   }
   bytes_sent_ += packet.size();
+  if (sent_.size() == 2) sent_.erase(sent_.begin());
+  sent_.push_back(packet);
   return {};
 }
 
@@ -54,6 +60,17 @@ BusResult ServoBus::Receive(int id, const Register& reg, Bytes* data,
     std::string why;
     const ScanResult s = codec.Scan(buffer_.data(), buffer_.size(), &frame, &consumed, &why);
     if (s != ScanResult::kNeedMore) {
+      if (s == ScanResult::kFrame) {
+        const auto echo = std::find_if(sent_.begin(), sent_.end(), [&](const Bytes& p) {
+          return p.size() == frame.wire_size && consumed >= p.size() &&
+                 std::equal(p.begin(), p.end(), buffer_.begin() + static_cast<long>(consumed - p.size()));
+        });
+        if (echo != sent_.end()) {  // our own packet, handed back by the adapter
+          sent_.erase(echo);
+          buffer_.erase(buffer_.begin(), buffer_.begin() + static_cast<long>(consumed));
+          continue;
+        }
+      }
       buffer_.erase(buffer_.begin(), buffer_.begin() + static_cast<long>(consumed));
       if (s == ScanResult::kCorrupt) {
         Drain();
@@ -132,6 +149,35 @@ BusResult ServoBus::Ping(uint8_t id, uint16_t* model) {
 }
 
 BusResult ServoBus::Read(uint8_t id, const Register& reg, Bytes* data) {
+  BusResult r = ReadOnce(id, reg, data);
+  if (r.code != BusResult::Code::kTimeout || family_.reads_reply_from == 0 || id == kBroadcastId ||
+      level_checked_[id] || family_.status_return_level.size == 0) {
+    return r;
+  }
+  level_checked_[id] = true;
+  uint16_t model = 0;
+  if (!Ping(id, &model).ok()) return r;  // not there at all
+  if (BusResult again = ReadOnce(id, reg, data); again.code != BusResult::Code::kTimeout) return again;  // a reply lost once
+  // It answers pings and not reads: a status return level of pings only. Set it to answer
+  // everything (no reply to this write: at that level none comes), then read again.
+  const Register& level = family_.status_return_level;
+  write_replies_[id] = false;
+  if (BusResult w = Write(id, level, {family_.writes_reply_from}); !w.ok()) return w;
+  write_replies_[id] = true;
+  r = ReadOnce(id, reg, data);
+  if (!r.ok()) {
+    r.message += " (it answers pings only: " + family_.RegisterName(level.address) +
+                 " is 0, and setting it to " + std::to_string(family_.writes_reply_from) +
+                 " did not help)";
+    return r;
+  }
+  note_ += (note_.empty() ? "" : "; ") + path_ + ": servo " + std::to_string(id) +
+           " answered pings only (" + family_.RegisterName(level.address) + " 0): set to " +
+           std::to_string(family_.writes_reply_from) + " until its power goes off";
+  return r;
+}
+
+BusResult ServoBus::ReadOnce(uint8_t id, const Register& reg, Bytes* data) {
   if (BusResult r = Send(family_.codec->Read(id, reg.address, reg.size), id, reg); !r.ok()) {
     return r;
   }
@@ -148,8 +194,23 @@ BusResult ServoBus::Write(uint8_t id, const Register& reg, const Bytes& data) {
   if (BusResult r = Send(family_.codec->Write(id, reg.address, data), id, reg); !r.ok()) {
     return r;
   }
+  if (!write_replies_[id]) return {};
   Bytes ignored;
-  return Receive(id, reg, &ignored, SerialPort::Clock::now() + timeout_);
+  BusResult r = Receive(id, reg, &ignored, SerialPort::Clock::now() + timeout_);
+  const Register& level = family_.status_return_level;
+  if (r.code != BusResult::Code::kTimeout || id == kBroadcastId || level.size == 0 || level_checked_[id]) {
+    return r;
+  }
+  // No status: a servo whose status return level leaves out writes, or one that is not there.
+  level_checked_[id] = true;
+  Bytes value;
+  if (ReadOnce(id, level, &value).ok() && value[0] < family_.writes_reply_from) {
+    write_replies_[id] = false;
+    note_ += (note_.empty() ? "" : "; ") + path_ + ": servo " + std::to_string(id) + " does not answer writes (" +
+             family_.RegisterName(level.address) + " " + std::to_string(value[0]) + "): they are not waited for";
+    return {};
+  }
+  return r;
 }
 
 BusResult ServoBus::SyncRead(const std::vector<uint8_t>& ids, const Register& reg,

@@ -46,8 +46,13 @@ class ServoBus {
 
   // The model number (Feetech: read from its register after the ping).
   BusResult Ping(uint8_t id, uint16_t* model);
+  // A servo whose status return level leaves out reads (a Dynamixel at 0: it answers pings only)
+  // is found at its first read that times out (it answers a ping), set to answer everything (the
+  // level is RAM: until its power goes off) and read again; note() says so.
   BusResult Read(uint8_t id, const Register& reg, Bytes* data);
-  BusResult Write(uint8_t id, const Register& reg, const Bytes& data);  // waits for the status
+  // Waits for the status, except from a servo whose status return level leaves out writes
+  // (Dynamixel 1, Feetech 0): found at its first write that times out, by reading that level.
+  BusResult Write(uint8_t id, const Register& reg, const Bytes& data);
   // One packet out, one status packet back per id, in order; data[i] is ids[i]'s.
   BusResult SyncRead(const std::vector<uint8_t>& ids, const Register& reg,
                      std::vector<Bytes>* data);
@@ -55,11 +60,15 @@ class ServoBus {
   BusResult SyncWrite(const std::vector<uint8_t>& ids, const Register& reg,
                       const std::vector<Bytes>& data);
 
+  // What the bus found and did about the servos' status return levels ("" nothing), for the log.
+  const std::string& note() const { return note_; }
+
   uint64_t bytes_sent() const { return bytes_sent_; }
   uint64_t bytes_received() const { return bytes_received_; }
 
  private:
   BusResult Send(const Bytes& packet, int id, const Register& reg);
+  BusResult ReadOnce(uint8_t id, const Register& reg, Bytes* data);
   // Reads one status packet from servo `id` about register `reg` (for messages).
   BusResult Receive(int id, const Register& reg, Bytes* data,
                     SerialPort::Clock::time_point deadline);
@@ -74,6 +83,13 @@ class ServoBus {
   std::chrono::microseconds timeout_;
   SerialPort port_;
   Bytes buffer_;
+  // The last packets sent: an adapter that ties its transmit line to its receive line (many
+  // half-duplex circuits) hands each back before the reply, byte for byte. A Dynamixel status
+  // tells itself apart (instruction 0x55); a Feetech one has the request's layout.
+  std::vector<Bytes> sent_;
+  std::vector<bool> write_replies_ = std::vector<bool>(256, true);
+  std::vector<bool> level_checked_ = std::vector<bool>(256, false);  // since Open()
+  std::string note_;
   uint64_t bytes_sent_ = 0, bytes_received_ = 0;
 };
 

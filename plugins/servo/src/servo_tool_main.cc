@@ -77,7 +77,7 @@ int main(int argc, char** argv) {
       bus.Open();
       if (verb == "scan") {
         int found = 0;
-        const int max_id = o.count("max-id") ? std::atoi(o["max-id"].c_str()) : 252;
+        const int max_id = o.count("max-id") ? std::atoi(o["max-id"].c_str()) : f->max_id;
         for (int id = 0; id <= max_id; ++id) {
           uint16_t model = 0;
           const BusResult r = bus.Ping(static_cast<uint8_t>(id), &model);
@@ -92,7 +92,9 @@ int main(int argc, char** argv) {
         return found > 0 ? 0 : 1;
       }
       const int from = std::atoi(o["from"].c_str()), to = std::atoi(o["to"].c_str());
-      if (to < 0 || to > 252) throw mimic::Error("--to " + std::to_string(to) + ": ids are 0..252");
+      if (to < 0 || to > f->max_id) {
+        throw mimic::Error("--to " + std::to_string(to) + ": " + f->name + " ids are 0.." + std::to_string(f->max_id));
+      }
       uint16_t model = 0;
       BusResult r = bus.Ping(static_cast<uint8_t>(to), &model);
       if (r.code != BusResult::Code::kTimeout) {

@@ -202,7 +202,11 @@ ServoArm::ServoArm(const ComponentContext& ctx, const Family& family)
   state_.velocity.assign(n, 0.0);
   if (const Status s = ReadState(); !s.ok()) throw Error("cannot read the servos: " + s.message());
   goal_ = state_.position;
-  if (!bus_.note().empty()) spdlog::info("{}", bus_.note());
+  LogBusNotes();
+}
+
+void ServoArm::LogBusNotes() {
+  for (const std::string& note : bus_.TakeNotes()) spdlog::info("{}", note);
 }
 
 ServoArm::~ServoArm() {
@@ -341,6 +345,7 @@ Status ServoArm::TorqueOn() {
     const BusResult r = bus_.Write(id, family_.torque_enable, {1});
     if (!r.ok()) return FromBus(r);
   }
+  LogBusNotes();
   torque_on_ = true;
   return Status::Ok();
 }

@@ -69,6 +69,7 @@ class ServoArm : public Robot {
   Status TorqueOn();
   Status SendGoals(const std::vector<double>& goal_rad);
   Status Reconnect();
+  void LogBusNotes();  // what the bus learnt of the servos' status return levels
   std::vector<uint8_t> Ids() const { return layout_.ids; }
 
   const Family& family_;

@@ -164,6 +164,7 @@ BusResult ServoBus::Read(uint8_t id, const Register& reg, Bytes* data) {
   write_replies_[id] = false;
   if (BusResult w = Write(id, level, {family_.writes_reply_from}); !w.ok()) return w;
   write_replies_[id] = true;
+  Drain();  // a servo that takes the new level for this write's own reply answers it
   r = ReadOnce(id, reg, data);
   if (!r.ok()) {
     r.message += " (it answers pings only: " + family_.RegisterName(level.address) +
@@ -171,9 +172,9 @@ BusResult ServoBus::Read(uint8_t id, const Register& reg, Bytes* data) {
                  " did not help)";
     return r;
   }
-  note_ += (note_.empty() ? "" : "; ") + path_ + ": servo " + std::to_string(id) +
-           " answered pings only (" + family_.RegisterName(level.address) + " 0): set to " +
-           std::to_string(family_.writes_reply_from) + " until its power goes off";
+  notes_.push_back(path_ + ": servo " + std::to_string(id) + " answered pings only (" +
+                   family_.RegisterName(level.address) + " 0): set to " +
+                   std::to_string(family_.writes_reply_from) + " until its power goes off");
   return r;
 }
 
@@ -206,8 +207,9 @@ BusResult ServoBus::Write(uint8_t id, const Register& reg, const Bytes& data) {
   Bytes value;
   if (ReadOnce(id, level, &value).ok() && value[0] < family_.writes_reply_from) {
     write_replies_[id] = false;
-    note_ += (note_.empty() ? "" : "; ") + path_ + ": servo " + std::to_string(id) + " does not answer writes (" +
-             family_.RegisterName(level.address) + " " + std::to_string(value[0]) + "): they are not waited for";
+    notes_.push_back(path_ + ": servo " + std::to_string(id) + " does not answer writes (" +
+                     family_.RegisterName(level.address) + " " + std::to_string(value[0]) +
+                     "): they are not waited for");
     return {};
   }
   return r;

@@ -8,6 +8,7 @@
 #include <chrono>
 #include <cstdint>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "family.h"
@@ -48,7 +49,7 @@ class ServoBus {
   BusResult Ping(uint8_t id, uint16_t* model);
   // A servo whose status return level leaves out reads (a Dynamixel at 0: it answers pings only)
   // is found at its first read that times out (it answers a ping), set to answer everything (the
-  // level is RAM: until its power goes off) and read again; note() says so.
+  // level is RAM: until its power goes off) and read again; TakeNotes() says so.
   BusResult Read(uint8_t id, const Register& reg, Bytes* data);
   // Waits for the status, except from a servo whose status return level leaves out writes
   // (Dynamixel 1, Feetech 0): found at its first write that times out, by reading that level.
@@ -60,8 +61,9 @@ class ServoBus {
   BusResult SyncWrite(const std::vector<uint8_t>& ids, const Register& reg,
                       const std::vector<Bytes>& data);
 
-  // What the bus found and did about the servos' status return levels ("" nothing), for the log.
-  const std::string& note() const { return note_; }
+  // What the bus found and did about the servos' status return levels since the last call, one
+  // line per servo, for the log.
+  std::vector<std::string> TakeNotes() { return std::exchange(notes_, {}); }
 
   uint64_t bytes_sent() const { return bytes_sent_; }
   uint64_t bytes_received() const { return bytes_received_; }
@@ -89,7 +91,7 @@ class ServoBus {
   std::vector<Bytes> sent_;
   std::vector<bool> write_replies_ = std::vector<bool>(256, true);
   std::vector<bool> level_checked_ = std::vector<bool>(256, false);  // since Open()
-  std::string note_;
+  std::vector<std::string> notes_;
   uint64_t bytes_sent_ = 0, bytes_received_ = 0;
 };
 

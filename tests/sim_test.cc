@@ -17,6 +17,7 @@
 namespace mimic::sim {
 namespace {
 
+using ::testing::AllOf;
 using ::testing::HasSubstr;
 using ::testing::Not;
 namespace fs = std::filesystem;
@@ -478,6 +479,10 @@ TEST(Packages, PreflightFindsEveryMissingFileWithoutBuilding) {
   EXPECT_THAT(many[0].message, HasSubstr("nope.stl"));
   EXPECT_TRUE(problems(kData / "ur5_like.urdf", {{"package_dirs", Words({kWs.c_str()})}}).empty());
   EXPECT_THAT(problems(kData / "nonexistent.urdf", {}).at(0).message, HasSubstr("nonexistent.urdf: does not exist"));
+  // What building refuses in a joint, and what parsing does, is found without building too.
+  EXPECT_THAT(problems(kData / "limit_no_bounds.urdf", {}).at(0).message, HasSubstr("joint 'swing' (line 6)"));
+  EXPECT_THAT(problems(kData / "floating.urdf", {}).at(0).message, HasSubstr("joint 'float': floating joints are not supported"));
+  EXPECT_THAT(problems(kData / "arm.xacro", {}).at(0).message, HasSubstr("is a xacro element"));
 }
 
 // Item 5: an unreadable visual mesh is a warning; an unreadable collision mesh an error saying why.
@@ -596,6 +601,51 @@ TEST(Scene, AnInitialPoseInsideTheSceneNamesTheLinksAndWhatTheyTouch) {
               HasSubstr("link 'plunger' is"));
   EXPECT_THAT(ArmError(kData / "pusher.urdf", {{"initial", std::vector<double>{-0.06}}}),
               HasSubstr("inside the button's cap"));
+}
+
+// Other people's URDFs (session 15): meshes collide where they are, xacro is named, limits
+// without bounds, geometry urdfdom drops, and the default end effector of a hand with fingers.
+TEST(Meshes, AMeshCollidesWhereItIsAsTheSameBoxDoes) {
+  // The same 3 cm cube, as a <box> and as a mesh, lowered onto the table: both rest on it.
+  const auto rest = [](const char* file) {
+    auto arm = MakeArm(kData / file, {{"command", std::string("position")}, {"button", false}});
+    Hold(*arm, {-1.0}, 90);  // goal: the joint's lower limit, 0.1 m below the table top
+    return arm->State().position[0];
+  };
+  const double box = rest("plunger_box.urdf"), mesh = rest("plunger_mesh.urdf");
+  EXPECT_NEAR(box, -0.085, 0.005);  // the cube's bottom, 8.5 cm above the table, came down to it
+  EXPECT_NEAR(mesh, box, 0.003);    // not held up by Bullet's default 4 cm margin around a hull
+}
+
+TEST(Urdf, XacroIsNamedAsXacroWithTheLine) {
+  EXPECT_THAT(UrdfError("arm.xacro"),
+              AllOf(HasSubstr("arm.xacro: line 4: <xacro:property> is a xacro element: this is a xacro file, not a URDF"),
+                    HasSubstr("xacro FILE > arm.urdf")));
+  EXPECT_THAT(UrdfError("xacro_leftover.urdf"),
+              HasSubstr("xacro_leftover.urdf: line 8: '${pi/2}' is a xacro expression left in it"));
+}
+
+TEST(Urdf, ALimitWithoutBoundsIsAnErrorAndWithoutOneAWarning) {
+  EXPECT_THAT(UrdfError("limit_no_bounds.urdf"),
+              HasSubstr("joint 'swing' (line 6): its <limit> gives neither lower nor upper"));
+  const RobotModel m = LoadUrdf(kData / "limit_no_upper.urdf", std::vector<fs::path>{});
+  ASSERT_EQ(m.warnings.size(), 1u);
+  EXPECT_THAT(m.warnings[0], HasSubstr("joint 'swing' (line 6): its <limit> gives no 'upper': 0 is taken"));
+  EXPECT_EQ(m.joints[m.FindJoint("swing")].upper, 0.0);
+}
+
+TEST(Urdf, GeometryUrdfdomCannotParseIsAnErrorNotADroppedCollider) {
+  EXPECT_THAT(UrdfError("bad_scale.urdf"),
+              AllOf(HasSubstr("bad_scale.urdf: link 'l': its <collision> could not be read"), HasSubstr("1,1,1")));
+}
+
+TEST(Urdf, TheDefaultEndEffectorIsTheHandOrItsToolFrameNotAFinger) {
+  EXPECT_EQ(MakeArm(kData / "two_fingers.urdf", {{"button", false}})->Info().end_effector, "hand");
+  EXPECT_EQ(MakeArm(kData / "two_fingers_tcp.urdf", {{"button", false}})->Info().end_effector, "hand_tcp");
+  EXPECT_EQ(MakeArm(kArm)->Info().end_effector, "tool");  // the default arm's, as before
+  EXPECT_EQ(MakeArm(kData / "two_fingers.urdf", {{"button", false}, {"end_effector", std::string("finger_left")}})
+                ->Info().end_effector,
+            "finger_left");
 }
 
 // Item 1: divergence is an error naming the joint, the time and what was seen.

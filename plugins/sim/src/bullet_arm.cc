@@ -5,6 +5,7 @@
 #include <cstdio>
 #include <map>
 #include <optional>
+#include <regex>
 
 #include <spdlog/spdlog.h>
 
@@ -20,6 +21,42 @@ std::string Fixed(double x, int digits) {
   char buffer[64];
   std::snprintf(buffer, sizeof buffer, "%.*f", digits, x);
   return buffer;
+}
+
+// The tool link when `end_effector` is not given, and why it was chosen (for the log):
+//  1. a link named as tool frames are (tool0, tcp, ee_link, end_effector, gripper_frame,
+//     tool_frame, ...; the deepest of them);
+//  2. else the deepest link; when several are (a gripper's fingers), the link they all hang from.
+int DefaultEndEffector(const RobotModel& m, std::string& why) {
+  static const std::regex tool_name(
+      R"((^|[_\-])(tool0?|tcp|ee|eef|end_?effector|gripper_frame|tool_frame|tool_center_point)($|[_\-](link|frame)$))",
+      std::regex::icase);
+  std::vector<int> depth(m.links.size(), 0);
+  for (size_t l = 1; l < m.links.size(); ++l) depth[l] = depth[m.joints[m.links[l].parent_joint].parent_link] + 1;
+  int named = -1;
+  for (size_t l = 0; l < m.links.size(); ++l) {
+    if (std::regex_search(m.links[l].name, tool_name) && (named < 0 || depth[l] > depth[named])) named = static_cast<int>(l);
+  }
+  if (named >= 0) {
+    why = "its name is a tool frame's";
+    return named;
+  }
+  const int deepest = static_cast<int>(std::max_element(depth.begin(), depth.end()) - depth.begin());
+  std::vector<int> tips;
+  for (size_t l = 0; l < m.links.size(); ++l) {
+    if (depth[l] == depth[deepest]) tips.push_back(static_cast<int>(l));
+  }
+  if (tips.size() == 1) {
+    why = "the deepest link";
+    return deepest;
+  }
+  // Walk the tips up together until they meet (they are all at the same depth).
+  while (std::adjacent_find(tips.begin(), tips.end(), std::not_equal_to<>()) != tips.end()) {
+    for (int& t : tips) t = m.joints[m.links[t].parent_joint].parent_link;
+  }
+  why = "the link that the " + std::to_string(std::count(depth.begin(), depth.end(), depth[deepest])) +
+        " deepest links hang from";
+  return tips[0];
 }
 
 // package_dirs and packages as PackagePaths (the host has resolved relative folders against the
@@ -45,7 +82,7 @@ ParamSchema BulletArm::Schema() {
                                   "joint's range, reached at <= max_velocity) or effort (x max_effort, motors released)")
       .Choices({"velocity", "position", "effort"});
   s.StringList("joints", {}, "movable joints to control, by name; empty: all, in URDF tree order");
-  s.String("end_effector", "", "link whose origin is the tool point; empty: the deepest link");
+  s.String("end_effector", "", "link whose origin is the tool point; empty: a link named as tool frames are (tool0, tcp, ee_link, end_effector, gripper_frame, ...), else the deepest link (of several: the link they hang from)");
   s.DoubleList("tool_offset", {0.0, 0.0, 0.0}, "the tool point in the end-effector link's frame (e.g. between the fingertips)")
       .Size(3).Unit("m");
   s.DoubleMap("hold", {}, "where the joints that are not controlled are held: a map {joint: value} for some of them "
@@ -108,13 +145,10 @@ BulletArm::BulletArm(const ComponentContext& ctx) {
 
   const std::string ee = p.GetString("end_effector");
   if (ee.empty()) {
-    // The deepest link: the end of the longest chain.
-    std::vector<int> depth(m.links.size(), 0);
-    end_effector_ = 0;
-    for (size_t l = 1; l < m.links.size(); ++l) {
-      depth[l] = depth[m.joints[m.links[l].parent_joint].parent_link] + 1;
-      if (depth[l] > depth[end_effector_]) end_effector_ = static_cast<int>(l);
-    }
+    std::string why;
+    end_effector_ = DefaultEndEffector(m, why);
+    spdlog::info("{}: the end effector is link '{}' ({}; parameter 'end_effector' chooses another)", where,
+                 m.links[end_effector_].name, why);
   } else {
     end_effector_ = m.FindLink(ee);
     if (end_effector_ < 0) throw Error(where + ": parameter 'end_effector' names link '" + ee + "', which the URDF does not have");

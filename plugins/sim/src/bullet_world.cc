@@ -51,6 +51,8 @@ void PrincipalFrame(const LinkModel& link, Eigen::Isometry3d& com, Eigen::Vector
   for (int i = 0; i < 3; ++i) diagonal[i] = std::max(diagonal[i], 1e-5);
 }
 
+constexpr double kMeshMargin = 0.001;  // m
+
 std::unique_ptr<btCollisionShape> MakeShape(const Shape& s,
                                             std::vector<std::unique_ptr<btCollisionShape>>& keep) {
   switch (s.kind) {
@@ -68,6 +70,10 @@ std::unique_ptr<btCollisionShape> MakeShape(const Shape& s,
       std::sort(points.begin(), points.end());
       points.erase(std::unique(points.begin(), points.end()), points.end());
       for (const auto& p : points) hull->addPoint(btVector3(p[0], p[1], p[2]), false);
+      // Bullet's default margin (CONVEX_DISTANCE_MARGIN, 4 cm) lies outside a hull, unlike a
+      // box's or a cylinder's: a mesh link would collide 4 cm before it touches anything (an arm
+      // fitted onto the table starts inside it). 1 mm, as Bullet's own URDF importer sets.
+      hull->setMargin(kMeshMargin);
       hull->recalcLocalAabb();
       hull->optimizeConvexHull();
       return hull;

@@ -144,6 +144,78 @@ std::string AddMissingLimitAttributes(const std::string& text) {
   return out;
 }
 
+// The text with its XML comments blanked out (newlines kept, so that positions keep their line).
+std::string WithoutComments(std::string text) {
+  for (size_t a = 0; (a = text.find("<!--", a)) != std::string::npos;) {
+    size_t b = text.find("-->", a + 4);
+    b = b == std::string::npos ? text.size() : b + 3;
+    for (size_t i = a; i < b; ++i) {
+      if (text[i] != '\n') text[i] = ' ';
+    }
+    a = b;
+  }
+  return text;
+}
+
+size_t LineOf(const std::string& text, size_t pos) {
+  return 1 + static_cast<size_t>(std::count(text.begin(), text.begin() + static_cast<long>(pos), '\n'));
+}
+
+// A xacro file, or a URDF with xacro left in it (a file expanded by hand, or half): what to do,
+// or "". An expanded URDF may keep the xmlns:xacro attribute; only elements and ${...} / $(...)
+// are xacro's.
+std::string XacroLeftover(const std::string& text) {
+  const std::string t = WithoutComments(text);
+  const std::string how = "expand it to a URDF first (ROS: `xacro FILE > arm.urdf`)";
+  if (const size_t at = t.find("<xacro:"); at != std::string::npos) {
+    const size_t end = t.find_first_of(" />", at + 1);
+    return "line " + std::to_string(LineOf(t, at)) + ": <" + t.substr(at + 1, end - at - 1) +
+           "> is a xacro element: this is a xacro file, not a URDF; " + how;
+  }
+  for (const char* open : {"${", "$("}) {
+    if (const size_t at = t.find(open); at != std::string::npos) {
+      const size_t close = t.find(open[1] == '{' ? '}' : ')', at);
+      const std::string expr = t.substr(at, close == std::string::npos ? 24 : close + 1 - at);
+      return "line " + std::to_string(LineOf(t, at)) + ": '" + expr +
+             "' is a xacro expression left in it; " + how;
+    }
+  }
+  return "";
+}
+
+// Revolute and prismatic joints' <limit lower upper>: the URDF format reads a missing one as 0.
+// Both missing leave a joint that cannot move (an error); one, a warning that says 0 was taken.
+void CheckLimitBounds(const std::string& text, std::vector<std::string>& errors, std::vector<std::string>& warnings) {
+  // Plain searches (std::regex recurses per character: a long match would overflow the stack);
+  // the regexes below see one opening tag each.
+  static const std::regex name(R"(\bname\s*=\s*["']([^"']*)["'])"), type(R"(\btype\s*=\s*["']([^"']*)["'])");
+  static const std::regex lower(R"(\blower\s*=)"), upper(R"(\bupper\s*=)");
+  const std::string t = WithoutComments(text);
+  const auto tag_at = [&](size_t at) {  // the tag that opens at `at`, at most 4096 characters
+    const size_t end = t.find('>', at);
+    return end == std::string::npos || end - at > 4096 ? std::string() : t.substr(at, end + 1 - at);
+  };
+  for (size_t at = 0; (at = t.find("<joint", at)) != std::string::npos; at += 6) {
+    const std::string head = tag_at(at);
+    std::smatch n, k;
+    if (head.empty() || !std::regex_search(head, k, type) || (k[1] != "revolute" && k[1] != "prismatic")) continue;
+    const size_t close = t.find("</joint>", at), next = t.find("<joint", at + 6);
+    const size_t limit_at = t.find("<limit", at);
+    if (limit_at == std::string::npos || limit_at > close || limit_at > next) continue;  // no <limit>: urdfdom says so
+    const std::string tag = tag_at(limit_at);
+    const std::string joint_name = std::regex_search(head, n, name) ? n[1].str() : "?";
+    const bool has_lower = std::regex_search(tag, lower), has_upper = std::regex_search(tag, upper);
+    const std::string where = "joint '" + joint_name + "' (line " + std::to_string(LineOf(t, limit_at)) + ")";
+    if (!has_lower && !has_upper) {
+      errors.push_back(where + ": its <limit> gives neither lower nor upper, so the " + k[1].str() +
+                       " joint could not move (the URDF format reads both as 0): give its range");
+    } else if (!has_lower || !has_upper) {
+      warnings.push_back(where + ": its <limit> gives no '" + std::string(has_lower ? "upper" : "lower") +
+                         "': 0 is taken, as the URDF format says");
+    }
+  }
+}
+
 // The <name> of a package.xml, or empty.
 std::string PackageXmlName(const fs::path& xml) {
   std::ifstream in(xml);
@@ -516,6 +588,12 @@ class Reader {
     if (content.find("<robot") == std::string::npos) {
       Fail("not a URDF: it has no <robot> element (a URDF is the XML file of the arm's links and joints)");
     }
+    if (const std::string x = XacroLeftover(content); !x.empty()) Fail(x);
+    {
+      std::vector<std::string> errors;
+      CheckLimitBounds(content, errors, limit_warnings_);
+      if (!errors.empty()) Fail(errors.front());
+    }
     std::stringstream text;
     text << content;
 
@@ -546,9 +624,17 @@ class Reader {
     }
     // urdfdom drops an inertial it cannot parse (mass "nan" or "abc") and goes on: refuse it.
     static const std::regex dropped_inertial(R"(Could not parse inertial element for Link \[(.*)\])");
-    std::string inertial_why;
+    // It also drops a <visual> or <collision> it cannot parse, and with it the rest of the link
+    // (a collision after a bad visual): refuse that too, with urdfdom's reason before it.
+    static const std::regex dropped_geometry(R"(Could not parse (visual|collision) element for Link \[(.*)\])");
+    std::string inertial_why, last_why;
     for (const std::string& m : handler.messages) {
       std::smatch match;
+      if (std::regex_search(m, match, dropped_geometry)) {
+        Fail("link '" + match[2].str() + "': its <" + match[1].str() + "> could not be read" +
+             (last_why.empty() ? std::string() : " (" + last_why + ")"));
+      }
+      if (m.find("Could not parse") == std::string::npos) last_why = m;
       if (std::regex_search(m, match, dropped_inertial)) {
         Fail("link '" + match[1].str() + "': its <inertial> is not numbers" +
              (inertial_why.empty() ? std::string() : " (" + inertial_why + ")"));
@@ -572,6 +658,7 @@ class Reader {
     model.name = urdf->getName();
     model.file = file_;
     for (const std::string& m : leftover) out_warnings_.push_back("urdfdom: " + m);
+    for (const std::string& m : limit_warnings_) out_warnings_.push_back(m);
     std::function<void(const urdf::Link&, int)> visit = [&](const urdf::Link& link, int parent_joint) {
       const int index = static_cast<int>(model.links.size());
       model.links.push_back(ReadLink(link));
@@ -623,6 +710,8 @@ class Reader {
     try {
       std::vector<std::string> leftover;
       const urdf::ModelInterfaceSharedPtr urdf = Parse(leftover);
+      // What building would refuse in a joint (a floating or planar one, a zero axis, limits).
+      for (const auto& [name, joint] : urdf->joints_) ReadJoint(*joint);
       for (const auto& [name, link] : urdf->links_) {
         for (size_t i = 0; i < link->visual_array.size(); ++i) {
           const auto& v = link->visual_array[i];
@@ -655,6 +744,7 @@ class Reader {
   std::map<std::string, MeshEntry> meshes_;
   std::vector<std::string> problems_;      // missing or unreadable files, reported together
   std::vector<std::string> out_warnings_;  // RobotModel::warnings
+  std::vector<std::string> limit_warnings_;  // from CheckLimitBounds, in Parse
 };
 
 }  // namespace

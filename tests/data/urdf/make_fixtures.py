@@ -279,4 +279,100 @@ write("origin_nan.urdf", f"""<?xml version="1.0"?>
   <link name="l">{inertial(0.1, 0.02, 0.02, 0.02)}</link>
 </robot>
 """)
+
+# --- Session 15 (other people's URDFs, a reviewer's findings).
+# A plunger of a 3 cm cube, once as a <box> and once as a mesh of the same cube: both must stop on
+# the table at the same height (a mesh's collision margin once held it 4 cm above).
+write("meshes/cube30.stl", box_stl(0.03, 0.03, 0.03), "wb")
+for kind, geometry in (("box", '<box size="0.03 0.03 0.03"/>'), ("mesh", '<mesh filename="meshes/cube30.stl"/>')):
+    write(f"plunger_{kind}.urdf", f"""<?xml version="1.0"?>
+<!-- Fixture: a 3 cm cube on a prismatic joint, lowered onto the table ({kind} collision). -->
+<robot name="plunger_{kind}">
+  <link name="base"/>
+  <joint name="lift" type="prismatic">
+    <parent link="base"/><child link="cube"/><origin xyz="0.1 0 0.1"/><axis xyz="0 0 1"/>
+    <limit lower="-0.2" upper="0.05" effort="20" velocity="0.2"/>
+  </joint>
+  <link name="cube">{inertial(0.2, 0.03, 0.03, 0.03)}
+    <visual><geometry>{geometry}</geometry></visual>
+    <collision><geometry>{geometry}</geometry></collision>
+  </link>
+</robot>
+""")
+
+# A xacro file, and a URDF with a xacro expression left in it.
+write("arm.xacro", """<?xml version="1.0"?>
+<!-- Fixture: a xacro file, not expanded. -->
+<robot name="arm" xmlns:xacro="http://www.ros.org/wiki/xacro">
+  <xacro:property name="len" value="0.3"/>
+  <link name="base"/>
+</robot>
+""")
+write("xacro_leftover.urdf", f"""<?xml version="1.0"?>
+<!-- Fixture: expanded by hand, with one ${{...}} left in a visual origin. -->
+<robot name="leftover" xmlns:xacro="http://www.ros.org/wiki/xacro">
+  <link name="base"/>
+  <joint name="j" type="revolute"><parent link="base"/><child link="l"/><origin xyz="0 0 0.1"/><axis xyz="0 0 1"/>
+    <limit lower="-1" upper="1" effort="1" velocity="1"/></joint>
+  <link name="l">{inertial(0.1, 0.02, 0.02, 0.02)}
+    <visual><origin xyz="0 0 0" rpy="0 0 ${{pi/2}}"/><geometry><box size="0.02 0.02 0.02"/></geometry></visual>
+    <collision><geometry><box size="0.02 0.02 0.02"/></geometry></collision></link>
+</robot>
+""")
+# A collision urdfdom cannot parse (scale with commas): it would drop the link's collider.
+write("bad_scale.urdf", f"""<?xml version="1.0"?>
+<!-- Fixture: a mesh scale written with commas. -->
+<robot name="bad_scale">
+  <link name="base"/>
+  <joint name="j" type="revolute"><parent link="base"/><child link="l"/><origin xyz="0 0 0.1"/><axis xyz="0 0 1"/>
+    <limit lower="-1" upper="1" effort="1" velocity="1"/></joint>
+  <link name="l">{inertial(0.1, 0.02, 0.02, 0.02)}
+    <visual><geometry><box size="0.02 0.02 0.02"/></geometry></visual>
+    <collision><geometry><mesh filename="meshes/cube30.stl" scale="1,1,1"/></geometry></collision></link>
+</robot>
+""")
+# <limit> without lower and upper (an error), and without upper (a warning: 0, as the format says).
+for name, bounds in (("limit_no_bounds", ""), ("limit_no_upper", ' lower="-1"')):
+    write(f"{name}.urdf", f"""<?xml version="1.0"?>
+<!-- Fixture: a revolute joint whose <limit> leaves out {"both bounds" if not bounds else "upper"}. -->
+<robot name="{name}">
+  <link name="base"/>
+  <joint name="swing" type="revolute"><parent link="base"/><child link="l"/><origin xyz="0 0 0.1"/><axis xyz="0 0 1"/>
+    <limit{bounds} effort="1" velocity="1"/></joint>
+  <link name="l">{inertial(0.1, 0.02, 0.02, 0.02)}</link>
+</robot>
+""")
+# A hand with two fingers (the deepest links, tied): its end effector is the hand; and the same
+# with a tool frame named as ROS arms name it.
+def hand_urdf(name, extra):
+    return f"""<?xml version="1.0"?>
+<!-- Fixture: an arm whose hand carries two fingers{extra and ", and a tcp frame" or ""}. -->
+<robot name="{name}">
+  <link name="base"/>
+  <joint name="shoulder" type="revolute"><parent link="base"/><child link="arm"/><origin xyz="0 0 0.05"/><axis xyz="0 1 0"/>
+    <limit lower="-1" upper="1" effort="10" velocity="1"/></joint>
+  <link name="arm">{inertial(0.5, 0.04, 0.04, 0.3, "0 0 0.15")}<collision>{box(0.04, 0.04, 0.3, "0 0 0.15")}</collision></link>
+  <joint name="wrist" type="fixed"><parent link="arm"/><child link="hand"/><origin xyz="0 0 0.3"/></joint>
+  <link name="hand">{inertial(0.2, 0.06, 0.02, 0.02)}<collision>{box(0.06, 0.02, 0.02)}</collision></link>
+  <joint name="finger_a" type="prismatic"><parent link="hand"/><child link="finger_left"/><origin xyz="0.02 0 0.03"/><axis xyz="1 0 0"/>
+    <limit lower="0" upper="0.02" effort="5" velocity="0.1"/></joint>
+  <link name="finger_left">{inertial(0.02, 0.01, 0.01, 0.03)}<collision>{box(0.01, 0.01, 0.03)}</collision></link>
+  <joint name="finger_b" type="prismatic"><parent link="hand"/><child link="finger_right"/><origin xyz="-0.02 0 0.03"/><axis xyz="-1 0 0"/>
+    <limit lower="0" upper="0.02" effort="5" velocity="0.1"/></joint>
+  <link name="finger_right">{inertial(0.02, 0.01, 0.01, 0.03)}<collision>{box(0.01, 0.01, 0.03)}</collision></link>
+{extra}</robot>
+"""
+write("two_fingers.urdf", hand_urdf("two_fingers", ""))
+write("two_fingers_tcp.urdf", hand_urdf("two_fingers_tcp", """  <joint name="tcp_joint" type="fixed"><parent link="hand"/><child link="hand_tcp"/><origin xyz="0 0 0.04"/></joint>
+  <link name="hand_tcp"/>
+"""))
+# A floating joint: refused when building, and by `mimic check` without building.
+write("floating.urdf", f"""<?xml version="1.0"?>
+<!-- Fixture: a floating joint. -->
+<robot name="floating">
+  <link name="base"/>
+  <joint name="float" type="floating"><parent link="base"/><child link="l"/></joint>
+  <link name="l">{inertial(0.1, 0.02, 0.02, 0.02)}</link>
+</robot>
+""")
 print("fixtures written under", HERE)

@@ -71,6 +71,35 @@ TEST_F(Hostile, ATruncatedPluginIsListedAsBrokenNotASigbus) {
 
 // --- data lost or corrupted ------------------------------------------------------------------
 
+// A reviewer's finds (session 15).
+TEST_F(Hostile, ALogThatCannotBeWrittenEndsTheRunWithItsErrorNotAnAbort) {
+  // A full disk under the run folder's log (a link to /dev/full: every write is ENOSPC). The log's
+  // last flush, in a destructor, used to throw and abort (exit 134) with summary.json half done.
+  const fs::path pipeline = d_ / "p.yaml";
+  std::ofstream(pipeline) << std::string(kPreview) +
+                                 "  - stage: train_estimator\n"
+                                 "    params: {estimator: marker, dataset: nowhere}\n";
+  const fs::path run = d_ / "run";
+  Result r = Mimic("-q run " + pipeline.string() + " --run-dir " + run.string());
+  ASSERT_EQ(r.status, 1) << r.output;  // color_marker does not learn
+  fs::remove(run / "log.txt");
+  fs::create_symlink("/dev/full", run / "log.txt");
+  r = Mimic("run --resume " + run.string());
+  EXPECT_EQ(r.status, 1) << r.output;
+  EXPECT_THAT(r.output, HasSubstr("does not learn"));
+  EXPECT_THAT(r.output, HasSubstr("the run's log could not be written to the end"));
+  EXPECT_THAT(ReadText(run / "summary.json"), HasSubstr("\"failed\""));
+}
+
+TEST_F(Hostile, WarningsNeverBreakTheJsonACommandPrints) {
+  // The log goes to stderr: stdout is the JSON alone, whatever is warned.
+  const Result r = Shell(std::string("MIMIC_REGISTRY_CACHE=off ") + MIMIC_EXE + " --plugin-path " +
+                         (d_ / "nonexistent").string() + " plugins --json 2> " + (d_ / "err.txt").string());
+  ASSERT_EQ(r.status, 0);
+  EXPECT_NO_THROW((void)nlohmann::json::parse(r.output)) << r.output.substr(0, 300);
+  EXPECT_THAT(ReadText(d_ / "err.txt"), HasSubstr("nonexistent: does not exist"));
+}
+
 TEST_F(Hostile, TwoRunsIntoOneRunDirAtOnceTheSecondIsRefused) {
   const std::string p = Write("long.yaml",
                               "components:\n  cam: {interface: camera, plugin: pattern_camera}\n"

@@ -17,6 +17,7 @@
 #include <mimic/stop.h>
 #include <nlohmann/json.hpp>
 #include <mimic/version.h>
+#include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/spdlog.h>
 
 #include <mimic/camera.h>
@@ -256,6 +257,9 @@ int RunLabel(const Globals& g, const LabelArgs& a) {
 int main(int argc, char** argv) {
   InstallSignalHandlers();
   RegisterWorkflowStages();
+  // The log on stderr, as the progress lines: stdout carries what a command prints as its result
+  // (`plugins --json`, `inspect --json`), which a warning must not break.
+  spdlog::set_default_logger(spdlog::stderr_color_mt("mimic"));
   spdlog::set_pattern("[%H:%M:%S] [%^%l%$] %v");
   CommandLine cl;
   if (const int status = cl.Parse(argc, argv); status >= 0) return status;

@@ -172,7 +172,11 @@ class RunLog {
   ~RunLog() {
     auto& sinks = spdlog::default_logger()->sinks();
     sinks.erase(std::remove(sinks.begin(), sinks.end(), sink_), sinks.end());
-    sink_->flush();
+    try {
+      sink_->flush();  // throws spdlog_ex when the disk is full: never out of a destructor
+    } catch (const std::exception& e) {
+      std::fprintf(stderr, "mimic: the run's log could not be written to the end: %s\n", e.what());
+    }
   }
 
  private:

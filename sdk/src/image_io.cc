@@ -4,6 +4,7 @@
 #include <unistd.h>
 
 #include <cstdio>
+#include <cerrno>
 #include <cstring>
 #include <system_error>
 
@@ -29,10 +30,14 @@ void WritePng(const fs::path& path, const cv::Mat& image) {
   }
   if (image.empty()) throw Error(path.string() + ": cannot write an empty image");
   const fs::path tmp = path.string() + ".tmp" + std::to_string(::getpid());
+  errno = 0;
   const int ok = png_image_write_to_file(&png, tmp.c_str(), 0, image.data,
                                          static_cast<png_int_32>(image.step[0]), nullptr);
   if (!ok) {
-    const std::string why = png.message;
+    // libpng says "Write Error"; the system's reason (a full disk) is in errno.
+    const int err = errno;
+    std::string why = png.message;
+    if (err != 0 && why.find(std::strerror(err)) == std::string::npos) why += std::string(": ") + std::strerror(err);
     std::remove(tmp.c_str());
     throw Error(path.string() + ": cannot write PNG: " + why);
   }

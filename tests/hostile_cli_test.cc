@@ -91,6 +91,35 @@ TEST_F(Hostile, ALogThatCannotBeWrittenEndsTheRunWithItsErrorNotAnAbort) {
   EXPECT_THAT(ReadText(run / "summary.json"), HasSubstr("\"failed\""));
 }
 
+TEST_F(Hostile, AStageThatLooksThroughASceneSeesTheSameWorldWhateverRanBefore) {
+  // collect resets the arm (its button jittered, its joints at random) as it goes; a preview of
+  // the demo camera, which draws that arm's world, saw where collect left it. So a resumed run,
+  // which skips a finished collect, drew another world than the run it resumes.
+  const std::string components =
+      "seed: 3\n"
+      "components:\n"
+      "  arm: {interface: robot, plugin: bullet_arm, params: {urdf: " MIMIC_SOURCE_DIR "/configs/urdf/mimic_arm.urdf, init_noise: 0.5, button_jitter: [0.04, 0.08]}}\n"
+      "  camera: {interface: camera, plugin: sim_camera, params: {scene: arm, width: 48, height: 48}}\n"
+      "  hands: {interface: camera, plugin: human_demo, params: {scene: arm, mode: random, width: 48, height: 48}}\n"
+      "  demo: {interface: camera, plugin: human_demo, params: {scene: arm, mode: scripted, width: 48, height: 48}}\n"
+      "stages:\n";
+  const std::string view = "  - stage: preview\n    name: view\n    params: {camera: demo, frames: 3, save_frames: true}\n";
+  std::ofstream(d_ / "after_collect.yaml")
+      << components
+      << "  - stage: collect\n    params: {robot: arm, robot_camera: camera, hand_camera: hands, robot_frames: 12, hand_frames: 12}\n"
+      << view;
+  std::ofstream(d_ / "alone.yaml") << components << view;
+  Result r = Mimic("-q run " + (d_ / "after_collect.yaml").string() + " --run-dir " + (d_ / "a").string());
+  ASSERT_EQ(r.status, 0) << r.output;
+  r = Mimic("-q run " + (d_ / "alone.yaml").string() + " --run-dir " + (d_ / "b").string());
+  ASSERT_EQ(r.status, 0) << r.output;
+  for (const char* f : {"frame_0000.png", "frame_0002.png"}) {
+    const std::string a = ReadText(d_ / "a" / "02_view" / "frames" / f), b = ReadText(d_ / "b" / "01_view" / "frames" / f);
+    ASSERT_FALSE(a.empty());
+    EXPECT_TRUE(a == b) << f << ": the preview after collect drew another world";
+  }
+}
+
 TEST_F(Hostile, WarningsNeverBreakTheJsonACommandPrints) {
   // The log goes to stderr: stdout is the JSON alone, whatever is warned.
   const Result r = Shell(std::string("MIMIC_REGISTRY_CACHE=off ") + MIMIC_EXE + " --plugin-path " +

@@ -11,8 +11,20 @@ ComponentSet::~ComponentSet() {
 }
 
 void ComponentSet::Add(std::string name, std::string plugin, std::shared_ptr<Component> c,
-                       const ComponentInfo* info) {
-  entries_.push_back({std::move(name), std::move(plugin), std::move(c), info});
+                       const ComponentInfo* info, uint64_t seed, std::vector<std::string> refers_to) {
+  entries_.push_back({std::move(name), std::move(plugin), std::move(c), info, seed, std::move(refers_to)});
+}
+
+void ComponentSet::ResetRobotsNamedBy(const std::string& name) {
+  for (const Entry& e : entries_) {
+    if (e.name != name) continue;
+    for (const std::string& r : e.refers_to) {
+      for (const Entry& target : entries_) {
+        if (target.name != r) continue;
+        if (auto* robot = dynamic_cast<Robot*>(target.component.get())) robot->Reset(target.seed);
+      }
+    }
+  }
 }
 
 const ComponentInfo* ComponentSet::InfoOf(const std::string& name) const {

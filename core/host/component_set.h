@@ -1,6 +1,7 @@
 // ComponentSet: the components of a running pipeline, by instance name.
 #pragma once
 
+#include <cstdint>
 #include <memory>
 #include <string>
 #include <typeinfo>
@@ -21,9 +22,10 @@ class ComponentSet {
   // Stops every robot, then destroys components in reverse build order (dependents first).
   ~ComponentSet();
 
-  // `info` (optional) is the kind's registration, which outlives the set (InfoOf).
+  // `info` (optional) is the kind's registration, which outlives the set (InfoOf). `seed` is the
+  // one the component was built with, `refers_to` the components its parameters name.
   void Add(std::string name, std::string plugin, std::shared_ptr<Component> component,
-           const ComponentInfo* info = nullptr);
+           const ComponentInfo* info = nullptr, uint64_t seed = 0, std::vector<std::string> refers_to = {});
 
   Component* Find(const std::string& name) const;
   // The plugin kind a component was made by ("bullet_arm"), for messages.
@@ -44,6 +46,13 @@ class ComponentSet {
   // Throws mimic::Error "<interface> 'name' (plugin): <code>: <message>" unless `status` is ok.
   void Check(const std::string& name, const Status& status) const;
 
+  // Puts every robot that component `name` names (a simulated camera's scene) back as it was
+  // built: Robot::Reset with the seed it was built with (a robot's Reset(seed) is its start for
+  // that seed; built, it started so). A stage that only looks through such a camera (preview,
+  // demonstrate) calls it first: what it sees is then the same whatever earlier stages did to
+  // that robot's world, and whether a resumed run ran them again or skipped them.
+  void ResetRobotsNamedBy(const std::string& name);
+
   // Robot::Stop() on every robot; never throws (used on Ctrl-C and on errors).
   void StopRobots() noexcept;
 
@@ -59,6 +68,8 @@ class ComponentSet {
     std::string plugin;
     std::shared_ptr<Component> component;
     const ComponentInfo* info = nullptr;
+    uint64_t seed = 0;
+    std::vector<std::string> refers_to;
   };
   std::vector<Entry> entries_;
 };

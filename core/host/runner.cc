@@ -89,7 +89,8 @@ void BuildComponents(const ValidatedPipeline& pipeline, ComponentSet& out, const
     ComponentContext context(c.name, c.kind.info->name, c.params, seed, pipeline.spec.base_dir,
                              [&out](const std::string& name) { return out.Find(name); }, run_dir, collective);
     try {
-      out.Add(c.name, c.kind.info->name, CreateComponent(c.kind.plugin, *c.kind.info, context), c.kind.info);
+      out.Add(c.name, c.kind.info->name, CreateComponent(c.kind.plugin, *c.kind.info, context), c.kind.info, seed,
+              c.depends_on);
     } catch (const std::exception& e) {
       throw Error(where + " failed to start: " + e.what());
     } catch (...) {

@@ -28,6 +28,8 @@ class DemonstrateStage : public Stage {
     PositionEstimator& estimator = ctx.components.Get<PositionEstimator>(estimator_name);
     const int64_t max_frames = p.GetInt("frames");
     const int smooth = static_cast<int>(p.GetInt("smooth"));
+    // A simulated camera draws its scene's robot as it stands: as built, whatever collect did to it.
+    ctx.components.ResetRobotsNamedBy(camera_name);
     camera.Reset(ctx.seed);
     Demonstration demo;
     demo.grid = estimator.grid();

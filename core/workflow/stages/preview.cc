@@ -33,6 +33,8 @@ class PreviewStage : public Stage {
     const bool save_frames = p.GetBool("save_frames");
     const int view_size = static_cast<int>(p.GetInt("view_size"));
 
+    // A simulated camera draws its scene's robot as it stands: as built, whatever collect did to it.
+    ctx.components.ResetRobotsNamedBy(camera_name);
     camera.Reset(ctx.seed);
     const std::filesystem::path frames_dir = ctx.out_dir / "frames";
     if (save_frames) std::filesystem::create_directories(frames_dir);

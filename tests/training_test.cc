@@ -18,6 +18,7 @@
 #include <opencv2/core.hpp>
 
 #include "learn_pipeline.h"
+#include "workflow/progress_record.h"
 #include "run_yaml.h"
 
 namespace mimic {
@@ -79,6 +80,27 @@ std::vector<double> HandTone(const fs::path& dataset) {
 // human_demo in random mode draws a new person (hand size, skin tone) every person_frames, so a
 // collected dataset holds many hands (it held one per collect: the CNN then met a new hand only in
 // held-out data). Four people of ten frames against one person for forty.
+// --resume and a metrics.csv that something happened to (a reviewer's cases, session 15): the
+// header and rows 1..last, each once, whatever the file held.
+TEST_F(TrainingTest, AResumedStagesCsvHoldsItsHeaderAndEachRowBeforeTheCheckpointOnce) {
+  const fs::path csv = dir_ / "metrics.csv";
+  const std::string header = "epoch,loss";
+  EXPECT_EQ(ResumeCsvRows(csv, header, 3), 0);  // deleted: the header, no rows (warned)
+  EXPECT_EQ(ReadFile(csv), "epoch,loss\n");
+  std::ofstream(csv) << "epoch,loss\n1,0.9\n2,0.8\n3,0.7\n3,0.7\n4,0.6\n5,0.5";  // a row twice, rows after, one cut off
+  EXPECT_EQ(ResumeCsvRows(csv, header, 3), 3);
+  EXPECT_EQ(ReadFile(csv), "epoch,loss\n1,0.9\n2,0.8\n3,0.7\n");
+  std::ofstream(csv) << "epoch,loss\n1,0.9\n3,0.7\n";  // a row lost
+  EXPECT_EQ(ResumeCsvRows(csv, header, 3), 2);
+  EXPECT_EQ(ReadFile(csv), "epoch,loss\n1,0.9\n3,0.7\n");
+  std::ofstream(csv) << "episode,return\n1,5\n";  // another stage's file
+  EXPECT_EQ(ResumeCsvRows(csv, header, 1), 0);
+  EXPECT_EQ(ReadFile(csv), "epoch,loss\n");
+  std::ofstream(csv) << "epoch,lo";  // cut inside its header
+  EXPECT_EQ(ResumeCsvRows(csv, header, 2), 0);
+  EXPECT_EQ(ReadFile(csv), "epoch,loss\n");
+}
+
 TEST_F(TrainingTest, RandomHandsAreANewPersonEveryPersonFrames) {
   const auto f_ratio = [&](int person_frames) {
     fs::remove_all(dir_ / "run");

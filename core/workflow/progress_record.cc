@@ -1,6 +1,10 @@
 #include "workflow/progress_record.h"
 
 #include <cmath>
+#include <cstdlib>
+#include <map>
+
+#include <spdlog/spdlog.h>
 
 #include <mimic/error.h>
 #include <mimic/files.h>
@@ -51,6 +55,42 @@ double ProgressRecord::Number(const std::string& field, double min, double max, 
   const double x = v.get<double>();
   if (!std::isfinite(x) || x < min || x > max) Fail("'" + field + "' is " + Value(field) + ", not " + range);
   return x;
+}
+
+int64_t ResumeCsvRows(const std::filesystem::path& path, const std::string& header, int64_t last) {
+  std::map<int64_t, std::string> rows;  // the first row of each number
+  bool header_ok = true, existed = std::filesystem::exists(path);
+  if (existed) {
+    const std::string text = ReadFile(path, kMaxCsvBytes);
+    size_t start = 0;
+    bool first_line = true;
+    while (start < text.size()) {
+      const size_t end = text.find('\n', start);
+      if (end == std::string::npos) break;  // a last line without its newline was cut off: dropped
+      const std::string line = text.substr(start, end - start);
+      start = end + 1;
+      if (first_line) {
+        first_line = false;
+        header_ok = line == header;
+        if (!header_ok) break;
+        continue;
+      }
+      char* rest = nullptr;
+      const long long n = std::strtoll(line.c_str(), &rest, 10);
+      if (rest != line.c_str() && *rest == ',' && n >= 1 && n <= last) rows.emplace(n, line);
+    }
+    if (first_line) header_ok = false;  // empty, or no whole line
+  }
+  std::string out = header + "\n";
+  for (const auto& [n, line] : rows) out += line + "\n";
+  WriteFileAtomic(path, out);
+  const int64_t kept = static_cast<int64_t>(rows.size());
+  if (kept < last) {
+    const std::string why = !existed ? "it was not there" : !header_ok ? "its header is not this stage's" : "it was cut short or edited";
+    spdlog::warn("{}: holds {} of the {} rows the checkpoint came after ({}): the stage goes on from its checkpoint, and "
+                 "its learning curve lacks the rows that are not there", path.string(), kept, last, why);
+  }
+  return kept;
 }
 
 }  // namespace mimic

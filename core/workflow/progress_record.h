@@ -37,4 +37,12 @@ class ProgressRecord {
   nlohmann::json json_;
 };
 
+// On --resume, a stage's CSV of rows numbered by their first field (epoch or episode 1, 2, ...):
+// made to hold `header` and rows 1..`last` (the work the checkpoint came after), each once and in
+// order, whatever happened to the file (deleted, cut short, edited: a row twice, rows after the
+// checkpoint, which are done again and so dropped). Rewritten atomically. A file whose header is
+// not `header` keeps none of its rows. Rows of 1..last it does not hold are warned about, naming
+// the file: the learning curve will lack them. Returns the rows kept.
+int64_t ResumeCsvRows(const std::filesystem::path& path, const std::string& header, int64_t last);
+
 }  // namespace mimic

@@ -86,6 +86,10 @@ Evaluation Evaluate(PositionEstimator& estimator, const std::string& name, Compo
   return e;
 }
 
+// metrics.csv's columns.
+constexpr const char* kMetricsHeader =
+    "epoch,train_loss,val_loss,val_accuracy,val_accuracy_hand,val_accuracy_robot,val_within_one,val_error_cells,learning_rate,seconds";
+
 class TrainEstimatorStage : public Stage {
  public:
   void Run(StageContext& ctx) override {
@@ -161,11 +165,14 @@ class TrainEstimatorStage : public Stage {
       lr = st.Number("learning_rate", std::numeric_limits<double>::min(), lr0,
                      "a positive number no larger than the stage's learning_rate (" + nlohmann::json(lr0).dump() + ")");
       trainable->SetLearningRate(lr);
-      if (writer) TruncateCsvRows(metrics_path, epoch);  // epochs after the checkpoint are done again
+      if (writer) ResumeCsvRows(metrics_path, kMetricsHeader, epoch);  // epochs after the checkpoint are done again
       spdlog::info("train_estimator: resuming after epoch {} (best validation accuracy {:.4f})", epoch, best);
     } else if (writer) {
-      std::ofstream(metrics_path) << "epoch,train_loss,val_loss,val_accuracy,val_accuracy_hand,val_accuracy_robot,"
-                                     "val_within_one,val_error_cells,learning_rate,seconds\n";
+      if (ctx.resuming && fs::exists(checkpoint_dir.dir())) {
+        spdlog::warn("{}: holds no whole checkpoint (checkpoint.bin and progress.json): the stage trains from its first epoch",
+                     checkpoint_dir.dir().string());
+      }
+      std::ofstream(metrics_path) << kMetricsHeader << "\n";
     }
     std::ofstream metrics;
     if (writer) metrics.open(metrics_path, std::ios::app);

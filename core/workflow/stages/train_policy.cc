@@ -248,7 +248,11 @@ class TrainPolicyStage : public Stage {
       if (explorer) explorer->LoadState(policy_dir / "explorer");
       ReadProgress(state, episodes, layout.episode_steps, metrics_path, keep_best_by, episode, total_steps, best_episode,
                    best_success, best_return);
-      if (writer) TruncateCsvRows(metrics_path, episode);  // episodes after the checkpoint are run again
+      if (writer) {  // episodes after the checkpoint are run again
+        std::string header;
+        for (size_t i = 0; i < columns.size(); ++i) header += (i ? "," : "") + columns[i];
+        ResumeCsvRows(metrics_path, header, episode);
+      }
       spdlog::info("train_policy: resuming after episode {} ({} steps)", episode, total_steps);
     } else if (writer) {
       std::ofstream header(metrics_path);

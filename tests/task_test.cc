@@ -117,10 +117,14 @@ TEST_F(TaskTest, TheWrongNumberOfRewardTermsStopsTheRun) {
   EXPECT_THAT(Summary().value("error", ""), HasSubstr("Step returned 3 reward terms at step 2; its layout names 2"));
 }
 
-TEST_F(TaskTest, ATaskThatCannotServeItsRobotSaysWhy) {
-  EXPECT_EQ(Run(TestTaskPipeline("fault: throw_configure")), kExitFailed);
+TEST_F(TaskTest, ATaskThatCannotServeItsRobotSaysWhyBeforeAnyStageRuns) {
+  // The task's Configure runs in the stage's ready check (`mimic check --build`, and `mimic run`
+  // before stage 1), not first when its stage starts after the others.
+  EXPECT_EQ(Run(TestTaskPipeline("fault: throw_configure")), kExitInvalid);
   EXPECT_THAT(Summary().value("error", ""),
-              HasSubstr("task 'task' (test_task) cannot serve robot 'robot': this robot has the wrong colour"));
+              HasSubstr("task 'task' (test_task) cannot serve robot 'robot' (test_robot): this robot has the wrong colour"));
+  EXPECT_EQ(Summary()["status"], "invalid");
+  EXPECT_EQ(Summary()["stages"][0]["status"], "pending");  // nothing ran
 }
 
 TEST_F(TaskTest, AComponentWritesIntoItsOwnFolderOfTheRunFolder) {

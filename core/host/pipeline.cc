@@ -262,7 +262,7 @@ class Parser {
         decl.interface_mark = MarkOf(i);
         ScalarString(i, what + ": 'interface'", decl.interface_word);
       } else {
-        Error(decl.mark, what + " has no 'interface' (camera, estimator, policy, explorer, robot)");
+        Error(decl.mark, what + " has no 'interface' (camera, estimator, policy, explorer, robot, task)");
       }
       if (const YAML::Node p = body["plugin"]) {
         decl.plugin_mark = MarkOf(p);

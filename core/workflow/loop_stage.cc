@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <optional>
 
 namespace mimic {
 
@@ -88,6 +89,38 @@ std::vector<ParamProblem> LoopStageReady(const Params& p, ComponentSet& componen
                                                  : "at least " + std::to_string(n.min_joints);
     problems.push_back({"robot", who + " works with " + range + " joint(s), but " + robot_who + " has " +
                                      std::to_string(joints)});
+  }
+  if (!problems.empty()) return problems;
+  // The task's own Configure, as the stage will call it, so that what it cannot work with is
+  // said before any stage runs, not after hours of the ones before. A demonstration an earlier
+  // stage makes is not there yet: that task is configured when its stage starts.
+  std::optional<Demonstration> demo;
+  if (n.demonstration) {
+    const std::filesystem::path csv = p.GetPath("demonstration");
+    if (csv.empty()) return problems;
+    const std::string& estimator = p.GetString("estimator");
+    try {
+      demo = Demonstration::Load(csv, estimator.empty() ? 5 : components.Get<PositionEstimator>(estimator).grid());
+    } catch (const std::exception& e) {
+      problems.push_back({"demonstration", e.what()});
+      return problems;
+    }
+  }
+  const std::string& camera_name = p.GetString("camera");
+  const std::string& estimator_name = p.GetString("estimator");
+  CameraInfo camera;
+  if (!camera_name.empty()) camera = components.Get<Camera>(camera_name).Info();
+  TaskSetup setup;
+  setup.robot = &robot;
+  setup.camera = camera_name.empty() ? nullptr : &camera;
+  setup.grid = estimator_name.empty() ? 0 : components.Get<PositionEstimator>(estimator_name).grid();
+  setup.demonstration = demo ? &*demo : nullptr;
+  const TaskStatus robot_task = components.Get<Robot>(robot_name).Task();
+  setup.robot_task = &robot_task;
+  try {
+    (void)components.Get<Task>(task).Configure(setup);
+  } catch (const std::exception& e) {
+    problems.push_back({"task", who + " cannot serve " + robot_who + ": " + e.what()});
   }
   return problems;
 }

@@ -1,4 +1,4 @@
-// Component: the base of the five interfaces, and ComponentContext, what a factory is given.
+// Component: the base of the six interfaces, and ComponentContext, what a factory is given.
 #pragma once
 
 #include <cstdint>

@@ -151,6 +151,28 @@ stages:
                                       "camera that sees the robot: name one with parameter 'camera'"));
 }
 
+// A stage's own files, named but not there: found by `mimic check`, before the stages before it run.
+TEST_F(TaskTest, CheckFindsAStagesDatasetOrDemonstrationThatIsNotThere) {
+  const std::string yaml = R"(name: t
+components:
+  robot: {interface: robot, plugin: test_robot}
+  task: {interface: task, plugin: test_task}
+  policy: {interface: policy, plugin: zero_policy}
+  cnn: {interface: estimator, plugin: imitation_cnn}
+stages:
+  - stage: train_estimator
+    params: {estimator: cnn, dataset: no_such_dataset}
+  - stage: evaluate
+    params: {task: task, robot: robot, policy: policy, demonstration: no_such_demo.csv}
+)";
+  const std::vector<Diagnostic> d = Check(yaml);
+  ASSERT_EQ(d.size(), 2u);
+  EXPECT_EQ(d[0].mark.line, 9);
+  EXPECT_THAT(d[0].message, HasSubstr("parameter 'dataset': " + (dir_ / "no_such_dataset").string() + ": does not exist"));
+  EXPECT_EQ(d[1].mark.line, 11);
+  EXPECT_THAT(d[1].message, HasSubstr("parameter 'demonstration': " + (dir_ / "no_such_demo.csv").string() + ": does not exist"));
+}
+
 // What only the built robot tells (`mimic check --build`, and `mimic run` before any stage).
 TEST_F(TaskTest, TheBuiltRobotsCommandKindAndJointsAreCheckedBeforeAnyStageRuns) {
   const std::string yaml = R"(name: t

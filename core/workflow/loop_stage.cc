@@ -1,5 +1,7 @@
 #include "workflow/loop_stage.h"
 
+#include <mimic/files.h>
+
 #include <cmath>
 #include <cstdio>
 #include <optional>
@@ -52,6 +54,9 @@ std::vector<ParamProblem> CheckLoopStage(const Params& p, const ComponentKindOf&
   const ComponentInfo* info = kind_of(task);
   if (!p.GetString("estimator").empty() && p.GetString("camera").empty()) {
     problems.push_back({"estimator", "an estimator needs a camera to look through: name one with parameter 'camera'"});
+  }
+  if (const std::filesystem::path demo = p.GetPath("demonstration"); !demo.empty()) {
+    if (const std::string why = WhyNotAFile(demo); !why.empty()) problems.push_back({"demonstration", demo.string() + ": " + why});
   }
   if (info == nullptr) return problems;
   const std::string who = "task '" + task + "' (" + info->name + ")";

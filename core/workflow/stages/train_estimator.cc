@@ -383,6 +383,19 @@ StageInfo TrainEstimatorStageInfo() {
   s.Double("salt_pepper", 0.02, "up to this fraction of pixels set to black or white").Range(0, 0.5);
   s.Bool("onnx", true, "also write the best model as model.onnx (and model.onnx.yaml: the onnx_estimator parameters that run it), if the estimator can export itself");
   info.factory = [] { return std::make_unique<TrainEstimatorStage>(); };
+  // `mimic check`: a dataset folder named but not there (found before the stages before it run).
+  info.check = [](const Params& p, const ComponentKindOf&) {
+    std::vector<ParamProblem> problems;
+    const fs::path dir = p.GetPath("dataset");
+    std::error_code ec;
+    if (dir.empty()) return problems;
+    if (!fs::exists(dir, ec)) {
+      problems.push_back({"dataset", dir.string() + ": does not exist (a dataset is a folder; `mimic record` or a collect stage makes one)"});
+    } else if (!fs::is_directory(dir, ec)) {
+      problems.push_back({"dataset", dir.string() + ": is not a folder (a dataset is a folder of images/, labels.csv and manifest.json)"});
+    }
+    return problems;
+  };
   info.collective = true;  // under mpirun: data-parallel over the ranks
   // On --resume after it finished: the estimator gets its best weights back (the stage's last act).
   info.restore = [](const Params& p, ComponentSet& components, const std::map<std::string, std::string>& artifacts) {

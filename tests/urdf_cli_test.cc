@@ -11,6 +11,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <regex>
 #include <sstream>
 #include <string>
 
@@ -58,6 +59,47 @@ TEST(UrdfCli, ADivergingSimulationFailsTheRunNamingTheJointAndTheTime) {
   EXPECT_EQ(s["status"], "failed");
   EXPECT_EQ(s["stages"][0]["status"], "failed");
   EXPECT_THAT(s["error"].get<std::string>(), HasSubstr("joint 'spin'"));
+  fs::remove_all(d);
+}
+
+// The default view is the default arm's. A camera that does not see the end effector where the
+// arm starts says so when it is built (`check --build`, `run`), with a view that frames the arm;
+// that view sees it.
+TEST(UrdfCli, ACameraThatDoesNotSeeTheToolSaysSoAndGivesAViewThatDoes) {
+  const auto pipeline = [](const std::string& view) {
+    return "name: view\ncomponents:\n  arm:\n    interface: robot\n    plugin: bullet_arm\n"
+           "    params: {urdf: " + kUrdf + "two_fingers.urdf, button: false, initial: [0.6, 0, 0]}\n"
+           "  camera: {interface: camera, plugin: sim_camera, params: {scene: arm, " + view + "}}\n"
+           "stages:\n  - stage: preview\n    params: {camera: camera, frames: 1}\n";
+  };
+  // Looking at a point 2 m above the table, from far to one side.
+  const fs::path d = Pipeline(pipeline("eye: [3.0, 2.0, 2.5], target: [0.0, 2.0, 2.0]"));
+  Result r = Mimic("check --build " + (d / "p.yaml").string());
+  ASSERT_EQ(r.status, 0) << r.output;
+  EXPECT_THAT(r.output, HasSubstr("camera 'camera': the end effector of 'arm' (link 'hand'"));
+  const std::smatch m = [&] {
+    std::smatch out;
+    std::regex_search(r.output, out, std::regex(R"(give (eye: \[[^\]]*\], target: \[[^\]]*\]))"));
+    return out;
+  }();
+  ASSERT_EQ(m.size(), 2u) << r.output;
+  std::ofstream(d / "p.yaml") << pipeline(m[1].str());
+  r = Mimic("run " + (d / "p.yaml").string() + " --run-dir " + (d / "run").string());
+  ASSERT_EQ(r.status, 0) << r.output;
+  EXPECT_THAT(r.output, Not(HasSubstr("where the arm starts")));
+  // The frame's robot label: the tool in the image (truth_u, truth_v: columns 8 and 9).
+  std::ifstream csv(d / "run" / "01_preview" / "estimates.csv");
+  std::string header, row;
+  std::getline(csv, header);
+  std::getline(csv, row);
+  std::vector<std::string> cells;
+  for (std::stringstream ss(row); std::getline(ss, cells.emplace_back(), ',');) {}
+  ASSERT_GE(cells.size(), 9u) << row;
+  EXPECT_EQ(cells[6], "robot") << row;
+  EXPECT_GT(std::stod(cells[7]), 0.1) << row;
+  EXPECT_LT(std::stod(cells[7]), 0.9) << row;
+  EXPECT_GT(std::stod(cells[8]), 0.1) << row;
+  EXPECT_LT(std::stod(cells[8]), 0.9) << row;
   fs::remove_all(d);
 }
 

@@ -1,11 +1,47 @@
 #include "sim_camera.h"
 
+#include <cstdio>
+
+#include <spdlog/spdlog.h>
+
 namespace mimic::sim {
 
 namespace {
 // Surfaces nearer than the tool point by more than this hide it. The gripper's own body (up to
 // ~7 cm from the tool point) does not: a gripper seen from behind is still where it is.
 constexpr double kOcclusionMargin = 0.07;  // m
+std::string Vec(const Eigen::Vector3d& v) {
+  char buf[96];
+  std::snprintf(buf, sizeof buf, "[%.2f, %.2f, %.2f]", v.x(), v.y(), v.z());
+  return buf;
+}
+
+// The default view is the default arm's: a camera that does not see the end effector where the
+// arm starts says so at once (collect would find it "almost never in view" after minutes), with
+// an eye and a target that frame the arm's links from the same direction.
+void WarnIfToolOutOfView(const ComponentContext& ctx, const BulletArm& arm, const View& view) {
+  const Eigen::Vector3d tool = arm.EndEffectorPosition();
+  ImagePoint seen;
+  const bool in_front = view.Project(tool, seen) || view.DepthOf(tool) > 0;
+  if (view.Project(tool, seen)) return;
+  Eigen::AlignedBox3d box(tool, tool);
+  for (size_t l = 0; l < arm.model().links.size(); ++l) box.extend(arm.world().LinkPose(static_cast<int>(l)).translation());
+  const Eigen::Vector3d target = box.center();
+  const double radius = std::max(0.05, 0.5 * box.diagonal().norm());
+  Eigen::Vector3d from = view.eye - view.target;
+  from = from.norm() > 1e-9 ? from.normalized() : Eigen::Vector3d(0.86, 0.0, 0.51);
+  const double half_y = view.fov_y_deg * M_PI / 360.0;
+  const double half = std::min(half_y, std::atan(std::tan(half_y) * view.width / view.height));
+  const Eigen::Vector3d eye = target + from * (1.15 * radius / std::sin(half));
+  char where[96];
+  std::snprintf(where, sizeof where, in_front ? "outside the image, at (u, v) = (%.2f, %.2f)" : "behind the camera",
+                seen.u, seen.v);
+  spdlog::warn("camera '{}': the end effector of '{}' (link '{}', at {} m) is {} where the arm starts: 'eye' and "
+               "'target' are the default arm's. To frame this arm give eye: {}, target: {} (its links fit the view "
+               "from there)", ctx.name(), ctx.params().GetString("scene"), arm.Info().end_effector, Vec(tool), where,
+               Vec(eye), Vec(target));
+}
+
 BulletArm& ResolveArm(const ComponentContext& ctx) {
   Robot& robot = ctx.Resolve<Robot>("scene");
   auto* arm = dynamic_cast<BulletArm*>(&robot);
@@ -28,6 +64,7 @@ SimCamera::SimCamera(const ComponentContext& ctx)
     : arm_(ResolveArm(ctx)), settings_(ReadViewParams(ctx.params())) {
   renderer_ = std::make_unique<Renderer>(settings_.view.width, settings_.view.height,
                                          settings_.samples);
+  WarnIfToolOutOfView(ctx, arm_, settings_.view);
   Reset(ctx.seed());
 }
 

@@ -78,7 +78,8 @@ TEST_F(Hostile, ALogThatCannotBeWrittenEndsTheRunWithItsErrorNotAnAbort) {
   const fs::path pipeline = d_ / "p.yaml";
   std::ofstream(pipeline) << std::string(kPreview) +
                                  "  - stage: train_estimator\n"
-                                 "    params: {estimator: marker, dataset: nowhere}\n";
+                                 "    params: {estimator: marker, dataset: empty}\n";
+  fs::create_directories(d_ / "empty");  // there (mimic check looks), but the stage cannot use it
   const fs::path run = d_ / "run";
   Result r = Mimic("-q run " + pipeline.string() + " --run-dir " + run.string());
   ASSERT_EQ(r.status, 1) << r.output;  // color_marker does not learn

@@ -1,6 +1,10 @@
 #include "job.h"
 
 #include <algorithm>
+#include <utility>
+#include <optional>
+#include <cstdio>
+#include <cerrno>
 #include <atomic>
 #include <climits>
 #include <cstdint>
@@ -13,6 +17,7 @@
 #include <vector>
 
 #include <sched.h>
+#include <unistd.h>
 
 #include <mimic/error.h>
 #include <mimic/stop.h>
@@ -98,6 +103,16 @@ class MpiJob final : public Job {
     MPI_Comm local;
     MPI_Comm_split_type(MPI_COMM_WORLD, MPI_COMM_TYPE_SHARED, rank_, MPI_INFO_NULL, &local);
     MPI_Comm_size(local, &local_size_);
+    {
+      // The ranks on this machine and their processes: a wait for a rank that died ends at once
+      // (DeadPeer), while there is still time to say so before mpirun's SIGKILL.
+      const int mine[2] = {rank_, int(::getpid())};
+      std::vector<int> all(2 * size_t(local_size_));
+      MPI_Allgather(mine, 2, MPI_INT, all.data(), 2, MPI_INT, local);
+      for (int i = 0; i < local_size_; ++i) {
+        if (all[2 * size_t(i)] != rank_) local_peers_.push_back({all[2 * size_t(i)], all[2 * size_t(i) + 1]});
+      }
+    }
     // Every rank on this machine: the large sums' two halves through MPI-3 shared memory (Shm*,
     // below) instead of the ring's messages; across machines the ring.
     shm_min_ = SharedMemoryMin();
@@ -526,8 +541,21 @@ class MpiJob final : public Job {
       double start;
       ~Waited() { job.stats_.waiting_seconds += MPI_Wtime() - start; }
     } waited_here{*this, start};
+    double peers_checked = start;
     while (!done()) {
       if (rank_ == 0) TakeFailure();
+      // A rank on this machine that died will never come, patient or not: mpirun is about to end
+      // this one (SIGTERM, then SIGKILL about a second later). Say so now, while there is time to
+      // write the run's summary.
+      if (const double now = MPI_Wtime(); now - peers_checked > 0.02) {
+        peers_checked = now;
+        if (const auto dead = DeadPeer()) {
+          throw Error("the MPI job is ending: rank " + std::to_string(dead->first) + " (pid " + std::to_string(dead->second) +
+                      ") on this machine died while rank " + std::to_string(rank_) + " of " + std::to_string(size_) +
+                      " waited for it (" + std::string(what()) + "); what the last checkpoint holds is kept: continue "
+                      "with mpirun -np N mimic run --resume RUN_FOLDER (any N)");
+        }
+      }
       // A stop request reaches the ranks at about the same time (mpirun passes Ctrl-C on to
       // all), and the stages agree on it at their next step: give the others 0.3 s to arrive.
       // mpirun's SIGKILL follows its SIGTERM after about 1 s.
@@ -549,6 +577,26 @@ class MpiJob final : public Job {
       if (waited <= spin_seconds_ && ++polls > 200) sched_yield();  // a rank sharing this core goes first
       if (waited > spin_seconds_) Nap(std::min(1000L, 50L << std::min(5L, long((waited - spin_seconds_) / 0.001))));
     }
+  }
+
+  // A rank on this machine whose process is gone (or a zombie): its rank and pid.
+  std::optional<std::pair<int, int>> DeadPeer() const {
+    for (const auto& [rank, pid] : local_peers_) {
+      char path[64];
+      std::snprintf(path, sizeof path, "/proc/%d/stat", pid);
+      FILE* f = std::fopen(path, "r");
+      if (f == nullptr) {
+        if (errno == ENOENT) return std::pair{rank, pid};
+        continue;  // cannot tell: alive, as far as this rank knows
+      }
+      char text[512];
+      const size_t n = std::fread(text, 1, sizeof text - 1, f);
+      std::fclose(f);
+      text[n] = '\0';
+      const char* name_end = std::strrchr(text, ')');  // "pid (name) S ...": the state after the name
+      if (name_end != nullptr && name_end[1] == ' ' && (name_end[2] == 'Z' || name_end[2] == 'X')) return std::pair{rank, pid};
+    }
+    return std::nullopt;
   }
 
   void TakeFailure() const {
@@ -579,6 +627,7 @@ class MpiJob final : public Job {
   static_assert(std::atomic<uint64_t>::is_always_lock_free, "the flags are shared between processes");
 
   int rank_ = 0, size_ = 1, local_size_ = 1;
+  std::vector<std::pair<int, int>> local_peers_;  // (rank, pid) of the other ranks on this machine
   bool ended_ = false;
   mutable CollectiveStats stats_;
   mutable int depth_ = 0;

@@ -639,6 +639,23 @@ TEST(Urdf, GeometryUrdfdomCannotParseIsAnErrorNotADroppedCollider) {
               AllOf(HasSubstr("bad_scale.urdf: link 'l': its <collision> could not be read"), HasSubstr("1,1,1")));
 }
 
+TEST(Urdf, PercentEncodedAndModelUrisAreFound) {
+  const RobotModel m = LoadUrdf(kData / "uri_forms.urdf", std::vector<fs::path>{kData / "ros_ws"});
+  const LinkModel& l = m.links[m.FindLink("l")];
+  ASSERT_EQ(l.visuals.size(), 1u);
+  EXPECT_THAT(l.visuals[0].shape.mesh_file, HasSubstr("meshes/cube 30.stl"));
+  ASSERT_EQ(l.collisions.size(), 1u);
+  EXPECT_THAT(l.collisions[0].shape.mesh_file, HasSubstr("ur_description_fixture/meshes/visual/shoulder_link.stl"));
+}
+
+TEST(Packages, AFolderThatIsNotThereOrATildeIsNamedByCheck) {
+  Params p = Defaults(BulletArm::Schema(), {{"urdf", kArm.string()}, {"package_dirs", Words({"/tmp/x/~/robots"})}});
+  const auto problems = BulletArm::Preflight(p);
+  ASSERT_EQ(problems.size(), 1u);
+  EXPECT_EQ(problems[0].param, "package_dirs");
+  EXPECT_THAT(problems[0].message, HasSubstr("/tmp/x/~/robots: does not exist (a '~' is not expanded in a pipeline"));
+}
+
 TEST(Urdf, TheDefaultEndEffectorIsTheHandOrItsToolFrameNotAFinger) {
   EXPECT_EQ(MakeArm(kData / "two_fingers.urdf", {{"button", false}})->Info().end_effector, "hand");
   EXPECT_EQ(MakeArm(kData / "two_fingers_tcp.urdf", {{"button", false}})->Info().end_effector, "hand_tcp");

@@ -325,6 +325,23 @@ std::vector<double> BulletArm::WithFollowers(std::vector<double> q) const {
 
 std::vector<ParamProblem> BulletArm::Preflight(const Params& p) {
   std::vector<ParamProblem> out;
+  // YAML does not expand "~" as a shell does: the host took it for a folder beside the pipeline.
+  const auto tilde = [](const fs::path& path) {
+    const std::string t = path.string();
+    return t.rfind("~/", 0) == 0 || t.find("/~/") != std::string::npos
+               ? std::string(" (a '~' is not expanded in a pipeline: write the full path)")
+               : std::string();
+  };
+  for (const fs::path& d : p.GetPaths("package_dirs")) {
+    std::error_code ec;
+    if (!fs::is_directory(d, ec)) {
+      out.push_back({"package_dirs", d.string() + (fs::exists(d, ec) ? ": is not a folder" : ": does not exist") + tilde(d)});
+    }
+  }
+  if (const fs::path urdf = p.GetPath("urdf"); !tilde(urdf).empty() && !fs::exists(urdf)) {
+    out.push_back({"urdf", urdf.string() + ": does not exist" + tilde(urdf)});
+    return out;
+  }
   const std::vector<std::string> files = CheckUrdfFiles(p.GetPath("urdf"), PackagesFrom(p));
   if (files.size() == 1) out.push_back({"urdf", files[0]});
   if (files.size() > 1) {

@@ -216,6 +216,21 @@ void CheckLimitBounds(const std::string& text, std::vector<std::string>& errors,
   }
 }
 
+// `text` with its %XX escapes decoded (RFC 3986); as it is when it holds none, or a bad one.
+std::string PercentDecoded(const std::string& text) {
+  std::string out;
+  for (size_t i = 0; i < text.size(); ++i) {
+    if (text[i] == '%' && i + 2 < text.size() && std::isxdigit(static_cast<unsigned char>(text[i + 1])) &&
+        std::isxdigit(static_cast<unsigned char>(text[i + 2]))) {
+      out += static_cast<char>(std::stoi(text.substr(i + 1, 2), nullptr, 16));
+      i += 2;
+    } else {
+      out += text[i];
+    }
+  }
+  return out;
+}
+
 // The <name> of a package.xml, or empty.
 std::string PackageXmlName(const fs::path& xml) {
   std::ifstream in(xml);
@@ -312,12 +327,26 @@ class Reader {
   }
 
   // The file a mesh URI names; empty (and a problem recorded) if it is missing or unreadable.
+  // URIs may be percent-encoded (exporters write "My%20Robot"): a name that is not found as
+  // written is tried decoded. Gazebo's model://NAME/... is looked up as package://NAME/... is.
   fs::path ResolveUri(const std::string& uri, const std::string& where) {
-    const std::string kPackage = "package://", kFile = "file://";
+    const std::vector<std::string> before = problems_;
+    fs::path p = ResolveOne(uri, where);
+    const std::string decoded = PercentDecoded(uri);
+    if (!p.empty() || decoded == uri) return p;
+    std::vector<std::string> as_written = problems_;
+    problems_ = before;
+    p = ResolveOne(decoded, where);
+    if (p.empty()) problems_ = std::move(as_written);  // not there decoded either: say what the URI says
+    return p;
+  }
+
+  fs::path ResolveOne(const std::string& uri, const std::string& where) {
+    const std::string kPackage = "package://", kModel = "model://", kFile = "file://";
     std::error_code ec;
     fs::path p;
-    if (uri.rfind(kPackage, 0) == 0) {
-      const std::string rest = uri.substr(kPackage.size());
+    if (uri.rfind(kPackage, 0) == 0 || uri.rfind(kModel, 0) == 0) {
+      const std::string rest = uri.substr(uri.rfind(kPackage, 0) == 0 ? kPackage.size() : kModel.size());
       const size_t slash = rest.find('/');
       const std::string package = rest.substr(0, slash);
       const std::string inside = slash == std::string::npos ? "" : rest.substr(slash + 1);

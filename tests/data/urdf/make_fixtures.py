@@ -375,4 +375,17 @@ write("floating.urdf", f"""<?xml version="1.0"?>
   <link name="l">{inertial(0.1, 0.02, 0.02, 0.02)}</link>
 </robot>
 """)
+# Mesh URIs as exporters and Gazebo write them: percent-encoded (a space as %20) and model://.
+write("meshes/cube 30.stl", box_stl(0.03, 0.03, 0.03), "wb")
+write("uri_forms.urdf", f"""<?xml version="1.0"?>
+<!-- Fixture: a percent-encoded mesh path and a model:// URI (looked up as package:// is). -->
+<robot name="uri_forms">
+  <link name="base"/>
+  <joint name="j" type="revolute"><parent link="base"/><child link="l"/><origin xyz="0 0 0.1"/><axis xyz="0 0 1"/>
+    <limit lower="-1" upper="1" effort="1" velocity="1"/></joint>
+  <link name="l">{inertial(0.1, 0.03, 0.03, 0.03)}
+    <visual><geometry><mesh filename="meshes/cube%2030.stl"/></geometry></visual>
+    <collision><geometry><mesh filename="model://ur5_fixture_description/meshes/visual/shoulder_link.stl"/></geometry></collision></link>
+</robot>
+""")
 print("fixtures written under", HERE)

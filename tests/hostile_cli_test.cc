@@ -9,6 +9,8 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
+#include <cstring>
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
@@ -322,6 +324,16 @@ TEST_F(Hostile, DuplicateKeysAnywhereAreErrors) {
   EXPECT_EQ(r.status, 2);
   EXPECT_THAT(r.output, HasSubstr("nested.yaml:5:5: error: key 'plugin' is given twice"));
   EXPECT_THAT(r.output, HasSubstr("nested.yaml:8:38: error: key 'frames' is given twice"));
+}
+
+TEST_F(Hostile, ASecondYamlDocumentIsAnErrorNotDropped) {
+  const int lines = int(std::count(kPreview, kPreview + std::strlen(kPreview), '\n'));
+  Result r = Mimic("check " + Write("two.yaml", std::string(kPreview) + "---\nname: other\n"));
+  EXPECT_EQ(r.status, 2) << r.output;
+  EXPECT_THAT(r.output, HasSubstr("two.yaml:" + std::to_string(lines + 2) + ":1: error: a second YAML document"));
+  // Document markers around one document, and an empty one after it, are fine.
+  r = Mimic("check " + Write("marked.yaml", "---\n" + std::string(kPreview) + "...\n"));
+  EXPECT_EQ(r.status, 0) << r.output;
 }
 
 TEST_F(Hostile, ResumeWithSeedIsRefusedAndResumeKeepsTheRunsSeed) {

@@ -346,7 +346,17 @@ class Parser {
     }
     YAML::Node root;
     try {
-      root = YAML::Load(text);
+      // One document: a second one (after a '---') would be dropped without a word.
+      const std::vector<YAML::Node> documents = YAML::LoadAll(text);
+      if (!documents.empty()) root = documents[0];
+      for (size_t i = 1; i < documents.size(); ++i) {
+        if (!documents[i] || documents[i].IsNull()) continue;
+        const YAML::Mark m = documents[i].Mark();
+        Error({m.line + 1, m.column + 1},
+              "a second YAML document (after a '---'): a pipeline is one document; put everything in the first, "
+              "or make another pipeline file");
+        return spec;
+      }
     } catch (const YAML::DeepRecursion& e) {
       Error({e.mark.line + 1, e.mark.column + 1},
             "the YAML nests too deeply (" + std::to_string(e.depth()) + " levels); a pipeline needs only a few");

@@ -197,6 +197,41 @@ TEST_P(BusTest, TransactionsPutTheExpectedBytesOnTheWire) {
   EXPECT_EQ(family_.Decode(data.data(), family_.goal_position.size), 3100);
 }
 
+// A Feetech ping answered with error bit 0 (input voltage) has the request's very bytes
+// (FF FF 01 02 01 FB both ways): it is the reply, unless the adapter echoes and another follows.
+TEST_P(BusTest, AReplyThatHasTheRequestsBytesIsTheReplyUnlessAnEchoCameFirst) {
+  for (const bool echo : {false, true}) {
+    FakeServoBus::Faults f;
+    f.alarm_id = 1;
+    f.alarm_bits = 0x01;  // Feetech: input voltage, in the error byte; Dynamixel: in register 70
+    f.echo = echo;
+    fake_.set_faults(f);
+    bus_->Open();  // what the bus learnt of the adapter, forgotten
+    uint16_t model = 0;
+    const BusResult r = bus_->Ping(1, &model);
+    EXPECT_EQ(r.code, BusResult::Code::kAlarm) << (echo ? "echo: " : "") << r.message;
+    if (family_.hardware_error.size == 0) {
+      EXPECT_THAT(r.message, HasSubstr("input voltage")) << r.message;
+    }
+    f.alarm_id = -1;
+    fake_.set_faults(f);
+    Bytes data;
+    EXPECT_TRUE(bus_->Read(2, family_.present_position, &data).ok()) << (echo ? "echo" : "");
+  }
+}
+
+// A Dynamixel at status return level 0 (pings only) whose first exchange is a write: found by
+// that write, set to answer, and read from afterwards.
+TEST_P(BusTest, AServoAnsweringPingsOnlyFoundByAWriteIsReadFromAfterwards) {
+  if (family_.reads_reply_from == 0) GTEST_SKIP() << "a Feetech servo always answers reads";
+  fake_.SetRegister(2, family_.status_return_level.address, 1, 0);
+  EXPECT_TRUE(bus_->Write(2, family_.torque_enable, {1}).ok());
+  EXPECT_EQ(fake_.Register(2, family_.torque_enable.address, 1), 1);  // carried out all the same
+  Bytes data;
+  EXPECT_TRUE(bus_->Read(2, family_.present_position, &data).ok());
+  EXPECT_EQ(fake_.Register(2, family_.status_return_level.address, 1), 2);
+}
+
 TEST_P(BusTest, EachFaultNamesThePortTheServoAndTheRegister) {
   const std::string port = fake_.port() + ": servo 2, present_position (" +
                            std::to_string(family_.present_position.address) + "): ";

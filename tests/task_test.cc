@@ -171,6 +171,18 @@ stages:
   EXPECT_THAT(d[0].message, HasSubstr("parameter 'dataset': " + (dir_ / "no_such_dataset").string() + ": does not exist"));
   EXPECT_EQ(d[1].mark.line, 11);
   EXPECT_THAT(d[1].message, HasSubstr("parameter 'demonstration': " + (dir_ / "no_such_demo.csv").string() + ": does not exist"));
+  // A folder an earlier stage names is that stage's to make: not there yet is fine.
+  const std::string made = R"(name: t
+components:
+  cam: {interface: camera, plugin: test_camera}
+  cnn: {interface: estimator, plugin: imitation_cnn}
+stages:
+  - stage: collect
+    params: {hand_camera: cam, robot_frames: 0, hand_frames: 10, dataset: data/made_here}
+  - stage: train_estimator
+    params: {estimator: cnn, dataset: data/./made_here}
+)";
+  EXPECT_TRUE(Check(made).empty());
 }
 
 // What only the built robot tells (`mimic check --build`, and `mimic run` before any stage).

@@ -429,6 +429,7 @@ class Validator {
     if (spec_.stages.empty() && diagnostics_.empty()) {
       Error({}, "the pipeline has no stages to run");
     }
+    std::set<std::string> named_by_earlier_stages;  // the Path parameters of the stages before
     for (const StageDecl& s : spec_.stages) {
       const StageInfo* info = FindStage(s.type);
       if (info == nullptr) {
@@ -453,7 +454,24 @@ class Validator {
           const auto it = kinds_.find(component);
           return it == kinds_.end() ? nullptr : it->second;
         };
-        Report("stage '" + s.name + "' (" + s.type + ")", info->check(rs.params, kind_of), s.params, s.mark);
+        // A file or folder an earlier stage names (a collect's `dataset:`, a record's folder) is
+        // that stage's to make: a later stage's check that it is not there yet does not count.
+        std::vector<ParamProblem> problems = info->check(rs.params, kind_of);
+        problems.erase(std::remove_if(problems.begin(), problems.end(),
+                                      [&](const ParamProblem& pr) {
+                                        const ParamSpec* spec = info->schema.Find(pr.param);
+                                        return spec != nullptr && spec->type == ParamType::kPath &&
+                                               named_by_earlier_stages.count(rs.params.GetPath(pr.param).lexically_normal().string()) > 0;
+                                      }),
+                       problems.end());
+        Report("stage '" + s.name + "' (" + s.type + ")", problems, s.params, s.mark);
+      }
+      if (diagnostics_.size() == errors_before) {
+        for (const ParamSpec& spec : info->schema.specs()) {
+          if (spec.type == ParamType::kPath && rs.params.Has(spec.name) && !rs.params.GetPath(spec.name).empty()) {
+            named_by_earlier_stages.insert(rs.params.GetPath(spec.name).lexically_normal().string());
+          }
+        }
       }
       if (out) out->stages.push_back(std::move(rs));
     }

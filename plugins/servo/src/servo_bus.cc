@@ -1,6 +1,7 @@
 #include "servo_bus.h"
 
 #include <algorithm>
+#include <optional>
 
 namespace mimic::servo {
 
@@ -15,9 +16,12 @@ ServoBus::ServoBus(const Family& family, std::string port, int baud,
 void ServoBus::Open() {
   buffer_.clear();
   sent_.clear();
+  echoes_ = false;
   // A servo may have been powered off and on meanwhile: its status return level is learnt again.
   write_replies_.assign(256, true);
-  level_checked_.assign(256, false);
+  read_checked_.assign(256, false);
+  write_checked_.assign(256, false);
+  raised_.assign(256, false);
   port_.Open(path_, baud_);
 }
 
@@ -54,6 +58,28 @@ BusResult ServoBus::Receive(int id, const Register& reg, Bytes* data,
                             SerialPort::Clock::time_point deadline) {
   const PacketCodec& codec = *family_.codec;
   int wrong_id = -1;
+  // A frame byte for byte one the bus just sent: the echo of an adapter that ties its transmit
+  // line to its receive line, or (Feetech) a status that happens to have the request's bytes (a
+  // ping answered with error bit 0 set: FF FF 01 02 01 FB both ways). Held: a reply that follows
+  // makes it the echo (and the adapter known to echo); none, the reply.
+  std::optional<Frame> held;
+  // The status in `frame` for this request: the result, or nullopt to keep waiting.
+  const auto take = [&](const Frame& frame) -> std::optional<BusResult> {
+    uint8_t error = 0;
+    if (!codec.SplitStatus(frame, &error, data)) return std::nullopt;  // an instruction, not a status
+    if (frame.id != id) {
+      // A late reply to an earlier request, or another servo: keep waiting for this one's.
+      if (wrong_id < 0) wrong_id = frame.id;
+      return std::nullopt;
+    }
+    if (error != 0) {
+      BusResult r = Fail(BusResult::Code::kAlarm, id, reg, "");
+      r.error = error;
+      r.message += "status error 0x" + Hex({error}) + ": " + codec.DescribeError(error);
+      return r;
+    }
+    return BusResult{};
+  };
   for (;;) {
     Frame frame;
     size_t consumed = 0;
@@ -65,9 +91,10 @@ BusResult ServoBus::Receive(int id, const Register& reg, Bytes* data,
           return p.size() == frame.wire_size && consumed >= p.size() &&
                  std::equal(p.begin(), p.end(), buffer_.begin() + static_cast<long>(consumed - p.size()));
         });
-        if (echo != sent_.end()) {  // our own packet, handed back by the adapter
+        if (echo != sent_.end()) {
           sent_.erase(echo);
           buffer_.erase(buffer_.begin(), buffer_.begin() + static_cast<long>(consumed));
+          if (!echoes_ && !held) held = frame;  // the echo or the reply: the next frames tell
           continue;
         }
       }
@@ -79,20 +106,11 @@ BusResult ServoBus::Receive(int id, const Register& reg, Bytes* data,
                         "): noise on the bus, a loose cable, or two "
                         "servos with the same id");
       }
-      uint8_t error = 0;
-      if (!codec.SplitStatus(frame, &error, data)) continue;  // our own echo, not a status
-      if (frame.id != id) {
-        // A late reply to an earlier request, or another servo: keep waiting for this one's.
-        if (wrong_id < 0) wrong_id = frame.id;
-        continue;
+      if (std::optional<BusResult> r = take(frame)) {
+        if (held) echoes_ = true;  // the request's bytes came first, then its reply: an echo
+        return *r;
       }
-      if (error != 0) {
-        BusResult r = Fail(BusResult::Code::kAlarm, id, reg, "");
-        r.error = error;
-        r.message += "status error 0x" + Hex({error}) + ": " + codec.DescribeError(error);
-        return r;
-      }
-      return {};
+      continue;
     }
     if (consumed > 0) buffer_.erase(buffer_.begin(), buffer_.begin() + static_cast<long>(consumed));
     const size_t before = buffer_.size();
@@ -100,6 +118,9 @@ BusResult ServoBus::Receive(int id, const Register& reg, Bytes* data,
     bytes_received_ += buffer_.size() - before;
     if (r == SerialPort::Result::kClosed) {
       return Fail(BusResult::Code::kClosed, id, reg, "the port is gone (adapter unplugged?)");
+    }
+    if (r == SerialPort::Result::kTimeout && held) {
+      if (std::optional<BusResult> h = take(*held)) return *h;  // no reply after it: it was the reply
     }
     if (r == SerialPort::Result::kTimeout && wrong_id >= 0) {
       BusResult w = Fail(BusResult::Code::kWrongId, id, reg,
@@ -151,10 +172,10 @@ BusResult ServoBus::Ping(uint8_t id, uint16_t* model) {
 BusResult ServoBus::Read(uint8_t id, const Register& reg, Bytes* data) {
   BusResult r = ReadOnce(id, reg, data);
   if (r.code != BusResult::Code::kTimeout || family_.reads_reply_from == 0 || id == kBroadcastId ||
-      level_checked_[id] || family_.status_return_level.size == 0) {
+      read_checked_[id] || family_.status_return_level.size == 0) {
     return r;
   }
-  level_checked_[id] = true;
+  read_checked_[id] = true;
   uint16_t model = 0;
   if (!Ping(id, &model).ok()) return r;  // not there at all
   if (BusResult again = ReadOnce(id, reg, data); again.code != BusResult::Code::kTimeout) return again;  // a reply lost once
@@ -175,6 +196,7 @@ BusResult ServoBus::Read(uint8_t id, const Register& reg, Bytes* data) {
   notes_.push_back(path_ + ": servo " + std::to_string(id) + " answered pings only (" +
                    family_.RegisterName(level.address) + " 0): set to " +
                    std::to_string(family_.writes_reply_from) + " until its power goes off");
+  raised_[id] = true;
   return r;
 }
 
@@ -199,13 +221,17 @@ BusResult ServoBus::Write(uint8_t id, const Register& reg, const Bytes& data) {
   Bytes ignored;
   BusResult r = Receive(id, reg, &ignored, SerialPort::Clock::now() + timeout_);
   const Register& level = family_.status_return_level;
-  if (r.code != BusResult::Code::kTimeout || id == kBroadcastId || level.size == 0 || level_checked_[id]) {
+  if (r.code != BusResult::Code::kTimeout || id == kBroadcastId || level.size == 0 || write_checked_[id]) {
     return r;
   }
   // No status: a servo whose status return level leaves out writes, or one that is not there.
-  level_checked_[id] = true;
+  // Read (not ReadOnce): a Dynamixel that answers pings only is found and set to answer there;
+  // it carried out this write all the same (a servo does what a write says whatever its level).
+  write_checked_[id] = true;
   Bytes value;
-  if (ReadOnce(id, level, &value).ok() && value[0] < family_.writes_reply_from) {
+  const BusResult lr = Read(id, level, &value);
+  if (lr.ok() && raised_[id]) return {};
+  if (lr.ok() && value[0] < family_.writes_reply_from) {
     write_replies_[id] = false;
     notes_.push_back(path_ + ": servo " + std::to_string(id) + " does not answer writes (" +
                      family_.RegisterName(level.address) + " " + std::to_string(value[0]) +

@@ -89,8 +89,13 @@ class ServoBus {
   // half-duplex circuits) hands each back before the reply, byte for byte. A Dynamixel status
   // tells itself apart (instruction 0x55); a Feetech one has the request's layout.
   std::vector<Bytes> sent_;
+  bool echoes_ = false;  // this adapter was seen to echo (since Open())
   std::vector<bool> write_replies_ = std::vector<bool>(256, true);
-  std::vector<bool> level_checked_ = std::vector<bool>(256, false);  // since Open()
+  // Since Open(), per servo: its status return level probed after a read, after a write without
+  // a reply; raised (pings only, set to answer everything).
+  std::vector<bool> read_checked_ = std::vector<bool>(256, false);
+  std::vector<bool> write_checked_ = std::vector<bool>(256, false);
+  std::vector<bool> raised_ = std::vector<bool>(256, false);
   std::vector<std::string> notes_;
   uint64_t bytes_sent_ = 0, bytes_received_ = 0;
 };

@@ -660,6 +660,8 @@ TEST(Urdf, TheDefaultEndEffectorIsTheHandOrItsToolFrameNotAFinger) {
   EXPECT_EQ(MakeArm(kData / "two_fingers.urdf", {{"button", false}})->Info().end_effector, "hand");
   EXPECT_EQ(MakeArm(kData / "two_fingers_tcp.urdf", {{"button", false}})->Info().end_effector, "hand_tcp");
   EXPECT_EQ(MakeArm(kArm)->Info().end_effector, "tool");  // the default arm's, as before
+  // A namespace before the name; and a <gazebo> block's $(find ...) is no xacro left in the URDF.
+  EXPECT_EQ(MakeArm(kData / "two_fingers_ns.urdf", {{"button", false}})->Info().end_effector, "ur5e/tool0");
   EXPECT_EQ(MakeArm(kData / "two_fingers.urdf", {{"button", false}, {"end_effector", std::string("finger_left")}})
                 ->Info().end_effector,
             "finger_left");

@@ -77,9 +77,6 @@ std::vector<double> HandTone(const fs::path& dataset) {
   return out;
 }
 
-// human_demo in random mode draws a new person (hand size, skin tone) every person_frames, so a
-// collected dataset holds many hands (it held one per collect: the CNN then met a new hand only in
-// held-out data). Four people of ten frames against one person for forty.
 // --resume and a metrics.csv that something happened to (a reviewer's cases, session 15): the
 // header and rows 1..last, each once, whatever the file held.
 TEST_F(TrainingTest, AResumedStagesCsvHoldsItsHeaderAndEachRowBeforeTheCheckpointOnce) {
@@ -99,8 +96,16 @@ TEST_F(TrainingTest, AResumedStagesCsvHoldsItsHeaderAndEachRowBeforeTheCheckpoin
   std::ofstream(csv) << "epoch,lo";  // cut inside its header
   EXPECT_EQ(ResumeCsvRows(csv, header, 2), 0);
   EXPECT_EQ(ReadFile(csv), "epoch,loss\n");
+  std::ofstream(csv) << "epoch,loss\r\n1,0.9\r\n2,0.8\r\n";  // Windows line endings
+  EXPECT_EQ(ResumeCsvRows(csv, header, 2), 2);
+  EXPECT_EQ(ReadFile(csv), "epoch,loss\n1,0.9\n2,0.8\n");
+  std::ofstream(csv) << "epoch,loss\n2,0.9\n4,0.8\n";  // one row a round of two (mpirun -np 2)
+  EXPECT_EQ(ResumeCsvRows(csv, header, 4), 2);
 }
 
+// human_demo in random mode draws a new person (hand size, skin tone) every person_frames, so a
+// collected dataset holds many hands (it held one per collect: the CNN then met a new hand only in
+// held-out data). Four people of ten frames against one person for forty.
 TEST_F(TrainingTest, RandomHandsAreANewPersonEveryPersonFrames) {
   const auto f_ratio = [&](int person_frames) {
     fs::remove_all(dir_ / "run");

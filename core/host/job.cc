@@ -110,7 +110,12 @@ class MpiJob final : public Job {
       std::vector<int> all(2 * size_t(local_size_));
       MPI_Allgather(mine, 2, MPI_INT, all.data(), 2, MPI_INT, local);
       for (int i = 0; i < local_size_; ++i) {
-        if (all[2 * size_t(i)] != rank_) local_peers_.push_back({all[2 * size_t(i)], all[2 * size_t(i) + 1]});
+        const int rank = all[2 * size_t(i)], pid = all[2 * size_t(i) + 1];
+        char state = 0;
+        unsigned long long started = 0;
+        // Watched only where this rank sees it (not in a PID namespace of its own), by its start
+        // time too (a pid used again by another process is not the rank).
+        if (rank != rank_ && ProcessStat(pid, &state, &started) == 1) local_peers_.push_back({rank, pid, started});
       }
     }
     // Every rank on this machine: the large sums' two halves through MPI-3 shared memory (Shm*,
@@ -579,24 +584,38 @@ class MpiJob final : public Job {
     }
   }
 
-  // A rank on this machine whose process is gone (or a zombie): its rank and pid.
+  // A rank on this machine whose process is gone, a zombie, or another process by now: its rank and pid.
   std::optional<std::pair<int, int>> DeadPeer() const {
-    for (const auto& [rank, pid] : local_peers_) {
-      char path[64];
-      std::snprintf(path, sizeof path, "/proc/%d/stat", pid);
-      FILE* f = std::fopen(path, "r");
-      if (f == nullptr) {
-        if (errno == ENOENT) return std::pair{rank, pid};
-        continue;  // cannot tell: alive, as far as this rank knows
-      }
-      char text[512];
-      const size_t n = std::fread(text, 1, sizeof text - 1, f);
-      std::fclose(f);
-      text[n] = '\0';
-      const char* name_end = std::strrchr(text, ')');  // "pid (name) S ...": the state after the name
-      if (name_end != nullptr && name_end[1] == ' ' && (name_end[2] == 'Z' || name_end[2] == 'X')) return std::pair{rank, pid};
+    for (const Peer& p : local_peers_) {
+      char state = 0;
+      unsigned long long started = 0;
+      const int read = ProcessStat(p.pid, &state, &started);
+      if (read == 0 || (read == 1 && (state == 'Z' || state == 'X' || started != p.started))) return std::pair{p.rank, p.pid};
     }
     return std::nullopt;
+  }
+  // /proc/<pid>/stat's state and start time: 1 read, 0 no such process, -1 cannot tell.
+  static int ProcessStat(int pid, char* state, unsigned long long* started) {
+    char path[64];
+    std::snprintf(path, sizeof path, "/proc/%d/stat", pid);
+    FILE* f = std::fopen(path, "r");
+    if (f == nullptr) return errno == ENOENT ? 0 : -1;
+    char text[1024];
+    const size_t n = std::fread(text, 1, sizeof text - 1, f);
+    std::fclose(f);
+    text[n] = '\0';
+    const char* p = std::strrchr(text, ')');  // "pid (name) S ppid ...": the fields after the name
+    if (p == nullptr || p[1] != ' ') return -1;
+    *state = p[2];
+    // starttime is field 22; the state is field 3.
+    const char* q = p + 2;
+    for (int field = 3; field < 22 && q != nullptr; ++field) {
+      q = std::strchr(q, ' ');
+      if (q != nullptr) ++q;
+    }
+    if (q == nullptr) return -1;
+    *started = std::strtoull(q, nullptr, 10);
+    return 1;
   }
 
   void TakeFailure() const {
@@ -627,7 +646,11 @@ class MpiJob final : public Job {
   static_assert(std::atomic<uint64_t>::is_always_lock_free, "the flags are shared between processes");
 
   int rank_ = 0, size_ = 1, local_size_ = 1;
-  std::vector<std::pair<int, int>> local_peers_;  // (rank, pid) of the other ranks on this machine
+  struct Peer {
+    int rank, pid;
+    unsigned long long started;  // /proc/<pid>/stat's start time
+  };
+  std::vector<Peer> local_peers_;  // the other ranks on this machine that this rank can see
   bool ended_ = false;
   mutable CollectiveStats stats_;
   mutable int depth_ = 0;

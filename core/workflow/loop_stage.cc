@@ -97,20 +97,9 @@ std::vector<ParamProblem> LoopStageReady(const Params& p, ComponentSet& componen
   }
   if (!problems.empty()) return problems;
   // The task's own Configure, as the stage will call it, so that what it cannot work with is
-  // said before any stage runs, not after hours of the ones before. A demonstration an earlier
-  // stage makes is not there yet: that task is configured when its stage starts.
-  std::optional<Demonstration> demo;
-  if (n.demonstration) {
-    const std::filesystem::path csv = p.GetPath("demonstration");
-    if (csv.empty()) return problems;
-    const std::string& estimator = p.GetString("estimator");
-    try {
-      demo = Demonstration::Load(csv, estimator.empty() ? 5 : components.Get<PositionEstimator>(estimator).grid());
-    } catch (const std::exception& e) {
-      problems.push_back({"demonstration", e.what()});
-      return problems;
-    }
-  }
+  // said before any stage runs, not after hours of the ones before. Not for a task that needs a
+  // demonstration: it may keep the one it is given, which the stage gives it when it starts.
+  if (n.demonstration) return problems;
   const std::string& camera_name = p.GetString("camera");
   const std::string& estimator_name = p.GetString("estimator");
   CameraInfo camera;
@@ -119,7 +108,6 @@ std::vector<ParamProblem> LoopStageReady(const Params& p, ComponentSet& componen
   setup.robot = &robot;
   setup.camera = camera_name.empty() ? nullptr : &camera;
   setup.grid = estimator_name.empty() ? 0 : components.Get<PositionEstimator>(estimator_name).grid();
-  setup.demonstration = demo ? &*demo : nullptr;
   const TaskStatus robot_task = components.Get<Robot>(robot_name).Task();
   setup.robot_task = &robot_task;
   try {

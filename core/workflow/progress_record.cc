@@ -67,8 +67,9 @@ int64_t ResumeCsvRows(const std::filesystem::path& path, const std::string& head
     while (start < text.size()) {
       const size_t end = text.find('\n', start);
       if (end == std::string::npos) break;  // a last line without its newline was cut off: dropped
-      const std::string line = text.substr(start, end - start);
+      std::string line = text.substr(start, end - start);
       start = end + 1;
+      if (!line.empty() && line.back() == '\r') line.pop_back();  // written on Windows, or edited there
       if (first_line) {
         first_line = false;
         header_ok = line == header;
@@ -85,10 +86,12 @@ int64_t ResumeCsvRows(const std::filesystem::path& path, const std::string& head
   for (const auto& [n, line] : rows) out += line + "\n";
   WriteFileAtomic(path, out);
   const int64_t kept = static_cast<int64_t>(rows.size());
-  if (kept < last) {
+  // Rows need not be every number (train_policy under mpirun writes one a round: N, 2N, ...);
+  // the checkpoint's own row is there in a file nothing happened to.
+  if (last > 0 && (!existed || !header_ok || rows.count(last) == 0)) {
     const std::string why = !existed ? "it was not there" : !header_ok ? "its header is not this stage's" : "it was cut short or edited";
-    spdlog::warn("{}: holds {} of the {} rows the checkpoint came after ({}): the stage goes on from its checkpoint, and "
-                 "its learning curve lacks the rows that are not there", path.string(), kept, last, why);
+    spdlog::warn("{}: holds {} rows of the {} the checkpoint came after, not its last ({}): the stage goes on from its "
+                 "checkpoint, and its learning curve lacks the rows that are not there", path.string(), kept, last, why);
   }
   return kept;
 }

@@ -41,8 +41,9 @@ class ProgressRecord {
 // made to hold `header` and rows 1..`last` (the work the checkpoint came after), each once and in
 // order, whatever happened to the file (deleted, cut short, edited: a row twice, rows after the
 // checkpoint, which are done again and so dropped). Rewritten atomically. A file whose header is
-// not `header` keeps none of its rows. Rows of 1..last it does not hold are warned about, naming
-// the file: the learning curve will lack them. Returns the rows kept.
+// not `header` keeps none of its rows (a line's trailing \r is not part of it). A file without the
+// checkpoint's own row (`last`) is warned about, naming the file: the learning curve will lack
+// rows. Returns the rows kept.
 int64_t ResumeCsvRows(const std::filesystem::path& path, const std::string& header, int64_t last);
 
 }  // namespace mimic

@@ -25,11 +25,11 @@ std::string Fixed(double x, int digits) {
 
 // The tool link when `end_effector` is not given, and why it was chosen (for the log):
 //  1. a link named as tool frames are (tool0, tcp, ee_link, end_effector, gripper_frame,
-//     tool_frame, ...; the deepest of them);
+//     tool_frame, Interbotix's ee_gripper_link, a namespace before it: ur5e/tool0; the deepest);
 //  2. else the deepest link; when several are (a gripper's fingers), the link they all hang from.
 int DefaultEndEffector(const RobotModel& m, std::string& why) {
   static const std::regex tool_name(
-      R"((^|[_\-])(tool0?|tcp|ee|eef|end_?effector|gripper_frame|tool_frame|tool_center_point)($|[_\-](link|frame)$))",
+      R"((^|[_\-/])(tool0?|tcp|ee|eef|ee_gripper|end_?effector|gripper_frame|tool_frame|tool_center_point)($|[_\-](link|frame)$))",
       std::regex::icase);
   std::vector<int> depth(m.links.size(), 0);
   for (size_t l = 1; l < m.links.size(); ++l) depth[l] = depth[m.joints[m.links[l].parent_joint].parent_link] + 1;

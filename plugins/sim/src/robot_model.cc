@@ -165,7 +165,24 @@ size_t LineOf(const std::string& text, size_t pos) {
 // or "". An expanded URDF may keep the xmlns:xacro attribute; only elements and ${...} / $(...)
 // are xacro's.
 std::string XacroLeftover(const std::string& text) {
-  const std::string t = WithoutComments(text);
+  std::string t = WithoutComments(text);
+  // urdfdom reads no <gazebo> nor <ros2_control> block: what is left in them is no matter here.
+  for (const char* tag : {"gazebo", "ros2_control"}) {
+    const std::string open = std::string("<") + tag, close = std::string("</") + tag + ">";
+    for (size_t a = 0; (a = t.find(open, a)) != std::string::npos;) {
+      const char after = a + open.size() < t.size() ? t[a + open.size()] : '>';
+      if (after != '>' && after != ' ' && after != '\n' && after != '\t' && after != '/') {
+        a += open.size();
+        continue;
+      }
+      const size_t b = t.find(close, a);
+      const size_t end = b == std::string::npos ? t.size() : b + close.size();
+      for (size_t i = a; i < end; ++i) {
+        if (t[i] != '\n') t[i] = ' ';
+      }
+      a = end;
+    }
+  }
   const std::string how = "expand it to a URDF first (ROS: `xacro FILE > arm.urdf`)";
   if (const size_t at = t.find("<xacro:"); at != std::string::npos) {
     const size_t end = t.find_first_of(" />", at + 1);

@@ -36,10 +36,11 @@ void WarnIfToolOutOfView(const ComponentContext& ctx, const BulletArm& arm, cons
   char where[96];
   std::snprintf(where, sizeof where, in_front ? "outside the image, at (u, v) = (%.2f, %.2f)" : "behind the camera",
                 seen.u, seen.v);
-  spdlog::warn("camera '{}': the end effector of '{}' (link '{}', at {} m) is {} where the arm starts: 'eye' and "
-               "'target' are the default arm's. To frame this arm give eye: {}, target: {} (its links fit the view "
-               "from there)", ctx.name(), ctx.params().GetString("scene"), arm.Info().end_effector, Vec(tool), where,
-               Vec(eye), Vec(target));
+  const bool defaults = (view.eye - View().eye).norm() < 1e-9 && (view.target - View().target).norm() < 1e-9;
+  spdlog::warn("camera '{}': the end effector of '{}' (link '{}', at {} m) is {} where the arm starts{}. To frame "
+               "this arm give eye: {}, target: {} (its links fit the view from there)", ctx.name(),
+               ctx.params().GetString("scene"), arm.Info().end_effector, Vec(tool), where,
+               defaults ? ": 'eye' and 'target' are the default arm's" : "", Vec(eye), Vec(target));
 }
 
 BulletArm& ResolveArm(const ComponentContext& ctx) {

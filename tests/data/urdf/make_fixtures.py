@@ -366,6 +366,12 @@ write("two_fingers.urdf", hand_urdf("two_fingers", ""))
 write("two_fingers_tcp.urdf", hand_urdf("two_fingers_tcp", """  <joint name="tcp_joint" type="fixed"><parent link="hand"/><child link="hand_tcp"/><origin xyz="0 0 0.04"/></joint>
   <link name="hand_tcp"/>
 """))
+# A tool frame under a namespace (as UR's ROS 2 description names it), and a <gazebo> block with
+# what xacro would have filled in (urdfdom reads no <gazebo>: the file is a URDF all the same).
+write("two_fingers_ns.urdf", hand_urdf("two_fingers_ns", """  <joint name="tool0_joint" type="fixed"><parent link="hand"/><child link="ur5e/tool0"/><origin xyz="0 0 0.04"/></joint>
+  <link name="ur5e/tool0"/>
+  <gazebo><plugin filename="libgazebo_ros2_control.so" name="gazebo_ros2_control"><parameters>$(find ur_description)/config/controllers.yaml</parameters></plugin></gazebo>
+"""))
 # A floating joint: refused when building, and by `mimic check` without building.
 write("floating.urdf", f"""<?xml version="1.0"?>
 <!-- Fixture: a floating joint. -->

@@ -77,6 +77,7 @@ TEST_F(Hostile, ATruncatedPluginIsListedAsBrokenNotASigbus) {
 TEST_F(Hostile, ALogThatCannotBeWrittenEndsTheRunWithItsErrorNotAnAbort) {
   // A full disk under the run folder's log (a link to /dev/full: every write is ENOSPC). The log's
   // last flush, in a destructor, used to throw and abort (exit 134) with summary.json half done.
+  if (!fs::exists("/dev/full")) GTEST_SKIP() << "needs /dev/full";
   const fs::path pipeline = d_ / "p.yaml";
   std::ofstream(pipeline) << std::string(kPreview) +
                                  "  - stage: train_estimator\n"

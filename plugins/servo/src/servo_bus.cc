@@ -229,8 +229,9 @@ BusResult ServoBus::Write(uint8_t id, const Register& reg, const Bytes& data) {
   // it carried out this write all the same (a servo does what a write says whatever its level).
   write_checked_[id] = true;
   Bytes value;
+  const bool was_raised = raised_[id];
   const BusResult lr = Read(id, level, &value);
-  if (lr.ok() && raised_[id]) return {};
+  if (lr.ok() && raised_[id] && !was_raised) return {};  // this read found it answering pings only
   if (lr.ok() && value[0] < family_.writes_reply_from) {
     write_replies_[id] = false;
     notes_.push_back(path_ + ": servo " + std::to_string(id) + " does not answer writes (" +

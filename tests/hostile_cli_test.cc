@@ -124,6 +124,18 @@ TEST_F(Hostile, AStageThatLooksThroughASceneSeesTheSameWorldWhateverRanBefore) {
   }
 }
 
+TEST_F(Hostile, ARunFolderThatCannotBeMadeExitsTwo) {
+  // Nothing ran: the command line's mistake (as root no folder is unwritable; below a file, none
+  // can be made).
+  const std::string pipeline = Write("p.yaml", kPreview);
+  Result r = Mimic("run " + pipeline + " --run-dir /dev/null/run");
+  EXPECT_EQ(r.status, 2) << r.output;
+  EXPECT_THAT(r.output, HasSubstr("/dev/null/run: cannot create the run folder"));
+  std::ofstream(d_ / "a_file") << "x";
+  r = Mimic("run " + pipeline + " --runs " + (d_ / "a_file" / "runs").string());
+  EXPECT_EQ(r.status, 2) << r.output;
+}
+
 TEST_F(Hostile, WarningsNeverBreakTheJsonACommandPrints) {
   // The log goes to stderr: stdout is the JSON alone, whatever is warned.
   const Result r = Shell(std::string("MIMIC_REGISTRY_CACHE=off ") + MIMIC_EXE + " --plugin-path " +

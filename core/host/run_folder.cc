@@ -58,7 +58,7 @@ RunFolder::RunFolder(const fs::path& root, const std::string& pipeline_name, con
       throw RunFolderRefused(dir_.string() + ": is not a folder; --run-dir names the folder the run writes into");
     }
     fs::create_directories(dir_, ec);
-    if (ec) throw Error(dir_.string() + ": cannot create the run folder: " + ec.message());
+    if (ec) throw RunFolderRefused(dir_.string() + ": cannot create the run folder: " + ec.message());
     Lock();
     const bool holds_run = fs::exists(dir_ / "summary.json", ec) || fs::exists(dir_ / "pipeline.yaml", ec);
     // A folder of the user's own files (or `/`) is never written into: a new run needs a new or
@@ -95,7 +95,7 @@ RunFolder::RunFolder(const fs::path& root, const std::string& pipeline_name, con
     for (int i = 0;; ++i) {
       dir_ = root / (i == 0 ? base : base + "-" + std::to_string(i + 1));
       if (fs::create_directory(dir_, ec)) break;  // atomic: two runs never share a folder
-      if (ec) throw Error(dir_.string() + ": cannot create the run folder: " + ec.message());
+      if (ec) throw RunFolderRefused(dir_.string() + ": cannot create the run folder: " + ec.message());
     }
     Lock();
     // runs/latest is replaced only when it is the link mimic made (or absent): a user's file or

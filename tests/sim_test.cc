@@ -512,6 +512,9 @@ TEST(Inertials, BadMassesAndInertiasAreRefusedNamingTheLink) {
   EXPECT_THAT(zero.warnings[0], HasSubstr("link 'bad_link': the inertia is all zero; the floor of 1e-05 kg m^2"));
   auto arm = MakeArm(kData / "inertia_zero.urdf", {{"button", false}});
   EXPECT_LT(DriftUnderZeroCommand(*arm, 1.0), 1e-3);
+  const RobotModel grams = LoadUrdf(kData / "mass_grams.urdf", PackagePaths{});
+  ASSERT_GE(grams.warnings.size(), 1u);
+  EXPECT_THAT(grams.warnings[0], HasSubstr("link 'bad_link': mass 56143 kg is more than a link of an arm weighs"));
 }
 
 // Item 6: <mimic> joints follow their leader and are not commanded.

@@ -119,6 +119,7 @@ std::string Number(double x) {
 
 // Beyond these a link is not a part of an arm (the heaviest industrial arms weigh ~4 t in all).
 constexpr double kMaxMass = 1e5;     // kg
+constexpr double kHeavyLink = 1e3;   // kg: above it, a warning
 constexpr double kMaxInertia = 1e5;  // kg m^2
 
 // urdfdom requires <limit effort velocity>; a URDF that leaves effort (or velocity) out is
@@ -491,6 +492,13 @@ class Reader {
     if (all_zero && in.mass > 0.0) {
       out_warnings_.push_back(where + ": the inertia is all zero; the floor of 1e-05 kg m^2 per "
                               "principal axis is used");
+    }
+    // A link heavier than a car (the heaviest industrial arms weigh a few tonnes in all) is most
+    // likely an export in grams, or a unit slip: simulated as given, with a warning.
+    if (in.mass > kHeavyLink) {
+      out_warnings_.push_back(where + ": mass " + Number(in.mass) + " kg is more than a link of an arm weighs (" +
+                              Number(kHeavyLink) + " kg): grams written as kilograms? (default efforts and "
+                              "the dynamics follow it)");
     }
     out.mass = in.mass;
     out.inertial = ToIsometry(in.origin);

@@ -220,6 +220,8 @@ I6 = 'ixx="0.001" iyy="0.001" izz="0.001" ixy="0" ixz="0" iyz="0"'
 one_link("mass_nan", f'<inertial><mass value="nan"/><inertia {I6}/></inertial>', "a mass of nan")
 one_link("mass_abc", f'<inertial><mass value="abc"/><inertia {I6}/></inertial>', "a mass that is not a number")
 one_link("mass_huge", f'<inertial><mass value="1e300"/><inertia {I6}/></inertial>', "a mass of 1e300 kg")
+one_link("mass_grams", f'<inertial><mass value="56143"/><inertia {I6}/></inertial>',
+         "a finger of 56,143 kg (a SolidWorks export's grams as kilograms): accepted, with a warning")
 one_link("inertia_negative", '<inertial><mass value="1"/><inertia ixx="-0.001" iyy="0.001" izz="0.001" ixy="0" ixz="0" iyz="0"/></inertial>',
          "a negative moment of inertia")
 one_link("inertia_zero", '<inertial><mass value="0.5"/><inertia ixx="0" iyy="0" izz="0" ixy="0" ixz="0" iyz="0"/></inertial>',

@@ -282,6 +282,23 @@ write("origin_nan.urdf", f"""<?xml version="1.0"?>
 </robot>
 """)
 
+# A base and one link `l` on one joint (by default a revolute `j` of +-1 rad): most of the
+# session-15 fixtures, each differing in the link, the joint or the <robot> element.
+J_REVOLUTE = ('<joint name="j" type="revolute"><parent link="base"/><child link="l"/><origin xyz="0 0 0.1"/><axis xyz="0 0 1"/>\n'
+              '    <limit lower="-1" upper="1" effort="1" velocity="1"/></joint>')
+
+
+def one_joint(name, comment, link_body, joint=J_REVOLUTE, robot_attrs=""):
+    write(f"{name}.urdf", f"""<?xml version="1.0"?>
+<!-- Fixture: {comment} -->
+<robot name="{name}"{robot_attrs}>
+  <link name="base"/>
+  {joint}
+  <link name="l">{link_body}</link>
+</robot>
+""")
+
+
 # --- Session 15 (other people's URDFs, a reviewer's findings).
 # A plunger of a 3 cm cube, once as a <box> and once as a mesh of the same cube: both must stop on
 # the table at the same height (a mesh's collision margin once held it 4 cm above).
@@ -310,40 +327,21 @@ write("arm.xacro", """<?xml version="1.0"?>
   <link name="base"/>
 </robot>
 """)
-write("xacro_leftover.urdf", f"""<?xml version="1.0"?>
-<!-- Fixture: expanded by hand, with one ${{...}} left in a visual origin. -->
-<robot name="leftover" xmlns:xacro="http://www.ros.org/wiki/xacro">
-  <link name="base"/>
-  <joint name="j" type="revolute"><parent link="base"/><child link="l"/><origin xyz="0 0 0.1"/><axis xyz="0 0 1"/>
-    <limit lower="-1" upper="1" effort="1" velocity="1"/></joint>
-  <link name="l">{inertial(0.1, 0.02, 0.02, 0.02)}
+one_joint("xacro_leftover", "expanded by hand, with one ${...} left in a visual origin.",
+          f"""{inertial(0.1, 0.02, 0.02, 0.02)}
     <visual><origin xyz="0 0 0" rpy="0 0 ${{pi/2}}"/><geometry><box size="0.02 0.02 0.02"/></geometry></visual>
-    <collision><geometry><box size="0.02 0.02 0.02"/></geometry></collision></link>
-</robot>
-""")
+    <collision><geometry><box size="0.02 0.02 0.02"/></geometry></collision>""",
+          robot_attrs=' xmlns:xacro="http://www.ros.org/wiki/xacro"')
 # A collision urdfdom cannot parse (scale with commas): it would drop the link's collider.
-write("bad_scale.urdf", f"""<?xml version="1.0"?>
-<!-- Fixture: a mesh scale written with commas. -->
-<robot name="bad_scale">
-  <link name="base"/>
-  <joint name="j" type="revolute"><parent link="base"/><child link="l"/><origin xyz="0 0 0.1"/><axis xyz="0 0 1"/>
-    <limit lower="-1" upper="1" effort="1" velocity="1"/></joint>
-  <link name="l">{inertial(0.1, 0.02, 0.02, 0.02)}
+one_joint("bad_scale", "a mesh scale written with commas.", f"""{inertial(0.1, 0.02, 0.02, 0.02)}
     <visual><geometry><box size="0.02 0.02 0.02"/></geometry></visual>
-    <collision><geometry><mesh filename="meshes/cube30.stl" scale="1,1,1"/></geometry></collision></link>
-</robot>
-""")
+    <collision><geometry><mesh filename="meshes/cube30.stl" scale="1,1,1"/></geometry></collision>""")
 # <limit> without lower and upper (an error), and without upper (a warning: 0, as the format says).
 for name, bounds in (("limit_no_bounds", ""), ("limit_no_upper", ' lower="-1"')):
-    write(f"{name}.urdf", f"""<?xml version="1.0"?>
-<!-- Fixture: a revolute joint whose <limit> leaves out {"both bounds" if not bounds else "upper"}. -->
-<robot name="{name}">
-  <link name="base"/>
-  <joint name="swing" type="revolute"><parent link="base"/><child link="l"/><origin xyz="0 0 0.1"/><axis xyz="0 0 1"/>
-    <limit{bounds} effort="1" velocity="1"/></joint>
-  <link name="l">{inertial(0.1, 0.02, 0.02, 0.02)}</link>
-</robot>
-""")
+    one_joint(name, f"a revolute joint whose <limit> leaves out {'both bounds' if not bounds else 'upper'}.",
+              inertial(0.1, 0.02, 0.02, 0.02),
+              joint='<joint name="swing" type="revolute"><parent link="base"/><child link="l"/><origin xyz="0 0 0.1"/><axis xyz="0 0 1"/>\n'
+                    f'    <limit{bounds} effort="1" velocity="1"/></joint>')
 # A hand with two fingers (the deepest links, tied): its end effector is the hand; and the same
 # with a tool frame named as ROS arms name it.
 def hand_urdf(name, extra):
@@ -375,25 +373,12 @@ write("two_fingers_ns.urdf", hand_urdf("two_fingers_ns", """  <joint name="tool0
   <gazebo><plugin filename="libgazebo_ros2_control.so" name="gazebo_ros2_control"><parameters>$(find ur_description)/config/controllers.yaml</parameters></plugin></gazebo>
 """))
 # A floating joint: refused when building, and by `mimic check` without building.
-write("floating.urdf", f"""<?xml version="1.0"?>
-<!-- Fixture: a floating joint. -->
-<robot name="floating">
-  <link name="base"/>
-  <joint name="float" type="floating"><parent link="base"/><child link="l"/></joint>
-  <link name="l">{inertial(0.1, 0.02, 0.02, 0.02)}</link>
-</robot>
-""")
+one_joint("floating", "a floating joint.", inertial(0.1, 0.02, 0.02, 0.02),
+          joint='<joint name="float" type="floating"><parent link="base"/><child link="l"/></joint>')
 # Mesh URIs as exporters and Gazebo write them: percent-encoded (a space as %20) and model://.
 write("meshes/cube 30.stl", box_stl(0.03, 0.03, 0.03), "wb")
-write("uri_forms.urdf", f"""<?xml version="1.0"?>
-<!-- Fixture: a percent-encoded mesh path and a model:// URI (looked up as package:// is). -->
-<robot name="uri_forms">
-  <link name="base"/>
-  <joint name="j" type="revolute"><parent link="base"/><child link="l"/><origin xyz="0 0 0.1"/><axis xyz="0 0 1"/>
-    <limit lower="-1" upper="1" effort="1" velocity="1"/></joint>
-  <link name="l">{inertial(0.1, 0.03, 0.03, 0.03)}
+one_joint("uri_forms", "a percent-encoded mesh path and a model:// URI (looked up as package:// is).",
+          f"""{inertial(0.1, 0.03, 0.03, 0.03)}
     <visual><geometry><mesh filename="meshes/cube%2030.stl"/></geometry></visual>
-    <collision><geometry><mesh filename="model://ur5_fixture_description/meshes/visual/shoulder_link.stl"/></geometry></collision></link>
-</robot>
-""")
+    <collision><geometry><mesh filename="model://ur5_fixture_description/meshes/visual/shoulder_link.stl"/></geometry></collision>""")
 print("fixtures written under", HERE)

@@ -1,6 +1,6 @@
 <?xml version="1.0"?>
 <!-- Fixture: expanded by hand, with one ${...} left in a visual origin. -->
-<robot name="leftover" xmlns:xacro="http://www.ros.org/wiki/xacro">
+<robot name="xacro_leftover" xmlns:xacro="http://www.ros.org/wiki/xacro">
   <link name="base"/>
   <joint name="j" type="revolute"><parent link="base"/><child link="l"/><origin xyz="0 0 0.1"/><axis xyz="0 0 1"/>
     <limit lower="-1" upper="1" effort="1" velocity="1"/></joint>

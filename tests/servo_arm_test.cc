@@ -57,6 +57,16 @@ class ServoArmTest : public test::ComponentsTest,
     return o;
   }
   std::string plugin() const { return std::string(GetParam()) + "_arm"; }
+  const servo::ArmPreset& Preset() const {
+    return &family_ == &servo::Feetech() ? servo::So101Preset() : servo::KochPreset();
+  }
+  // The preset arm's six servos, and a bus open on the fake, as mimic_servo calibrate has them.
+  servo::ArmLayout Layout() const { return {Preset().joints, {1, 2, 3, 4, 5, 6}, Preset().models, "gripper"}; }
+  std::unique_ptr<servo::ServoBus> OpenBus() const {
+    auto bus = std::make_unique<servo::ServoBus>(family_, fake_.port(), 1000000, std::chrono::milliseconds(1000));
+    bus->Open();
+    return bus;
+  }
   Robot& Build(const std::string& params = "", const std::string& port = "") {
     ComponentsTest::Build("  arm:\n    interface: robot\n    plugin: " + plugin() +
                               "\n    params: {port: '" + (port.empty() ? fake_.port() : port) +
@@ -212,8 +222,7 @@ TEST_P(ServoArmTest, SetUpErrorsNameThePortTheServoAndWhatToDo) {
 
 TEST_P(ServoArmTest, AWrongModelNumberIsRefused) {
   // Servo 3 is not what the config says: another model (or voltage variant).
-  const servo::ArmPreset& preset =
-      &family_ == &servo::Feetech() ? servo::So101Preset() : servo::KochPreset();
+  const servo::ArmPreset& preset = Preset();
   std::string other;
   for (const servo::Model& m : family_.models) {
     if (other.empty() && m.name != preset.models[2]) other = m.name;
@@ -376,14 +385,11 @@ class ScriptedHand : public servo::CalibrationUi {
 };
 
 TEST_P(ServoArmTest, GuidedCalibrationWritesAFileTheArmUsesAndRefusesForOtherServos) {
-  const servo::ArmPreset& preset =
-      &family_ == &servo::Feetech() ? servo::So101Preset() : servo::KochPreset();
-  servo::ArmLayout layout{preset.joints, {1, 2, 3, 4, 5, 6}, preset.models, "gripper"};
-  servo::ServoBus bus(family_, fake_.port(), 1000000, std::chrono::milliseconds(1000));
-  bus.Open();
+  const servo::ArmLayout layout = Layout();
+  const auto bus = OpenBus();
   ScriptedHand hand(fake_, {800, 900, 1000, 1100, 200, 1500}, {2000, 2100, 2050, 1950, 2048, 1600},
                     {3300, 3200, 3100, 3000, 3900, 2900}, 1500);
-  const servo::Calibration c = servo::RunCalibration(bus, layout, hand);
+  const servo::Calibration c = servo::RunCalibration(*bus, layout, hand);
   ASSERT_EQ(c.joints.size(), 6u);
   EXPECT_EQ(c.joints[0].min, 800);
   EXPECT_EQ(c.joints[0].max, 3300);
@@ -394,7 +400,7 @@ TEST_P(ServoArmTest, GuidedCalibrationWritesAFileTheArmUsesAndRefusesForOtherSer
   EXPECT_THAT(hand.said[1], HasSubstr("both of its limits"));
   const std::filesystem::path file = dir_ / "calibration.yaml";
   servo::SaveCalibration(file, c);
-  bus.Close();
+  bus->Close();
 
   Robot& arm = Build("calibration: '" + file.string() + "'");
   const RobotInfo info = arm.Info();
@@ -432,14 +438,11 @@ TEST_P(ServoArmTest, GuidedCalibrationWritesAFileTheArmUsesAndRefusesForOtherSer
 }
 
 TEST_P(ServoArmTest, CalibrationRefusesAJointThatDidNotMove) {
-  const servo::ArmPreset& preset =
-      &family_ == &servo::Feetech() ? servo::So101Preset() : servo::KochPreset();
-  servo::ArmLayout layout{preset.joints, {1, 2, 3, 4, 5, 6}, preset.models, "gripper"};
-  servo::ServoBus bus(family_, fake_.port(), 1000000, std::chrono::milliseconds(1000));
-  bus.Open();
+  const servo::ArmLayout layout = Layout();
+  const auto bus = OpenBus();
   ScriptedHand lazy(fake_, {800, 900, 2050, 1100, 200, 1500}, {2000, 2100, 2050, 1950, 2048, 1600},
                     {3300, 3200, 2100, 3000, 3900, 2900}, 1500);
-  EXPECT_THAT(ErrorOf([&] { servo::RunCalibration(bus, layout, lazy); }),
+  EXPECT_THAT(ErrorOf([&] { servo::RunCalibration(*bus, layout, lazy); }),
               AllOf(HasSubstr(fake_.port() + ": servo 3"),
                     HasSubstr("joint 'elbow_flex' moved only 50 ticks")));
 }
@@ -496,14 +499,11 @@ TEST_P(ServoArmTest, APositionReadPastOneTurnWithTorqueOffIsTheOneTheServoHolds)
 TEST_P(ServoArmTest, CalibrationRefusesAJointWhoseRangeCrossesTheTurn) {
   // Both families: an STS reads 4095 then 0; a Dynamixel with torque off 4095 then 4096 (its
   // position within the turn jumps the same way once torque is on).
-  const servo::ArmPreset& preset =
-      &family_ == &servo::Feetech() ? servo::So101Preset() : servo::KochPreset();
-  servo::ArmLayout layout{preset.joints, {1, 2, 3, 4, 5, 6}, preset.models, "gripper"};
-  servo::ServoBus bus(family_, fake_.port(), 1000000, std::chrono::milliseconds(1000));
-  bus.Open();
+  const servo::ArmLayout layout = Layout();
+  const auto bus = OpenBus();
   ScriptedHand hand(fake_, {2800, 900, 1000, 1100, 200, 1500}, {3600, 2100, 2050, 1950, 2048, 1600},
                     {4600, 3200, 3100, 3000, 3900, 2900}, 1500);
-  EXPECT_THAT(ErrorOf([&] { servo::RunCalibration(bus, layout, hand); }),
+  EXPECT_THAT(ErrorOf([&] { servo::RunCalibration(*bus, layout, hand); }),
               HasSubstr("joint 'shoulder_pan' crossed the encoder's wrap point"));
 }
 

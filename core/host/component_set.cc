@@ -16,36 +16,34 @@ void ComponentSet::Add(std::string name, std::string plugin, std::shared_ptr<Com
 }
 
 void ComponentSet::ResetRobotsNamedBy(const std::string& name) {
-  for (const Entry& e : entries_) {
-    if (e.name != name) continue;
-    for (const std::string& r : e.refers_to) {
-      for (const Entry& target : entries_) {
-        if (target.name != r) continue;
-        if (auto* robot = dynamic_cast<Robot*>(target.component.get())) robot->Reset(target.seed);
-      }
-    }
+  const Entry* e = EntryOf(name);
+  if (e == nullptr) return;
+  for (const std::string& r : e->refers_to) {
+    const Entry* target = EntryOf(r);
+    if (auto* robot = target ? dynamic_cast<Robot*>(target->component.get()) : nullptr) robot->Reset(target->seed);
   }
+}
+
+const ComponentSet::Entry* ComponentSet::EntryOf(const std::string& name) const {
+  for (const Entry& e : entries_) {
+    if (e.name == name) return &e;
+  }
+  return nullptr;
 }
 
 const ComponentInfo* ComponentSet::InfoOf(const std::string& name) const {
-  for (const Entry& e : entries_) {
-    if (e.name == name) return e.info;
-  }
-  return nullptr;
+  const Entry* e = EntryOf(name);
+  return e ? e->info : nullptr;
 }
 
 Component* ComponentSet::Find(const std::string& name) const {
-  for (const Entry& e : entries_) {
-    if (e.name == name) return e.component.get();
-  }
-  return nullptr;
+  const Entry* e = EntryOf(name);
+  return e ? e->component.get() : nullptr;
 }
 
 std::string ComponentSet::PluginOf(const std::string& name) const {
-  for (const Entry& e : entries_) {
-    if (e.name == name) return e.plugin;
-  }
-  return {};
+  const Entry* e = EntryOf(name);
+  return e ? e->plugin : std::string();
 }
 
 void ComponentSet::Check(const std::string& name, const Status& status) const {

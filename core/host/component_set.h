@@ -71,6 +71,7 @@ class ComponentSet {
     uint64_t seed = 0;
     std::vector<std::string> refers_to;
   };
+  const Entry* EntryOf(const std::string& name) const;
   std::vector<Entry> entries_;
 };
 

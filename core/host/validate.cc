@@ -430,6 +430,7 @@ class Validator {
       Error({}, "the pipeline has no stages to run");
     }
     std::set<std::string> named_by_earlier_stages;  // the Path parameters of the stages before
+    const auto key = [](const Params& p, const std::string& param) { return p.GetPath(param).lexically_normal().string(); };
     for (const StageDecl& s : spec_.stages) {
       const StageInfo* info = FindStage(s.type);
       if (info == nullptr) {
@@ -461,7 +462,7 @@ class Validator {
                                       [&](const ParamProblem& pr) {
                                         const ParamSpec* spec = info->schema.Find(pr.param);
                                         return spec != nullptr && spec->type == ParamType::kPath &&
-                                               named_by_earlier_stages.count(rs.params.GetPath(pr.param).lexically_normal().string()) > 0;
+                                               named_by_earlier_stages.count(key(rs.params, pr.param)) > 0;
                                       }),
                        problems.end());
         Report("stage '" + s.name + "' (" + s.type + ")", problems, s.params, s.mark);
@@ -469,7 +470,7 @@ class Validator {
       if (diagnostics_.size() == errors_before) {
         for (const ParamSpec& spec : info->schema.specs()) {
           if (spec.type == ParamType::kPath && rs.params.Has(spec.name) && !rs.params.GetPath(spec.name).empty()) {
-            named_by_earlier_stages.insert(rs.params.GetPath(spec.name).lexically_normal().string());
+            named_by_earlier_stages.insert(key(rs.params, spec.name));
           }
         }
       }

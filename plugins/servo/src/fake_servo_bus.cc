@@ -173,13 +173,9 @@ int32_t FakeServoBus::Get(const State& s, uint16_t address, int size) const {
 }
 
 void FakeServoBus::Sync(State& s) {
-  int32_t ticks = static_cast<int32_t>(std::lround(s.position));
+  const int32_t ticks = static_cast<int32_t>(std::lround(s.position));
   const bool torque_off = s.mem[family_.torque_enable.address] == 0;
-  if (!(family_.multi_turn_when_off && torque_off)) {  // within one turn
-    ticks %= family_.ticks_per_turn;
-    if (ticks < 0) ticks += family_.ticks_per_turn;
-  }
-  Put(s, family_.present_position, ticks);
+  Put(s, family_.present_position, family_.multi_turn_when_off && torque_off ? ticks : family_.WithinTurn(ticks));
   Put(s, family_.present_velocity,
       static_cast<int32_t>(std::lround(s.velocity / family_.ticks_per_s_per_velocity)));
 }
@@ -244,8 +240,7 @@ void FakeServoBus::Handle(const Frame& f, Bytes* out) {
     if (address == family_.id.address && n >= 1) s.spec.id = data[0];
     if (was_off && s.mem[family_.torque_enable.address] != 0) {
       // Torque on in position mode: a Dynamixel's position is back within one turn.
-      s.position = std::fmod(s.position, family_.ticks_per_turn);
-      if (s.position < 0) s.position += family_.ticks_per_turn;
+      s.position += family_.WithinTurn(static_cast<int32_t>(std::lround(s.position))) - std::lround(s.position);
       Sync(s);
     }
   };

@@ -71,8 +71,7 @@ int Family::BaudValue(int bps) const {
   return -1;
 }
 
-int32_t Family::OneTurn(int32_t ticks) const {
-  if (!multi_turn_when_off) return ticks;
+int32_t Family::WithinTurn(int32_t ticks) const {
   const int32_t m = ticks % ticks_per_turn;
   return m < 0 ? m + ticks_per_turn : m;
 }

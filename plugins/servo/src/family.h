@@ -50,9 +50,11 @@ struct Family {
   bool multi_turn_when_off;
   int max_id;  // the highest id a servo may have (Dynamixel 252; Feetech 253: 254 is broadcast)
 
-  // The position within one turn that the servo holds in position mode: `ticks` modulo
-  // ticks_per_turn, in [0, ticks_per_turn) (as read, for a family whose readings never leave it).
-  int32_t OneTurn(int32_t ticks) const;
+  // `ticks` modulo ticks_per_turn, in [0, ticks_per_turn).
+  int32_t WithinTurn(int32_t ticks) const;
+  // The position within one turn that the servo holds in position mode: WithinTurn (as read, for
+  // a family whose readings never leave the turn).
+  int32_t OneTurn(int32_t ticks) const { return multi_turn_when_off ? WithinTurn(ticks) : ticks; }
 
   // The register's name at `address` for messages ("present_position (56)"), or "register N";
   // `size` tells the combined `state` read from the single register at the same address.

@@ -50,12 +50,11 @@ int DefaultEndEffector(const RobotModel& m, std::string& why) {
     why = "the deepest link";
     return deepest;
   }
+  why = "the link that the " + std::to_string(tips.size()) + " deepest links hang from";
   // Walk the tips up together until they meet (they are all at the same depth).
   while (std::adjacent_find(tips.begin(), tips.end(), std::not_equal_to<>()) != tips.end()) {
     for (int& t : tips) t = m.joints[m.links[t].parent_joint].parent_link;
   }
-  why = "the link that the " + std::to_string(std::count(depth.begin(), depth.end(), depth[deepest])) +
-        " deepest links hang from";
   return tips[0];
 }
 

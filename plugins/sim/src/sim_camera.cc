@@ -22,8 +22,8 @@ std::string Vec(const Eigen::Vector3d& v) {
 void WarnIfToolOutOfView(const ComponentContext& ctx, const BulletArm& arm, const View& view) {
   const Eigen::Vector3d tool = arm.EndEffectorPosition();
   ImagePoint seen;
-  const bool in_front = view.Project(tool, seen) || view.DepthOf(tool) > 0;
   if (view.Project(tool, seen)) return;
+  const bool in_front = view.DepthOf(tool) > 0;
   Eigen::AlignedBox3d box(tool, tool);
   for (size_t l = 0; l < arm.model().links.size(); ++l) box.extend(arm.world().LinkPose(static_cast<int>(l)).translation());
   const Eigen::Vector3d target = box.center();
